@@ -1,0 +1,70 @@
+cmake_minimum_required(VERSION 3.10)
+project(subt_scoring)
+
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+set(CMAKE_CXX_STANDARD 14)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+
+find_package(catkin REQUIRED COMPONENTS
+  roscpp std_msgs geometry_msgs tf2 tf2_ros tf2_msgs message_generation)
+find_package(Eigen3 REQUIRED)
+find_package(pybind11 REQUIRED)
+
+catkin_python_setup()
+
+add_message_files(FILES FiducialAlignment.msg AlignmentHistory.msg)
+generate_messages(DEPENDENCIES std_msgs geometry_msgs)
+
+catkin_package(
+  INCLUDE_DIRS include
+  CATKIN_DEPENDS roscpp std_msgs geometry_msgs tf2 tf2_ros message_runtime
+  DEPENDS EIGEN3)
+
+include_directories(include ${catkin_INCLUDE_DIRS} ${EIGEN3_INCLUDE_DIR})
+
+# The aligner node: fiducial observations + TF -> darpa <- map.
+add_executable(frame_aligner src/frame_aligner.cpp)
+add_dependencies(frame_aligner ${PROJECT_NAME}_generate_messages_cpp ${catkin_EXPORTED_TARGETS})
+target_link_libraries(frame_aligner ${catkin_LIBRARIES})
+
+# The same Umeyama code for Python (subt_scoring._umeyama), next to the Python package
+# in devel space so `import subt_scoring._umeyama` works from devel and install alike.
+pybind11_add_module(_umeyama src/umeyama_py.cpp)
+set_target_properties(_umeyama PROPERTIES
+  LIBRARY_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_PYTHON_DESTINATION})
+
+catkin_install_python(PROGRAMS
+  scripts/scoring_node scripts/tf_filter scripts/make_sample_run scripts/subt_score
+  DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+
+# The sample run's bag is generated, never committed: build it next to its
+# coded-artifacts file so launch files and tests find it with $(find subt_scoring).
+set(SAMPLE_BAG ${PROJECT_SOURCE_DIR}/artifacts/sample_sr.bag)
+add_custom_command(
+  OUTPUT ${SAMPLE_BAG}
+  COMMAND ${PYTHON_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/make_sample_run
+          --out-dir ${PROJECT_SOURCE_DIR}/artifacts --bag-only
+  DEPENDS ${PROJECT_SOURCE_DIR}/scripts/make_sample_run
+          ${PROJECT_SOURCE_DIR}/src/subt_scoring/sim/run.py
+  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+  COMMENT "Generating the sample run bag")
+add_custom_target(sample_run ALL DEPENDS ${SAMPLE_BAG} ${PROJECT_NAME}_generate_messages_py)
+
+install(TARGETS frame_aligner RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+install(TARGETS _umeyama LIBRARY DESTINATION ${CATKIN_PACKAGE_PYTHON_DESTINATION})
+install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
+install(DIRECTORY launch config ground_truth artifacts
+  DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION} PATTERN "*.bag" EXCLUDE)
+
+if(CATKIN_ENABLE_TESTING)
+  catkin_add_gtest(test_umeyama test/test_umeyama.cpp)
+  target_link_libraries(test_umeyama ${catkin_LIBRARIES})
+  catkin_add_gtest(test_aligner_formats test/test_aligner_formats.cpp)
+  target_link_libraries(test_aligner_formats ${catkin_LIBRARIES})
+
+  find_package(rostest REQUIRED)
+  add_rostest(test/rostest/sample_run_odom_only.test DEPENDENCIES frame_aligner sample_run)
+  add_rostest(test/rostest/sample_run_faults.test DEPENDENCIES frame_aligner sample_run)
+endif()

@@ -1,0 +1,81 @@
+# subt_scoring: two commands for a fresh clone.
+#   make demo   set up, build, play the sample run through roslaunch, print Table I
+#   make test   set up, build, run every test (pytest unit, gtest, rostest)
+# Both are idempotent: what is installed and built is skipped the second time.
+
+SHELL := /bin/bash
+.SHELLFLAGS := -eo pipefail -c
+ROOT := $(CURDIR)
+VENV := $(ROOT)/.venv
+PY := $(VENV)/bin/python3
+WS := $(ROOT)/.ws
+RESULTS := $(ROOT)/results
+RATE ?= 10
+SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
+
+# Debian 12's own ROS Noetic packages and the tools the tests use.
+APT_PACKAGES := ros-core-dev python3-rospy python3-tf2-ros python3-rosbag python3-rostest \
+  python3-roslaunch catkin rosbash tf2-tools python3-tf python3-cv-bridge python3-apriltag \
+  libeigen3-dev pybind11-dev python3-dev python3-visualization-msgs python3-geometry-msgs \
+  python3-nav-msgs python3-std-srvs libstd-srvs-dev libtf2-ros-dev python3-nose \
+  libgtest-dev libgmock-dev googletest ros-message-generation ros-message-runtime \
+  python3-venv build-essential cmake rviz xvfb xauth imagemagick
+
+# Everything ROS runs with: the workspace overlay on top of Debian's ROS.
+ROSENV := source $(WS)/devel/setup.bash &&
+CATKIN_ARGS := -DPYTHON_EXECUTABLE=$(PY) -DCMAKE_BUILD_TYPE=Release -DCATKIN_ENABLE_TESTING=ON
+
+.PHONY: setup system venv build demo test unit clean help
+
+help:
+	@echo "make demo | make test | make build | make clean"
+
+system:
+	@missing=""; for p in $(APT_PACKAGES); do \
+	  dpkg-query -W -f='$${Status}' $$p 2>/dev/null | grep -q "ok installed" || missing="$$missing $$p"; \
+	done; \
+	if [ -n "$$missing" ]; then \
+	  echo "Installing Debian packages:$$missing"; \
+	  $(SUDO) apt-get update -qq; \
+	  DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y -qq $$missing; \
+	fi
+
+$(VENV)/.installed: requirements.txt | system
+	/usr/bin/python3 -m venv --system-site-packages $(VENV)
+	$(PY) -m pip install -q --disable-pip-version-check -r requirements.txt
+	touch $@
+
+venv: $(VENV)/.installed
+
+setup: system venv
+
+$(WS)/src/subt_scoring:
+	mkdir -p $(WS)/src
+	ln -sfn ../.. $(WS)/src/subt_scoring
+
+build: setup $(WS)/src/subt_scoring
+	cd $(WS) && catkin_make $(CATKIN_ARGS) > $(WS)/build.log 2>&1 \
+	  || { tail -n 60 $(WS)/build.log; echo "build failed: see $(WS)/build.log"; exit 1; }
+	@echo "built: source $(WS)/devel/setup.bash"
+
+# Unit tests (no ROS master), then gtest and rostest through catkin; catkin_make
+# run_tests exits 0 even when tests fail, so catkin_test_results is the verdict.
+test: build
+	cd $(WS) && catkin_make run_tests $(CATKIN_ARGS) > $(WS)/run_tests.log 2>&1 \
+	  || { tail -n 80 $(WS)/run_tests.log; exit 1; }
+	$(ROSENV) $(PY) -m pytest -q test/unit --junitxml=$(WS)/build/test_results/subt_scoring/pytest-unit.xml
+	@cd $(WS) && catkin_test_results --verbose build/test_results > $(WS)/test_results.txt 2>&1; rc=$$?; \
+	  grep -E "^(Summary|.*(FAILURE|ERROR|failure|error))" $(WS)/test_results.txt | head -n 40; \
+	  $(PY) $(ROOT)/test/summarize_results.py $(WS)/build/test_results; exit $$rc
+
+unit: build
+	$(ROSENV) $(PY) -m pytest -q test/unit
+
+demo: build
+	mkdir -p $(RESULTS)
+	$(ROSENV) roslaunch subt_scoring score.launch bag:=$(ROOT)/artifacts/sample_sr.bag \
+	  odom_only:=true rate:=$(RATE) results:=$(RESULTS)/sample_sr_odometry.json
+	$(ROSENV) rosrun subt_scoring subt_score table $(RESULTS)/sample_sr_odometry.json
+
+clean:
+	rm -rf $(WS) $(RESULTS)
