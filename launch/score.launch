@@ -1,0 +1,72 @@
+<launch>
+  <!-- Score a SubT-Tunnel bag (or the sample run): play it, strip the recording
+       team's map frame, align the SLAM map to the surveyed darpa frame on the
+       fiducials, score every coded report, and end with the paper's Table I.
+       Your SLAM supplies map -> <robot>/odom (or start it alongside this file);
+       odom_only:=true stands an identity in for it (the paper's "Odometry" row). -->
+  <arg name="bag"/>
+  <arg name="rate" default="1.0"/>
+  <arg name="robot" default="chinook"/>
+  <arg name="course" default="sr"/>
+  <arg name="config" default="B"/>
+  <arg name="ground_truth" default="$(find subt_scoring)/ground_truth/gt_$(arg course)_$(arg config).txt"/>
+  <arg name="fiducials" default="$(find subt_scoring)/ground_truth/fiducials_$(arg course).txt"/>
+  <arg name="artifacts" default="$(find subt_scoring)/artifacts/$(eval bag.split('/')[-1]).artifacts"/>
+  <arg name="results" default="$(env PWD)/results/$(eval bag.split('/')[-1].rsplit('.bag', 1)[0]).json"/>
+  <arg name="rmse_file" default=""/>
+  <arg name="map_frame" default="map"/>
+  <arg name="report_frame" default="$(arg robot)/base"/>
+  <arg name="odom_only" default="false"/>
+  <arg name="algorithm" default="$(eval 'Odometry' if str(odom_only).lower() == 'true' else 'SLAM')"/>
+  <arg name="mode" default="paper"/>
+  <arg name="threshold" default="5.0"/>
+  <arg name="initialize_flat" default="false"/>
+  <arg name="use_optical_frame_report" default="false"/>
+  <arg name="rviz" default="false"/>
+
+  <param name="use_sim_time" value="true"/>
+
+  <!-- The bag starts paused; scoring_node unpauses it once every listener is up,
+       so nothing misses the start of the run at any rate. -->
+  <node pkg="rosbag" type="play" name="player" required="false"
+        args="--clock --pause -r $(arg rate) $(arg bag) /tf:=/tf_bag /tf_static:=/tf_static_bag"/>
+
+  <node pkg="subt_scoring" type="tf_filter" name="tf_filter">
+    <param name="robot" value="$(arg robot)"/>
+    <rosparam param="frames" subst_value="true">[$(arg map_frame), $(arg robot)/map]</rosparam>
+  </node>
+
+  <node if="$(arg odom_only)" pkg="tf2_ros" type="static_transform_publisher" name="odom_only_map"
+        args="0 0 0 0 0 0 1 $(arg map_frame) $(arg robot)/odom"/>
+
+  <node pkg="subt_scoring" type="frame_aligner" name="frame_aligner" output="screen">
+    <param name="fiducials" value="$(arg fiducials)"/>
+    <param name="artifacts" value="$(arg artifacts)"/>
+    <param name="map_frame" value="$(arg map_frame)"/>
+    <param name="darpa_frame" value="darpa"/>
+    <param name="initialize_flat" value="$(arg initialize_flat)"/>
+    <param name="use_optical_frame_report" value="$(arg use_optical_frame_report)"/>
+  </node>
+
+  <node pkg="subt_scoring" type="scoring_node" name="scoring_node" output="screen" required="true">
+    <param name="ground_truth" value="$(arg ground_truth)"/>
+    <param name="fiducials" value="$(arg fiducials)"/>
+    <param name="artifacts" value="$(arg artifacts)"/>
+    <param name="results" value="$(arg results)"/>
+    <param name="rmse_file" value="$(arg rmse_file)"/>
+    <param name="algorithm" value="$(arg algorithm)"/>
+    <param name="map_frame" value="$(arg map_frame)"/>
+    <param name="report_frame" value="$(arg report_frame)"/>
+    <param name="length_frame" value="$(arg robot)/odom"/>
+    <param name="mode" value="$(arg mode)"/>
+    <param name="threshold" value="$(arg threshold)"/>
+    <param name="use_optical_frame_report" value="$(arg use_optical_frame_report)"/>
+    <param name="alignment_topic" value="/frame_aligner/alignment_history"/>
+    <param name="player_node" value="/player"/>
+    <param name="unpause_player" value="true"/>
+    <rosparam param="wait_for_subscribers">[/tf_bag, /tf_static_bag]</rosparam>
+  </node>
+
+  <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz"
+        args="-d $(find subt_scoring)/config/subt.rviz"/>
+</launch>

@@ -1,0 +1,66 @@
+"""The scoring configuration, validated as a whole before anything runs.
+
+The node reads its ROS parameters into a `ScoringConfig` and the offline command
+its arguments; both call `validate()`, which raises ConfigError naming every
+problem at once.
+"""
+
+import os
+from dataclasses import dataclass, field
+from typing import List
+
+from .errors import ConfigError
+from .scoring import MODES
+
+
+@dataclass
+class ScoringConfig:
+    ground_truth: str = ''            # label x y z, darpa frame
+    fiducials: str = ''               # fiducial_<id> x y z, darpa frame
+    artifacts: str = ''               # coded artifacts, 12 columns
+    results: str = ''                 # results JSON written after every report
+    rmse_file: str = ''               # time series; '' = results path with .rmse.txt
+    run: str = ''                     # run name; '' = from the artifacts file name
+    algorithm: str = 'SLAM'           # Table I's Algorithm column
+    map_frame: str = 'map'
+    darpa_frame: str = 'darpa'
+    report_frame: str = 'chinook/base'    # whose travelled distance is the run length
+    length_frame: str = 'chinook/odom'    # frame the distance is measured in
+    length_sample_period: float = 0.1     # s of ROS time between length samples
+    threshold: float = 5.0            # m
+    mode: str = 'paper'               # paper | unique
+    use_optical_frame_report: bool = False
+    tf_timeout: float = 5.0           # ROS s past a stamp before giving up on TF
+    tf_wall_timeout: float = 2.0      # and wall s since it fell due
+    tf_cache_time: float = 7200.0     # s of TF history kept (lookups are at report stamps)
+    problems: List[str] = field(default_factory=list, repr=False)
+
+    def derived_rmse_file(self):
+        if self.rmse_file:
+            return self.rmse_file
+        base = self.results[:-5] if self.results.endswith('.json') else self.results
+        return base + '.rmse.txt'
+
+    def validate(self):
+        """Raise ConfigError listing every contradiction or missing input."""
+        problems = []
+        for name in ('ground_truth', 'fiducials', 'artifacts'):
+            path = getattr(self, name)
+            if not path:
+                problems.append('%s: a file is required' % name)
+            elif not os.path.isfile(path):
+                problems.append('%s: no such file %s' % (name, path))
+        if not self.results:
+            problems.append('results: an output path is required')
+        if self.mode not in MODES:
+            problems.append('mode: %r is not one of %s' % (self.mode, ', '.join(MODES)))
+        if not self.threshold > 0:
+            problems.append('threshold: must be > 0 m, got %r' % self.threshold)
+        for name in ('tf_timeout', 'tf_wall_timeout', 'length_sample_period', 'tf_cache_time'):
+            if not getattr(self, name) > 0:
+                problems.append('%s: must be > 0, got %r' % (name, getattr(self, name)))
+        if self.map_frame == self.darpa_frame:
+            problems.append('map_frame and darpa_frame are both %r' % self.map_frame)
+        if problems:
+            raise ConfigError('invalid scoring configuration: ' + '; '.join(problems))
+        return self

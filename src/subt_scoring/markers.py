@@ -1,0 +1,67 @@
+"""What the scoring node draws in rviz, as plain data (converted to ROS in ros_conversions).
+
+Colours: surveyed artifacts blue with their label; scored reports green and missed
+reports red, each with a line to its surveyed artifact and its error as text;
+observed fiducials yellow; surveyed fiducials magenta. Everything in the darpa frame.
+"""
+
+from dataclasses import dataclass, field
+from typing import List, Optional, Sequence, Tuple
+
+import numpy as np
+
+from .geometry import apply_transform
+from .scoring import ReportResult
+
+BLUE = (0.15, 0.35, 1.0, 1.0)
+GREEN = (0.1, 0.9, 0.1, 1.0)
+RED = (1.0, 0.1, 0.1, 1.0)
+YELLOW = (1.0, 0.9, 0.0, 1.0)
+MAGENTA = (1.0, 0.0, 1.0, 1.0)
+WHITE = (1.0, 1.0, 1.0, 1.0)
+
+
+@dataclass
+class MarkerSpec:
+    """One rviz marker. kind: sphere | cube | text | lines (pairs of points)."""
+    ns: str
+    id: int
+    kind: str
+    position: Tuple[float, float, float] = (0.0, 0.0, 0.0)
+    scale: Tuple[float, float, float] = (1.0, 1.0, 1.0)
+    rgba: Tuple[float, float, float, float] = WHITE
+    text: str = ''
+    points: List[Tuple[float, float, float]] = field(default_factory=list)
+
+
+def _lifted(p, dz):
+    return (float(p[0]), float(p[1]), float(p[2]) + dz)
+
+
+def scoring_markers(ground_truth, surveyed_fiducials, results: Sequence[ReportResult],
+                    fiducials_map=None, T_darpa_map: Optional[np.ndarray] = None):
+    """All markers for the current state. `fiducials_map`: label -> observed map point."""
+    out = []
+    for i, p in enumerate(ground_truth.points):
+        out.append(MarkerSpec('surveyed_artifacts', i, 'sphere', tuple(p.position),
+                              (0.6, 0.6, 0.6), BLUE))
+        out.append(MarkerSpec('surveyed_labels', i, 'text', _lifted(p.position, 0.8),
+                              (0.6, 0.6, 0.6), BLUE, text=p.label))
+    for i, p in enumerate(surveyed_fiducials):
+        out.append(MarkerSpec('surveyed_fiducials', i, 'cube', tuple(p.position),
+                              (0.3, 0.3, 0.3), MAGENTA))
+    if fiducials_map and T_darpa_map is not None:
+        for i, label in enumerate(sorted(fiducials_map)):
+            q = apply_transform(T_darpa_map, fiducials_map[label])
+            out.append(MarkerSpec('observed_fiducials', i, 'sphere', tuple(q),
+                                  (0.35, 0.35, 0.35), YELLOW))
+    placed = [r for r in results if r.position is not None]
+    for i, r in enumerate(placed):
+        colour = GREEN if r.scored else RED
+        out.append(MarkerSpec('reports', i, 'sphere', tuple(r.position), (0.5, 0.5, 0.5), colour))
+        gt = ground_truth.points[r.gt_index].position
+        out.append(MarkerSpec('report_lines', i, 'lines', scale=(0.08, 0.0, 0.0), rgba=colour,
+                              points=[tuple(r.position), tuple(gt)]))
+        out.append(MarkerSpec('report_errors', i, 'text', _lifted(r.position, 0.7),
+                              (0.5, 0.5, 0.5), colour, text='%s %.2f m' % (r.label, r.error)))
+    return out

@@ -1,0 +1,126 @@
+"""The results contract (JSON), the per-report time series and the paper's Table I.
+
+JSON keys, in this order (see the package README):
+  run score reports rmse min_error max_error score_2d rmse_2d min_error_2d
+  max_error_2d relative_rmse mode threshold duration_s length_m alignment
+  reports_detail
+Statistics over no matched report are null.
+"""
+
+import json
+import os
+from typing import List, Optional, Sequence
+
+from .alignment import Alignment
+from .formats import format_timeseries_row, timeseries_header
+from .scoring import Scorer
+
+SUMMARY_KEYS = ('score', 'reports', 'rmse', 'min_error', 'max_error', 'score_2d', 'rmse_2d',
+                'min_error_2d', 'max_error_2d')
+
+
+def run_name(artifacts_path):
+    """`sr_B_route1` for `.../sr_B_route1.bag.artifacts` (or `.artifacts`)."""
+    name = os.path.basename(os.fspath(artifacts_path))
+    for suffix in ('.artifacts', '.bag'):
+        if name.endswith(suffix):
+            name = name[:-len(suffix)]
+    return name
+
+
+def alignment_json(alignment: Optional[Alignment]):
+    if alignment is None:
+        return {'fiducials': [], 'T_darpa_map': None, 'rms_residual': None}
+    return {'fiducials': list(alignment.fiducials),
+            'T_darpa_map': [[float(v) for v in row] for row in alignment.T_darpa_map],
+            'rms_residual': float(alignment.rms_residual)}
+
+
+def build_results(run, scorer: Scorer, alignment: Optional[Alignment], duration_s, length_m,
+                  relative_rmse=None):
+    """The results dictionary, key order as the contract gives it."""
+    summary = scorer.summary()
+    out = {'run': run}
+    for key in SUMMARY_KEYS:
+        out[key] = summary[key]
+    out['relative_rmse'] = relative_rmse
+    out['mode'] = scorer.mode
+    out['threshold'] = scorer.threshold
+    out['duration_s'] = float(duration_s)
+    out['length_m'] = float(length_m)
+    out['alignment'] = alignment_json(alignment)
+    ordered = sorted(scorer.results, key=lambda r: r.stamp_ns)
+    out['reports_detail'] = [r.to_json() for r in ordered]
+    return out
+
+
+def write_json_atomic(path, data):
+    """Write JSON so a reader (or a crash) never sees a half-written file."""
+    path = os.fspath(path)
+    directory = os.path.dirname(os.path.abspath(path))
+    os.makedirs(directory, exist_ok=True)
+    tmp = os.path.join(directory, '.%s.tmp.%d' % (os.path.basename(path), os.getpid()))
+    with open(tmp, 'w', encoding='utf-8') as f:
+        json.dump(data, f, indent=2)
+        f.write('\n')
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def read_results(path):
+    with open(path, 'r', encoding='utf-8') as f:
+        return json.load(f)
+
+
+class TimeseriesWriter:
+    """Appends one line per matched report to the original's "rmse" file, synced each time."""
+
+    def __init__(self, path):
+        self.path = os.fspath(path)
+        os.makedirs(os.path.dirname(os.path.abspath(self.path)), exist_ok=True)
+        with open(self.path, 'w', encoding='utf-8') as f:
+            f.write(timeseries_header() + '\n')
+
+    def append(self, row: Sequence[Optional[float]]):
+        with open(self.path, 'a', encoding='utf-8') as f:
+            f.write(format_timeseries_row(row) + '\n')
+            f.flush()
+            os.fsync(f.fileno())
+
+
+TABLE_COLUMNS = ('Run', 'Length', 'Algorithm', 'Score', 'RMSE', 'Min err', 'Max err')
+
+
+def _metres(value):
+    return '-' if value is None else '%.2f' % value
+
+
+def table_rows(results: dict, algorithm: str) -> List[List[str]]:
+    """Table I rows for one results dictionary: the 3-D row and its `.2D` row."""
+    length = '%.0f' % results['length_m']
+    n = results['reports']
+    return [
+        [results['run'], length, algorithm, '%d/%d' % (results['score'], n),
+         _metres(results['rmse']), _metres(results['min_error']), _metres(results['max_error'])],
+        [results['run'], length, algorithm + '.2D', '%d/%d' % (results['score_2d'], n),
+         _metres(results['rmse_2d']), _metres(results['min_error_2d']),
+         _metres(results['max_error_2d'])],
+    ]
+
+
+def format_table(rows: Sequence[Sequence[str]], fmt='markdown'):
+    """Table I as Markdown (aligned columns), CSV or LaTeX (tabular body)."""
+    header = list(TABLE_COLUMNS)
+    if fmt == 'csv':
+        return '\n'.join(','.join(r) for r in [header] + [list(r) for r in rows])
+    if fmt == 'latex':
+        lines = [r'\begin{tabular}{lllrrrr}', r'\hline', ' & '.join(header) + r' \\', r'\hline']
+        lines += [' & '.join(c.replace('_', r'\_') for c in r) + r' \\' for r in rows]
+        return '\n'.join(lines + [r'\hline', r'\end{tabular}'])
+    if fmt != 'markdown':
+        raise ValueError('table format must be markdown, csv or latex, not %r' % fmt)
+    widths = [max(len(str(r[i])) for r in [header] + list(rows)) for i in range(len(header))]
+    line = lambda cells: '| ' + ' | '.join(str(c).ljust(w) for c, w in zip(cells, widths)) + ' |'
+    sep = '|' + '|'.join('-' * (w + 2) for w in widths) + '|'
+    return '\n'.join([line(header), sep] + [line(r) for r in rows])

@@ -1,0 +1,96 @@
+"""The one module of the core that touches ROS messages: conversions both ways."""
+
+import numpy as np
+import rospy
+from geometry_msgs.msg import Point, Transform
+from std_msgs.msg import ColorRGBA
+from visualization_msgs.msg import Marker, MarkerArray
+
+from .alignment import Alignment, AlignmentStep
+from .geometry import matrix_to_quaternion, transform_matrix
+
+_KINDS = {'sphere': Marker.SPHERE, 'cube': Marker.CUBE, 'text': Marker.TEXT_VIEW_FACING,
+          'lines': Marker.LINE_LIST}
+
+
+def ns_to_time(stamp_ns):
+    """Integer nanoseconds -> rospy.Time, exactly."""
+    return rospy.Time(int(stamp_ns // 1000000000), int(stamp_ns % 1000000000))
+
+
+def time_to_ns(t):
+    return int(t.secs) * 1000000000 + int(t.nsecs)
+
+
+def transform_to_matrix(t: Transform):
+    return transform_matrix((t.translation.x, t.translation.y, t.translation.z),
+                            (t.rotation.x, t.rotation.y, t.rotation.z, t.rotation.w))
+
+
+def matrix_to_transform(T) -> Transform:
+    out = Transform()
+    out.translation.x, out.translation.y, out.translation.z = (float(v) for v in T[:3, 3])
+    q = matrix_to_quaternion(np.asarray(T)[:3, :3])
+    out.rotation.x, out.rotation.y, out.rotation.z, out.rotation.w = (float(v) for v in q)
+    return out
+
+
+def alignment_steps(history):
+    """subt_scoring/AlignmentHistory -> ([AlignmentStep], observations_total)."""
+    steps = []
+    for s in history.steps:
+        alignment = None
+        if s.valid:
+            alignment = Alignment(list(s.fiducials), transform_to_matrix(s.transform),
+                                  list(s.residuals), s.rms_residual)
+        steps.append(AlignmentStep(s.step, time_to_ns(s.header.stamp), s.observation,
+                                   s.observation_used, s.observation_reason, alignment, s.reason))
+    return steps, history.observations_total
+
+
+def marker_array(specs, frame_id, stamp=None):
+    """MarkerSpecs -> MarkerArray, led by a DELETEALL so stale markers vanish."""
+    stamp = stamp or rospy.Time(0)
+    clear = Marker(action=Marker.DELETEALL)
+    clear.header.frame_id = frame_id
+    out = MarkerArray(markers=[clear])
+    for s in specs:
+        m = Marker()
+        m.header.frame_id = frame_id
+        m.header.stamp = stamp
+        m.ns, m.id, m.type, m.action = s.ns, s.id, _KINDS[s.kind], Marker.ADD
+        m.pose.position.x, m.pose.position.y, m.pose.position.z = s.position
+        m.pose.orientation.w = 1.0
+        m.scale.x, m.scale.y, m.scale.z = s.scale
+        m.color = ColorRGBA(*s.rgba)
+        m.text = s.text
+        m.points = [Point(*p) for p in s.points]
+        out.markers.append(m)
+    return out
+
+
+def strip_frames(tf_message, frames):
+    """The TFMessage's transforms whose parent and child are both outside `frames`."""
+    drop = {f.lstrip('/') for f in frames}
+    return [t for t in tf_message.transforms
+            if t.header.frame_id.lstrip('/') not in drop and t.child_frame_id.lstrip('/') not in drop]
+
+
+class TfLookup:
+    """`lookup(frame, stamp_ns)` into a target frame from a tf2_ros.Buffer, exactly at the stamp."""
+
+    def __init__(self, buffer, target_frame):
+        self.buffer = buffer
+        self.target_frame = target_frame
+
+    def __call__(self, frame, stamp_ns):
+        import tf2_ros
+        t = ns_to_time(stamp_ns)
+        ok, error = self.buffer.can_transform(self.target_frame, frame, t, return_debug_tuple=True)
+        if not ok:
+            return None, error.strip()
+        try:
+            msg = self.buffer.lookup_transform(self.target_frame, frame, t)
+        except tf2_ros.TransformException as e:
+            return None, str(e)
+        return transform_to_matrix(msg.transform), ''

@@ -1,0 +1,193 @@
+"""Deciding each coded report as time passes, without racing the aligner or TF.
+
+A `ScoringSession` holds the coded reports in stamp order. `advance()` is called
+repeatedly with the current ROS time and a TF lookup function; it decides every
+report whose inputs are complete and leaves the rest waiting:
+
+- a report waits until ROS time reaches its stamp;
+- it is scored with the alignment from exactly the fiducial observations stamped
+  at or before it: it waits until the aligner has published that many steps;
+- it waits until TF covers its stamp (map <- report frame). A report whose inputs
+  never arrive is given up once ROS time is `tf_timeout` past its stamp AND
+  `wall_timeout` wall seconds have passed since it fell due (so the verdict does not
+  depend on the playback rate or on machine load), or when the run has ended.
+
+Fiducial lines are followed the same way, only to draw where they were observed.
+Nothing here imports ROS: the node passes `lookup(frame, stamp_ns)` returning
+(T_map_frame 4x4 or None, error text).
+"""
+
+import bisect
+from dataclasses import dataclass
+from typing import Callable, Dict, List, Optional, Sequence, Tuple
+
+import numpy as np
+
+from .alignment import AlignmentStep
+from .formats import CodedReport
+from .geometry import apply_transform
+from .scoring import NO_TRANSFORM, UNALIGNED, ReportResult, Scorer
+
+Lookup = Callable[[str, int], Tuple[Optional[np.ndarray], str]]
+
+
+def report_point(report: CodedReport, use_optical_frame_report=False):
+    """(frame, point) a report is scored from: its report-frame or its image-frame point."""
+    if use_optical_frame_report:
+        return report.image_frame, report.point_image
+    return report.report_frame, report.point_report
+
+
+@dataclass
+class _Pending:
+    report: CodedReport
+    due_wall: Optional[float] = None
+
+
+@dataclass
+class Decision:
+    """One decided line: an artifact `result`, or a fiducial observed at `position_map`."""
+    report: CodedReport
+    result: Optional[ReportResult] = None
+    position_map: Optional[np.ndarray] = None
+    reason: str = ''
+
+
+class ScoringSession:
+    def __init__(self, scorer: Scorer, reports: Sequence[CodedReport], map_frame='map',
+                 use_optical_frame_report=False, tf_timeout=5.0, wall_timeout=2.0):
+        self.scorer = scorer
+        self.map_frame = map_frame
+        self.use_optical_frame_report = use_optical_frame_report
+        self.tf_timeout_ns = int(tf_timeout * 1e9)
+        self.wall_timeout = float(wall_timeout)
+        ordered = sorted(reports, key=lambda r: (r.stamp_ns, r.line_number))
+        self._fiducial_stamps = [r.stamp_ns for r in ordered if r.is_fiducial]
+        self._queue: List[_Pending] = [_Pending(r) for r in ordered]
+        self.steps: List[AlignmentStep] = []
+        self.steps_total: Optional[int] = None
+        self.fiducials_map: Dict[str, np.ndarray] = {}
+
+    @property
+    def done(self):
+        return not self._queue
+
+    @property
+    def pending(self):
+        return [p.report for p in self._queue]
+
+    def set_alignment_steps(self, steps: Sequence[AlignmentStep], total: Optional[int] = None):
+        """The aligner's history so far (all steps, oldest first)."""
+        self.steps = list(steps)
+        self.steps_total = total
+
+    def steps_needed(self, stamp_ns):
+        """How many fiducial observations are stamped at or before `stamp_ns`."""
+        return bisect.bisect_right(self._fiducial_stamps, stamp_ns)
+
+    def latest_alignment(self):
+        """The most recent valid alignment the aligner has published, or None."""
+        for step in reversed(self.steps):
+            if step.alignment is not None:
+                return step.alignment
+        return None
+
+    def advance(self, now_ns, wall_now, lookup: Lookup, final=False) -> List[Decision]:
+        """Decide every report whose turn has come; returns them in stamp order.
+
+        `final` (the run has ended) decides everything left with what is known.
+        """
+        decided = []
+        while self._queue:
+            item = self._queue[0]
+            r = item.report
+            if not r.is_fiducial and not self.scorer.ground_truth.has_label(r.label):
+                decided.append(Decision(r, self.scorer.add_unknown(r.label, r.stamp_ns)))
+                self._queue.pop(0)
+                continue
+            if now_ns < r.stamp_ns and not final:
+                break
+            if item.due_wall is None:
+                item.due_wall = wall_now
+            expired = final or (now_ns > r.stamp_ns + self.tf_timeout_ns
+                                and wall_now - item.due_wall >= self.wall_timeout)
+            decision = self._decide(r, lookup, expired)
+            if decision is None:
+                break
+            decided.append(decision)
+            self._queue.pop(0)
+        return decided
+
+    def _decide(self, r: CodedReport, lookup: Lookup, expired) -> Optional[Decision]:
+        frame, point = report_point(r, self.use_optical_frame_report)
+        k = self.steps_needed(r.stamp_ns)
+        if not r.is_fiducial and k > len(self.steps) and not expired:
+            return None  # the aligner has not caught up with this report's fiducials
+        T, error = lookup(frame, r.stamp_ns)
+        if T is None and not expired:
+            return None
+        stamp_text = '%.6f' % (r.stamp_ns / 1e9)
+        if T is None:
+            reason = 'no transform %s <- %s at t=%s: %s' % (self.map_frame, frame, stamp_text,
+                                                            error or 'no data')
+            if r.is_fiducial:
+                return Decision(r, reason=reason)
+            return Decision(r, self.scorer.add_unscored(r.label, r.stamp_ns, NO_TRANSFORM, reason))
+        p_map = apply_transform(T, point)
+        if r.is_fiducial:
+            self.fiducials_map[r.label] = p_map
+            return Decision(r, position_map=p_map)
+        if k == 0:
+            reason = 'no fiducial observed before t=%s: no alignment yet' % stamp_text
+            return Decision(r, self.scorer.add_unscored(r.label, r.stamp_ns, UNALIGNED, reason))
+        if k > len(self.steps):
+            reason = ('the frame aligner never published its step for fiducial observation %d '
+                      '(it has published %d)' % (k, len(self.steps)))
+            return Decision(r, self.scorer.add_unscored(r.label, r.stamp_ns, UNALIGNED, reason))
+        step = self.steps[k - 1]
+        if step.alignment is None:
+            reason = 'not aligned at t=%s: %s' % (stamp_text, step.reason)
+            return Decision(r, self.scorer.add_unscored(r.label, r.stamp_ns, UNALIGNED, reason))
+        p_darpa = apply_transform(step.alignment.T_darpa_map, p_map)
+        return Decision(r, self.scorer.add_position(r.label, r.stamp_ns, p_darpa))
+
+
+class RunMeter:
+    """The run's duration and the distance the report frame travelled (Table I's Length).
+
+    The report frame's position in `length_frame` (odometry, so the length is the
+    same whatever SLAM runs) is sampled on a fixed grid of ROS stamps, every
+    `period_ns`, so the figure does not depend on the playback rate.
+    """
+
+    def __init__(self, period_ns, tf_timeout_ns):
+        self.period_ns = int(period_ns)
+        self.tf_timeout_ns = int(tf_timeout_ns)
+        self.first_ns = None
+        self.last_ns = None
+        self._next_ns = None
+        self.positions: List[np.ndarray] = []
+        self.length_m = 0.0
+
+    @property
+    def duration_s(self):
+        if self.first_ns is None:
+            return 0.0
+        return (self.last_ns - self.first_ns) / 1e9
+
+    def advance(self, now_ns, lookup: Callable[[int], Tuple[Optional[np.ndarray], str]]):
+        if now_ns <= 0:
+            return
+        if self.first_ns is None:
+            self.first_ns = self._next_ns = now_ns
+        self.last_ns = max(self.last_ns or now_ns, now_ns)
+        while self._next_ns <= now_ns:
+            T, _ = lookup(self._next_ns)
+            if T is None and now_ns - self._next_ns <= self.tf_timeout_ns:
+                break  # TF may still arrive for this stamp
+            if T is not None:
+                p = np.asarray(T)[:3, 3].copy()
+                if self.positions:
+                    self.length_m += float(np.linalg.norm(p - self.positions[-1]))
+                self.positions.append(p)
+            self._next_ns += self.period_ns
