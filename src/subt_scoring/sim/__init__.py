@@ -1,0 +1,7 @@
+"""Simulated runs for tests and the demo (no rospy; rosbag and message classes only).
+
+`subt_scoring.sim.run` writes the deterministic sample run: a SubT-Tunnel-like bag
+(`chinook`, SR course, configuration B) with drifting wheel odometry in TF, its coded
+artifacts file, a faults variant and a truth file to compute expected scores from.
+The CLI is `scripts/make_sample_run`.
+"""
