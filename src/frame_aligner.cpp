@@ -1,0 +1,402 @@
+// frame_aligner: aligns the SLAM map frame to the surveyed darpa frame on the
+// fiducials seen in a coded-artifacts file.
+//
+// Each fiducial observation (a fiducial_<id> line of ~artifacts: a point in a robot
+// frame at a stamp) is placed in ~map_frame through tf2 at exactly its stamp, and
+// matched with the surveyed position of that fiducial in ~fiducials (darpa frame).
+// After every observation, T_darpa_map is fitted (Umeyama) on the latest sighting of
+// each fiducial held, and the step is appended to the latched ~alignment_history;
+// a valid step is also broadcast as the static TF darpa -> map.
+//
+// Parameters (private): see AlignerConfig / loadConfig below.
+#include <ros/ros.h>
+#include <geometry_msgs/TransformStamped.h>
+#include <tf2/LinearMath/Quaternion.h>
+#include <tf2/LinearMath/Transform.h>
+#include <tf2/LinearMath/Vector3.h>
+#include <tf2/exceptions.h>
+#include <tf2_ros/buffer.h>
+#include <tf2_ros/static_transform_broadcaster.h>
+#include <tf2_ros/transform_listener.h>
+
+#include <subt_scoring/AlignmentHistory.h>
+#include <subt_scoring/FiducialAlignment.h>
+#include <subt_scoring/aligner_inputs.h>
+#include <subt_scoring/umeyama.h>
+
+#include <Eigen/Geometry>
+
+#include <cmath>
+#include <iomanip>
+#include <map>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace subt_scoring
+{
+namespace
+{
+
+struct AlignerConfig
+{
+  std::string fiducials_path;  // ~fiducials (required)
+  std::string artifacts_path;  // ~artifacts (required)
+  std::string map_frame = "map";
+  std::string darpa_frame = "darpa";
+  bool initialize_flat = false;           // keep only the yaw of the fit
+  bool use_optical_frame_report = false;  // true: xc yc zc in image_frame; false: xb yb zb in report_frame
+  double tf_timeout = 5.0;                // ROS seconds past a stamp before giving up on its TF ...
+  double tf_wall_timeout = 2.0;           // ... and wall seconds since ROS time first passed it
+  int min_fiducials = 3;
+
+  FiducialSurvey survey;
+  std::vector<CodedReport> observations;  // fiducial lines, sorted by (time, file order)
+};
+
+std::string numberText(double x)
+{
+  std::ostringstream out;
+  out << x;
+  return out.str();
+}
+
+std::string stampText(const ros::Time& t)
+{
+  std::ostringstream out;
+  out << t.sec << "." << std::setw(9) << std::setfill('0') << t.nsec;
+  return out.str();
+}
+
+// Reads a private parameter if set; a value of the wrong type is an error, not the
+// default in disguise.
+template <typename T>
+bool readParam(const ros::NodeHandle& pnh, const std::string& name, T* value, const char* type,
+               std::vector<std::string>* errors)
+{
+  if (!pnh.hasParam(name))
+    return false;
+  if (!pnh.getParam(name, *value))
+  {
+    errors->push_back("~" + name + " must be " + type);
+    return false;
+  }
+  return true;
+}
+
+bool validFrame(const std::string& frame) { return !frame.empty() && frame[0] != '/'; }
+
+// Reads and validates every parameter together, then the two input files.
+// Returns false with a one-line message on any problem.
+bool loadConfig(const ros::NodeHandle& pnh, AlignerConfig* config, std::string* error)
+{
+  AlignerConfig& c = *config;
+  std::vector<std::string> errors;
+  if (!pnh.hasParam("fiducials"))
+    errors.push_back("required parameter ~fiducials (the fiducial ground truth file) is not set");
+  else if (readParam(pnh, "fiducials", &c.fiducials_path, "a string (path)", &errors) && c.fiducials_path.empty())
+    errors.push_back("~fiducials is empty");
+  if (!pnh.hasParam("artifacts"))
+    errors.push_back("required parameter ~artifacts (the coded-artifacts file) is not set");
+  else if (readParam(pnh, "artifacts", &c.artifacts_path, "a string (path)", &errors) && c.artifacts_path.empty())
+    errors.push_back("~artifacts is empty");
+  readParam(pnh, "map_frame", &c.map_frame, "a string", &errors);
+  readParam(pnh, "darpa_frame", &c.darpa_frame, "a string", &errors);
+  readParam(pnh, "initialize_flat", &c.initialize_flat, "a bool", &errors);
+  readParam(pnh, "use_optical_frame_report", &c.use_optical_frame_report, "a bool", &errors);
+  readParam(pnh, "tf_timeout", &c.tf_timeout, "a number (seconds)", &errors);
+  readParam(pnh, "tf_wall_timeout", &c.tf_wall_timeout, "a number (seconds)", &errors);
+  readParam(pnh, "min_fiducials", &c.min_fiducials, "an integer", &errors);
+
+  if (!validFrame(c.map_frame))
+    errors.push_back("~map_frame '" + c.map_frame + "' is not a tf2 frame id (empty or starting with '/')");
+  if (!validFrame(c.darpa_frame))
+    errors.push_back("~darpa_frame '" + c.darpa_frame + "' is not a tf2 frame id (empty or starting with '/')");
+  if (c.map_frame == c.darpa_frame)
+    errors.push_back("~map_frame and ~darpa_frame are both '" + c.map_frame + "'");
+  if (!std::isfinite(c.tf_timeout) || c.tf_timeout < 0.0)
+    errors.push_back("~tf_timeout must be a finite number >= 0, got " + numberText(c.tf_timeout));
+  if (!std::isfinite(c.tf_wall_timeout) || c.tf_wall_timeout < 0.0)
+    errors.push_back("~tf_wall_timeout must be a finite number >= 0, got " + numberText(c.tf_wall_timeout));
+  if (c.min_fiducials < 3)
+    errors.push_back("~min_fiducials must be >= 3 (a rigid alignment needs 3 non-collinear points), got " +
+                     std::to_string(c.min_fiducials));
+
+  if (errors.empty())
+  {
+    try
+    {
+      c.survey = readFiducialSurvey(c.fiducials_path);
+      c.observations = fiducialObservations(readCodedArtifacts(c.artifacts_path));
+    }
+    catch (const InputError& e)
+    {
+      errors.push_back(e.what());
+    }
+  }
+  if (errors.empty() && static_cast<int>(c.survey.fiducials.size()) < c.min_fiducials)
+    errors.push_back(c.fiducials_path + " surveys " + std::to_string(c.survey.fiducials.size()) +
+                     " fiducials, fewer than ~min_fiducials = " + std::to_string(c.min_fiducials) +
+                     ": the alignment could never be valid");
+
+  if (!errors.empty())
+  {
+    std::ostringstream out;
+    for (std::size_t i = 0; i < errors.size(); ++i)
+      out << (i ? "; " : "") << errors[i];
+    *error = out.str();
+    return false;
+  }
+  return true;
+}
+
+class FrameAligner
+{
+public:
+  FrameAligner(ros::NodeHandle& nh, ros::NodeHandle& pnh, AlignerConfig config)
+    : config_(std::move(config))
+    , tf_buffer_(ros::Duration(config_.tf_timeout + 30.0))  // keep TF at least as long as we may wait on it
+    , tf_listener_(tf_buffer_)                               // before ~alignment_history: see below
+  {
+    for (const SurveyedFiducial& f : config_.survey.fiducials)
+      surveyed_names_ += (surveyed_names_.empty() ? "" : ", ") + f.label;
+    // Other nodes take this publisher's existence as "the aligner is ready", so the
+    // tf2 listener above (and the broadcaster) exist before it.
+    static_broadcaster_.reset(new tf2_ros::StaticTransformBroadcaster());
+    history_pub_ = pnh.advertise<AlignmentHistory>("alignment_history", 10, true);
+    ROS_INFO("frame_aligner: %zu fiducial observations in %s, %zu surveyed fiducials in %s; aligning %s to %s%s",
+             config_.observations.size(), config_.artifacts_path.c_str(), config_.survey.fiducials.size(),
+             config_.fiducials_path.c_str(), config_.map_frame.c_str(), config_.darpa_frame.c_str(),
+             config_.initialize_flat ? " (yaw only)" : "");
+    if (config_.observations.empty())
+      ROS_WARN("frame_aligner: %s has no fiducial observations; the alignment will never be valid",
+               config_.artifacts_path.c_str());
+    publishHistory();
+    timer_ = nh.createWallTimer(ros::WallDuration(1.0 / 50.0), &FrameAligner::onTimer, this);
+  }
+
+private:
+  struct Sighting
+  {
+    Eigen::Vector3d map_point;
+    Eigen::Vector3d darpa_point;
+  };
+
+  void onTimer(const ros::WallTimerEvent&)
+  {
+    const ros::Time now = ros::Time::now();
+    if (!last_now_.isZero() && now + ros::Duration(1.0) < last_now_)
+    {
+      ROS_WARN("frame_aligner: ROS time jumped back from %s to %s (bag looped?): starting over",
+               stampText(last_now_).c_str(), stampText(now).c_str());
+      startOver();
+    }
+    last_now_ = now;
+
+    while (next_ < config_.observations.size())
+    {
+      const CodedReport& obs = config_.observations[next_];
+      const ros::Time stamp(obs.time.sec, obs.time.nsec);
+      if (now < stamp)
+        return;
+      if (waiting_since_.isZero())
+        waiting_since_ = ros::WallTime::now();
+      if (!process(obs, stamp, now))
+        return;  // its TF may still come
+      ++next_;
+      waiting_since_ = ros::WallTime();
+    }
+  }
+
+  // Returns false while the observation must wait for its TF.
+  bool process(const CodedReport& obs, const ros::Time& stamp, const ros::Time& now)
+  {
+    const std::string& frame = config_.use_optical_frame_report ? obs.image_frame : obs.report_frame;
+    const Eigen::Vector3d& point = config_.use_optical_frame_report ? obs.image_point : obs.report_point;
+
+    const SurveyedFiducial* surveyed = config_.survey.find(obs.label);
+    if (!surveyed)
+    {
+      step(obs, stamp, false,
+           obs.label + " is not in the fiducials file " + config_.fiducials_path + " (surveyed: " + surveyed_names_ +
+               ")");
+      return true;
+    }
+
+    std::string tf_error;
+    if (tf_buffer_.canTransform(config_.map_frame, frame, stamp, &tf_error))
+    {
+      try
+      {
+        // At exactly the observation's stamp, never the latest transform.
+        const geometry_msgs::TransformStamped tf = tf_buffer_.lookupTransform(config_.map_frame, frame, stamp);
+        const tf2::Transform map_from_frame(
+            tf2::Quaternion(tf.transform.rotation.x, tf.transform.rotation.y, tf.transform.rotation.z,
+                            tf.transform.rotation.w),
+            tf2::Vector3(tf.transform.translation.x, tf.transform.translation.y, tf.transform.translation.z));
+        const tf2::Vector3 p = map_from_frame * tf2::Vector3(point.x(), point.y(), point.z());
+        sightings_[surveyed->id] = Sighting{ Eigen::Vector3d(p.x(), p.y(), p.z()), surveyed->position };
+        step(obs, stamp, true, "");
+        return true;
+      }
+      catch (const tf2::TransformException& e)
+      {
+        tf_error = e.what();
+      }
+    }
+
+    const double waited_wall = (ros::WallTime::now() - waiting_since_).toSec();
+    if (now > stamp + ros::Duration(config_.tf_timeout) && waited_wall >= config_.tf_wall_timeout)
+    {
+      std::ostringstream reason;
+      reason << "no transform from " << frame << " to " << config_.map_frame << " at stamp " << stampText(stamp)
+             << " within " << config_.tf_timeout << " s ROS time and " << config_.tf_wall_timeout
+             << " s wall time: " << (tf_error.empty() ? "(tf2 gave no error message)" : tf_error);
+      step(obs, stamp, false, reason.str());
+      return true;
+    }
+    return false;
+  }
+
+  // Appends the step after one processed observation and publishes the history.
+  void step(const CodedReport& obs, const ros::Time& stamp, bool used, const std::string& observation_reason)
+  {
+    FiducialAlignment s;
+    s.header.stamp = stamp;
+    s.header.frame_id = config_.darpa_frame;
+    s.map_frame = config_.map_frame;
+    s.step = static_cast<uint32_t>(history_.steps.size() + 1);
+    s.observation = obs.label;
+    s.observation_used = used;
+    s.observation_reason = observation_reason;
+    s.transform.rotation.w = 1.0;
+    if (!used)
+      ROS_WARN("frame_aligner: step %u: %s (line %d) not used: %s", s.step, obs.label.c_str(), obs.line,
+               observation_reason.c_str());
+
+    std::vector<std::string> held;
+    for (const auto& kv : sightings_)
+      held.push_back(std::string(kFiducialPrefix) + std::to_string(kv.first));
+
+    if (static_cast<int>(sightings_.size()) < config_.min_fiducials)
+    {
+      std::ostringstream reason;
+      reason << "holding " << sightings_.size() << " of the " << config_.min_fiducials
+             << " fiducials needed (~min_fiducials)";
+      for (std::size_t i = 0; i < held.size(); ++i)
+        reason << (i ? ", " : ": ") << held[i];
+      s.valid = false;
+      s.reason = reason.str();
+    }
+    else
+    {
+      Eigen::Matrix3Xd src(3, sightings_.size()), dst(3, sightings_.size());
+      int i = 0;
+      for (const auto& kv : sightings_)
+      {
+        src.col(i) = kv.second.map_point;
+        dst.col(i) = kv.second.darpa_point;
+        ++i;
+      }
+      try
+      {
+        RigidTransform T = umeyama(src, dst, false);
+        if (config_.initialize_flat)
+          T = flatten(T, src, dst);
+        const Eigen::VectorXd r = residuals(T, src, dst);
+        s.valid = true;
+        s.fiducials = held;
+        s.residuals.assign(r.data(), r.data() + r.size());
+        s.rms_residual = std::sqrt(r.squaredNorm() / static_cast<double>(r.size()));
+        const Eigen::Quaterniond q(T.rotation);
+        s.transform.translation.x = T.translation.x();
+        s.transform.translation.y = T.translation.y();
+        s.transform.translation.z = T.translation.z();
+        s.transform.rotation.x = q.x();
+        s.transform.rotation.y = q.y();
+        s.transform.rotation.z = q.z();
+        s.transform.rotation.w = q.w();
+      }
+      catch (const AlignmentError& e)
+      {
+        s.valid = false;
+        s.reason = e.what();
+      }
+    }
+
+    history_.steps.push_back(s);
+    publishHistory();
+
+    if (s.valid)
+    {
+      geometry_msgs::TransformStamped tf;
+      tf.header.stamp = stamp;
+      tf.header.frame_id = config_.darpa_frame;
+      tf.child_frame_id = config_.map_frame;
+      tf.transform = s.transform;
+      static_broadcaster_->sendTransform(tf);
+      ROS_INFO("frame_aligner: step %u (%s at %s): %s -> %s aligned on %zu fiducials:", s.step, obs.label.c_str(),
+               stampText(stamp).c_str(), config_.darpa_frame.c_str(), config_.map_frame.c_str(), held.size());
+      for (std::size_t k = 0; k < held.size(); ++k)
+        ROS_INFO("frame_aligner:   %s residual %.4f m", held[k].c_str(), s.residuals[k]);
+      ROS_INFO("frame_aligner:   rms residual %.4f m", s.rms_residual);
+    }
+    else
+    {
+      ROS_INFO("frame_aligner: step %u (%s at %s): not valid: %s", s.step, obs.label.c_str(),
+               stampText(stamp).c_str(), s.reason.c_str());
+    }
+  }
+
+  void publishHistory()
+  {
+    history_.header.stamp = ros::Time::now();
+    history_.header.frame_id = config_.darpa_frame;
+    history_.observations_total = static_cast<uint32_t>(config_.observations.size());
+    history_pub_.publish(history_);
+  }
+
+  void startOver()
+  {
+    sightings_.clear();
+    history_.steps.clear();
+    next_ = 0;
+    waiting_since_ = ros::WallTime();
+    publishHistory();
+  }
+
+  const AlignerConfig config_;
+  std::string surveyed_names_;
+  tf2_ros::Buffer tf_buffer_;
+  tf2_ros::TransformListener tf_listener_;
+  std::unique_ptr<tf2_ros::StaticTransformBroadcaster> static_broadcaster_;
+  ros::Publisher history_pub_;
+  ros::WallTimer timer_;
+
+  AlignmentHistory history_;
+  std::map<int, Sighting> sightings_;  // tag id -> latest used sighting
+  std::size_t next_ = 0;               // next observation to process
+  ros::WallTime waiting_since_;        // when ROS time first passed the next observation's stamp
+  ros::Time last_now_;
+};
+
+}  // namespace
+}  // namespace subt_scoring
+
+int main(int argc, char** argv)
+{
+  ros::init(argc, argv, "frame_aligner");
+  ros::NodeHandle nh;
+  ros::NodeHandle pnh("~");
+  subt_scoring::AlignerConfig config;
+  std::string error;
+  if (!subt_scoring::loadConfig(pnh, &config, &error))
+  {
+    ROS_FATAL("frame_aligner: %s", error.c_str());
+    return 1;
+  }
+  subt_scoring::FrameAligner aligner(nh, pnh, std::move(config));
+  ros::spin();
+  return 0;
+}
