@@ -27,6 +27,7 @@
 #include <Eigen/Geometry>
 
 #include <cmath>
+#include <cstdio>
 #include <iomanip>
 #include <map>
 #include <memory>
@@ -172,6 +173,7 @@ public:
     if (config_.observations.empty())
       ROS_WARN("frame_aligner: %s has no fiducial observations; the alignment will never be valid",
                config_.artifacts_path.c_str());
+    first_passed_wall_.resize(config_.observations.size());
     publishHistory();
     timer_ = nh.createWallTimer(ros::WallDuration(1.0 / 50.0), &FrameAligner::onTimer, this);
   }
@@ -194,23 +196,24 @@ private:
     }
     last_now_ = now;
 
-    while (next_ < config_.observations.size())
+    // Note when ROS time first passes each stamp, queued or not (for ~tf_wall_timeout).
+    const ros::WallTime wall_now = ros::WallTime::now();
+    while (passed_ < config_.observations.size() && stampOf(config_.observations[passed_]) <= now)
+      first_passed_wall_[passed_++] = wall_now;
+
+    while (next_ < passed_)
     {
       const CodedReport& obs = config_.observations[next_];
-      const ros::Time stamp(obs.time.sec, obs.time.nsec);
-      if (now < stamp)
-        return;
-      if (waiting_since_.isZero())
-        waiting_since_ = ros::WallTime::now();
-      if (!process(obs, stamp, now))
+      if (!process(obs, stampOf(obs), now, first_passed_wall_[next_]))
         return;  // its TF may still come
       ++next_;
-      waiting_since_ = ros::WallTime();
     }
   }
 
+  static ros::Time stampOf(const CodedReport& obs) { return ros::Time(obs.time.sec, obs.time.nsec); }
+
   // Returns false while the observation must wait for its TF.
-  bool process(const CodedReport& obs, const ros::Time& stamp, const ros::Time& now)
+  bool process(const CodedReport& obs, const ros::Time& stamp, const ros::Time& now, const ros::WallTime& passed_wall)
   {
     const std::string& frame = config_.use_optical_frame_report ? obs.image_frame : obs.report_frame;
     const Eigen::Vector3d& point = config_.use_optical_frame_report ? obs.image_point : obs.report_point;
@@ -246,8 +249,8 @@ private:
       }
     }
 
-    const double waited_wall = (ros::WallTime::now() - waiting_since_).toSec();
-    if (now > stamp + ros::Duration(config_.tf_timeout) && waited_wall >= config_.tf_wall_timeout)
+    const double waited_wall = (ros::WallTime::now() - passed_wall).toSec();
+    if ((now - stamp).toSec() > config_.tf_timeout && waited_wall >= config_.tf_wall_timeout)
     {
       std::ostringstream reason;
       reason << "no transform from " << frame << " to " << config_.map_frame << " at stamp " << stampText(stamp)
@@ -362,7 +365,7 @@ private:
     sightings_.clear();
     history_.steps.clear();
     next_ = 0;
-    waiting_since_ = ros::WallTime();
+    passed_ = 0;
     publishHistory();
   }
 
@@ -376,8 +379,9 @@ private:
 
   AlignmentHistory history_;
   std::map<int, Sighting> sightings_;  // tag id -> latest used sighting
-  std::size_t next_ = 0;               // next observation to process
-  ros::WallTime waiting_since_;        // when ROS time first passed the next observation's stamp
+  std::size_t next_ = 0;                      // next observation to process
+  std::size_t passed_ = 0;                    // observations whose stamp ROS time has passed
+  std::vector<ros::WallTime> first_passed_wall_;  // per observation: when ROS time first passed its stamp
   ros::Time last_now_;
 };
 
@@ -386,6 +390,7 @@ private:
 
 int main(int argc, char** argv)
 {
+  std::setvbuf(stdout, nullptr, _IOLBF, BUFSIZ);  // ROS_INFO lines in order in log files too
   ros::init(argc, argv, "frame_aligner");
   ros::NodeHandle nh;
   ros::NodeHandle pnh("~");
