@@ -64,7 +64,11 @@ if(CATKIN_ENABLE_TESTING)
   catkin_add_gtest(test_aligner_formats test/test_aligner_formats.cpp)
   target_link_libraries(test_aligner_formats ${catkin_LIBRARIES})
 
+  # the rostest checker runs with the workspace Python (rospy), like the nodes
+  catkin_install_python(PROGRAMS test/rostest/check_sample_run.py
+    DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
   find_package(rostest REQUIRED)
   add_rostest(test/rostest/sample_run_odom_only.test DEPENDENCIES frame_aligner sample_run)
   add_rostest(test/rostest/sample_run_faults.test DEPENDENCIES frame_aligner sample_run)
+  add_rostest(test/rostest/sample_run_no_map.test DEPENDENCIES frame_aligner sample_run)
 endif()

@@ -61,12 +61,15 @@ build: setup $(WS)/src/subt_scoring
 # Unit tests (no ROS master), then gtest and rostest through catkin; catkin_make
 # run_tests exits 0 even when tests fail, so catkin_test_results is the verdict.
 test: build
+	@rm -f $(WS)/.pytest_failed
 	cd $(WS) && catkin_make run_tests $(CATKIN_ARGS) > $(WS)/run_tests.log 2>&1 \
 	  || { tail -n 80 $(WS)/run_tests.log; exit 1; }
-	$(ROSENV) $(PY) -m pytest -q test/unit --junitxml=$(WS)/build/test_results/subt_scoring/pytest-unit.xml
-	@cd $(WS) && catkin_test_results --verbose build/test_results > $(WS)/test_results.txt 2>&1; rc=$$?; \
-	  grep -E "^(Summary|.*(FAILURE|ERROR|failure|error))" $(WS)/test_results.txt | head -n 40; \
-	  $(PY) $(ROOT)/test/summarize_results.py $(WS)/build/test_results; exit $$rc
+	$(ROSENV) $(PY) -m pytest -q test/unit \
+	  --junitxml=$(WS)/build/test_results/subt_scoring/pytest-unit.xml || touch $(WS)/.pytest_failed
+	@cd $(WS) && { catkin_test_results --verbose build/test_results > $(WS)/test_results.txt 2>&1; rc=$$?; \
+	  grep -vE "^(Skipping|$$)" $(WS)/test_results.txt | tail -n 60; \
+	  [ ! -e $(WS)/.pytest_failed ] || rc=1; \
+	  $(PY) $(ROOT)/test/summarize_results.py build/test_results || rc=1; exit $$rc; }
 
 unit: build
 	$(ROSENV) $(PY) -m pytest -q test/unit
@@ -75,7 +78,7 @@ demo: build
 	mkdir -p $(RESULTS)
 	$(ROSENV) roslaunch subt_scoring score.launch bag:=$(ROOT)/artifacts/sample_sr.bag \
 	  odom_only:=true rate:=$(RATE) results:=$(RESULTS)/sample_sr_odometry.json
-	$(ROSENV) rosrun subt_scoring subt_score table $(RESULTS)/sample_sr_odometry.json
+	$(ROSENV) rosrun subt_scoring subt_score table $(RESULTS)/sample_sr_odometry.json=Odometry
 
 clean:
 	rm -rf $(WS) $(RESULTS)

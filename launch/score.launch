@@ -11,8 +11,8 @@
   <arg name="config" default="B"/>
   <arg name="ground_truth" default="$(find subt_scoring)/ground_truth/gt_$(arg course)_$(arg config).txt"/>
   <arg name="fiducials" default="$(find subt_scoring)/ground_truth/fiducials_$(arg course).txt"/>
-  <arg name="artifacts" default="$(find subt_scoring)/artifacts/$(eval bag.split('/')[-1]).artifacts"/>
-  <arg name="results" default="$(env PWD)/results/$(eval bag.split('/')[-1].rsplit('.bag', 1)[0]).json"/>
+  <arg name="artifacts" default="$(eval find('subt_scoring') + '/artifacts/' + bag.split('/')[-1] + '.artifacts')"/>
+  <arg name="results" default="$(eval env('PWD') + '/results/' + bag.split('/')[-1].rsplit('.bag', 1)[0] + '.json')"/>
   <arg name="rmse_file" default=""/>
   <arg name="map_frame" default="map"/>
   <arg name="report_frame" default="$(arg robot)/base"/>
@@ -23,6 +23,8 @@
   <arg name="initialize_flat" default="false"/>
   <arg name="use_optical_frame_report" default="false"/>
   <arg name="rviz" default="false"/>
+  <!-- false keeps scoring_node up after the Table I (rostests read its state) -->
+  <arg name="exit_when_done" default="true"/>
 
   <param name="use_sim_time" value="true"/>
 
@@ -64,6 +66,7 @@
     <param name="alignment_topic" value="/frame_aligner/alignment_history"/>
     <param name="player_node" value="/player"/>
     <param name="unpause_player" value="true"/>
+    <param name="exit_when_done" value="$(arg exit_when_done)"/>
     <rosparam param="wait_for_subscribers">[/tf_bag, /tf_static_bag]</rosparam>
   </node>
 
