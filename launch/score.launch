@@ -21,6 +21,10 @@
   <arg name="mode" default="paper"/>
   <arg name="threshold" default="5.0"/>
   <arg name="initialize_flat" default="false"/>
+  <!-- exact 4-DoF (x, y, z, yaw) fit instead of the full rigid one -->
+  <arg name="yaw_only" default="false"/>
+  <!-- drop a fiducial whose leave-one-out residual exceeds this many metres (0: never) -->
+  <arg name="reject_outliers" default="0.0"/>
   <arg name="use_optical_frame_report" default="false"/>
   <arg name="rviz" default="false"/>
   <!-- false keeps scoring_node up after the Table I (rostests read its state) -->
@@ -47,6 +51,8 @@
     <param name="map_frame" value="$(arg map_frame)"/>
     <param name="darpa_frame" value="darpa"/>
     <param name="initialize_flat" value="$(arg initialize_flat)"/>
+    <param name="yaw_only" value="$(arg yaw_only)"/>
+    <param name="reject_outliers" value="$(arg reject_outliers)"/>
     <param name="use_optical_frame_report" value="$(arg use_optical_frame_report)"/>
   </node>
 

@@ -14,5 +14,12 @@ bool valid                        # true once >= 3 distinct fiducials are aligne
 string reason                     # why not valid, empty if valid
 string[] fiducials                # fiducials in the fit (latest sighting of each)
 float64[] residuals               # |T p_map - p_darpa| per fiducial, metres, same order
+string model                      # full | flat (initialize_flat) | yaw (yaw_only)
 float64 rms_residual              # metres
+float64[] leave_one_out           # per fiducial in `fiducials`: its distance under the fit of
+                                  # the others (NaN with fewer than 4), metres
+string[] rejected                 # fiducials dropped as outliers (~reject_outliers)
+float64[] rejected_residuals      # their distance under the fit, metres
+float64 collinearity              # sigma2/sigma1 of the fitted map points (0: on a line)
+float64 planarity                 # sigma3/sigma1 (0: in a plane)
 geometry_msgs/Transform transform # T_darpa_map: maps map-frame points into darpa

@@ -47,6 +47,8 @@ struct AlignerConfig
   std::string map_frame = "map";
   std::string darpa_frame = "darpa";
   bool initialize_flat = false;           // keep only the yaw of the fit
+  bool yaw_only = false;                  // 4-DoF (x, y, z, yaw) least squares instead
+  double reject_outliers = 0.0;           // drop fiducials whose leave-one-out residual exceeds this (m); 0: off
   bool use_optical_frame_report = false;  // true: xc yc zc in image_frame; false: xb yb zb in report_frame
   double tf_timeout = 5.0;                // ROS seconds past a stamp before giving up on its TF ...
   double tf_wall_timeout = 2.0;           // ... and wall seconds since ROS time first passed it
@@ -105,6 +107,8 @@ bool loadConfig(const ros::NodeHandle& pnh, AlignerConfig* config, std::string* 
   readParam(pnh, "map_frame", &c.map_frame, "a string", &errors);
   readParam(pnh, "darpa_frame", &c.darpa_frame, "a string", &errors);
   readParam(pnh, "initialize_flat", &c.initialize_flat, "a bool", &errors);
+  readParam(pnh, "yaw_only", &c.yaw_only, "a bool", &errors);
+  readParam(pnh, "reject_outliers", &c.reject_outliers, "a number (metres, 0 = off)", &errors);
   readParam(pnh, "use_optical_frame_report", &c.use_optical_frame_report, "a bool", &errors);
   readParam(pnh, "tf_timeout", &c.tf_timeout, "a number (seconds)", &errors);
   readParam(pnh, "tf_wall_timeout", &c.tf_wall_timeout, "a number (seconds)", &errors);
@@ -120,6 +124,12 @@ bool loadConfig(const ros::NodeHandle& pnh, AlignerConfig* config, std::string* 
     errors.push_back("~tf_timeout must be a finite number >= 0, got " + numberText(c.tf_timeout));
   if (!std::isfinite(c.tf_wall_timeout) || c.tf_wall_timeout < 0.0)
     errors.push_back("~tf_wall_timeout must be a finite number >= 0, got " + numberText(c.tf_wall_timeout));
+  if (c.initialize_flat && c.yaw_only)
+    errors.push_back("~initialize_flat and ~yaw_only both set: choose one (yaw_only is the exact 4-DoF fit, "
+                     "initialize_flat zeroes roll and pitch of the full fit)");
+  if (!std::isfinite(c.reject_outliers) || c.reject_outliers < 0.0)
+    errors.push_back("~reject_outliers must be a finite number >= 0 (metres; 0 = off), got " +
+                     numberText(c.reject_outliers));
   if (c.min_fiducials < 3)
     errors.push_back("~min_fiducials must be >= 3 (a rigid alignment needs 3 non-collinear points), got " +
                      std::to_string(c.min_fiducials));
@@ -304,14 +314,29 @@ private:
       }
       try
       {
-        RigidTransform T = umeyama(src, dst, false);
-        if (config_.initialize_flat)
-          T = flatten(T, src, dst);
-        const Eigen::VectorXd r = residuals(T, src, dst);
+        const AlignmentModel model = config_.yaw_only ? AlignmentModel::YawOnly
+                                     : config_.initialize_flat ? AlignmentModel::Flat
+                                                               : AlignmentModel::Full;
+        const FiducialFit f = fitFiducials(src, dst, model, config_.reject_outliers);
+        const RigidTransform& T = f.transform;
         s.valid = true;
-        s.fiducials = held;
-        s.residuals.assign(r.data(), r.data() + r.size());
-        s.rms_residual = std::sqrt(r.squaredNorm() / static_cast<double>(r.size()));
+        s.model = config_.yaw_only ? "yaw" : config_.initialize_flat ? "flat" : "full";
+        double sq = 0.0;
+        for (int k : f.used)
+        {
+          s.fiducials.push_back(held[k]);
+          s.residuals.push_back(f.residuals(k));
+          s.leave_one_out.push_back(f.leave_one_out(k));
+          sq += f.residuals(k) * f.residuals(k);
+        }
+        for (int k : f.rejected)
+        {
+          s.rejected.push_back(held[k]);
+          s.rejected_residuals.push_back(f.residuals(k));
+        }
+        s.rms_residual = std::sqrt(sq / static_cast<double>(f.used.size()));
+        s.collinearity = f.collinearity;
+        s.planarity = f.planarity;
         const Eigen::Quaterniond q(T.rotation);
         s.transform.translation.x = T.translation.x();
         s.transform.translation.y = T.translation.y();
@@ -341,9 +366,14 @@ private:
       static_broadcaster_->sendTransform(tf);
       ROS_INFO("frame_aligner: step %u (%s at %s): %s -> %s aligned on %zu fiducials:", s.step, obs.label.c_str(),
                stampText(stamp).c_str(), config_.darpa_frame.c_str(), config_.map_frame.c_str(), held.size());
-      for (std::size_t k = 0; k < held.size(); ++k)
-        ROS_INFO("frame_aligner:   %s residual %.4f m", held[k].c_str(), s.residuals[k]);
-      ROS_INFO("frame_aligner:   rms residual %.4f m", s.rms_residual);
+      for (std::size_t k = 0; k < s.fiducials.size(); ++k)
+        ROS_INFO("frame_aligner:   %s residual %.4f m, leave-one-out %.4f m", s.fiducials[k].c_str(),
+                 s.residuals[k], s.leave_one_out[k]);
+      for (std::size_t k = 0; k < s.rejected.size(); ++k)
+        ROS_WARN("frame_aligner:   %s rejected as an outlier: %.4f m off the fit of the others",
+                 s.rejected[k].c_str(), s.rejected_residuals[k]);
+      ROS_INFO("frame_aligner:   rms residual %.4f m (collinearity %.3f, planarity %.3f)", s.rms_residual,
+               s.collinearity, s.planarity);
     }
     else
     {

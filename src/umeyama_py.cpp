@@ -1,7 +1,8 @@
 // subt_scoring._umeyama: the frame aligner's Umeyama code (include/subt_scoring/umeyama.h)
 // for Python, so the Python scorer and the C++ node align with the very same code.
 //
-//   align(src, dst, with_scale=False, flat=False) -> numpy (4, 4) float64
+//   align(src, dst, with_scale=False, flat=False, yaw_only=False) -> numpy (4, 4) float64
+//   fit_fiducials(src, dst, model="full", reject_threshold=0.0) -> dict (see its doc)
 //   residuals(T, src, dst) -> numpy (N,) float64
 //   AlignmentError (subclass of ValueError)
 //
@@ -10,6 +11,7 @@
 #include <pybind11/eigen.h>
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
 
 #include <subt_scoring/umeyama.h>
 
@@ -74,10 +76,14 @@ RigidTransform toTransform(const FloatArray& a)
   return T;
 }
 
-Eigen::Matrix4d align(const FloatArray& src, const FloatArray& dst, bool with_scale, bool flat)
+Eigen::Matrix4d align(const FloatArray& src, const FloatArray& dst, bool with_scale, bool flat, bool yaw_only)
 {
   const Eigen::Matrix3Xd s = toPoints(src, "src");
   const Eigen::Matrix3Xd d = toPoints(dst, "dst");
+  if (yaw_only && (flat || with_scale))
+    throw py::value_error("yaw_only excludes flat and with_scale");
+  if (yaw_only)
+    return subt_scoring::yawOnly(s, d).matrix();
   RigidTransform T = subt_scoring::umeyama(s, d, with_scale);
   if (flat)
     T = subt_scoring::flatten(T, s, d);
@@ -87,6 +93,33 @@ Eigen::Matrix4d align(const FloatArray& src, const FloatArray& dst, bool with_sc
 Eigen::VectorXd residuals(const FloatArray& T, const FloatArray& src, const FloatArray& dst)
 {
   return subt_scoring::residuals(toTransform(T), toPoints(src, "src"), toPoints(dst, "dst"));
+}
+
+subt_scoring::AlignmentModel toModel(const std::string& name)
+{
+  if (name == "full")
+    return subt_scoring::AlignmentModel::Full;
+  if (name == "flat")
+    return subt_scoring::AlignmentModel::Flat;
+  if (name == "yaw")
+    return subt_scoring::AlignmentModel::YawOnly;
+  throw py::value_error("model must be 'full', 'flat' or 'yaw', not '" + name + "'");
+}
+
+py::dict fitFiducials(const FloatArray& src, const FloatArray& dst, const std::string& model,
+                      double reject_threshold)
+{
+  const subt_scoring::FiducialFit f =
+      subt_scoring::fitFiducials(toPoints(src, "src"), toPoints(dst, "dst"), toModel(model), reject_threshold);
+  py::dict out;
+  out["T"] = f.transform.matrix();
+  out["used"] = f.used;
+  out["rejected"] = f.rejected;
+  out["residuals"] = f.residuals;
+  out["leave_one_out"] = f.leave_one_out;
+  out["collinearity"] = f.collinearity;
+  out["planarity"] = f.planarity;
+  return out;
 }
 
 }  // namespace
@@ -99,17 +132,30 @@ PYBIND11_MODULE(_umeyama, m)
   py::register_exception<subt_scoring::AlignmentError>(m, "AlignmentError", PyExc_ValueError);
 
   m.def("align", &align, py::arg("src"), py::arg("dst"), py::arg("with_scale") = false, py::arg("flat") = false,
+        py::arg("yaw_only") = false,
         R"doc(Least-squares transform mapping src onto dst: dst[i] ~= s R src[i] + t.
 
 src, dst: (N, 3) float arrays, one point a row, row i of src matching row i of dst.
 with_scale: also estimate the scale s (otherwise s = 1).
 flat: the initialize_flat option: keep only the yaw of R (zero roll and pitch) and
       re-derive t so that the centroids match, t = mean(dst) - s Rz mean(src).
+yaw_only: the 4-DoF (x, y, z, yaw) least-squares fit instead (no roll, pitch, scale).
 
 Returns a (4, 4) float64 homogeneous matrix [[s R, t], [0, 0, 0, 1]].
 Raises AlignmentError (a ValueError) when the points cannot determine a transform:
 sizes differ, fewer than 3 points, a non-finite coordinate, coincident or (nearly)
 collinear points. Raises ValueError for arrays not shaped (N, 3).)doc");
+
+  m.def("fit_fiducials", &fitFiducials, py::arg("src"), py::arg("dst"), py::arg("model") = "full",
+        py::arg("reject_threshold") = 0.0,
+        R"doc(Fiducial alignment with diagnostics (include/subt_scoring/umeyama.h fitFiducials).
+
+model: 'full' (6-DoF), 'flat' (6-DoF with roll and pitch zeroed) or 'yaw' (4-DoF).
+reject_threshold > 0: drop, one at a time while more than 3 remain, the pair whose
+leave-one-out residual is largest and above it (metres), then refit.
+Returns a dict: T (4, 4), used and rejected (row indices), residuals (N,) under T,
+leave_one_out (N,) (NaN where undefined), collinearity (sigma2/sigma1) and planarity
+(sigma3/sigma1) of the used source points.)doc");
 
   m.def("residuals", &residuals, py::arg("T"), py::arg("src"), py::arg("dst"),
         R"doc(Per point, |T src[i] - dst[i]|, as an (N,) float64 array.

@@ -370,3 +370,97 @@ int main(int argc, char** argv)
   testing::InitGoogleTest(&argc, argv);
   return RUN_ALL_TESTS();
 }
+
+TEST(YawOnly, RecoversAYawOnlyTruthExactly)
+{
+  std::mt19937 rng(11);
+  for (int trial = 0; trial < 100; ++trial)
+  {
+    RigidTransform truth;
+    truth.rotation = rpy(0.0, 0.0, std::uniform_real_distribution<double>(-M_PI, M_PI)(rng));
+    truth.translation = Eigen::Vector3d(5.0, -3.0, 1.5) * std::uniform_real_distribution<double>(-4, 4)(rng);
+    const Eigen::Matrix3Xd src = randomPoints(rng, 3 + trial % 5, 10.0);
+    const RigidTransform T = subt_scoring::yawOnly(src, transformed(truth, src));
+    EXPECT_TRUE(T.rotation.isApprox(truth.rotation, 1e-9));
+    EXPECT_TRUE((T.translation - truth.translation).norm() < 1e-9);
+  }
+}
+
+TEST(YawOnly, IsTheLeastSquaresYawNotTheFlattenedFit)
+{
+  // A tilted truth: the 4-DoF optimum has a lower error than zeroing the full fit's
+  // roll and pitch, and no yaw on a fine grid around it does better.
+  std::mt19937 rng(5);
+  RigidTransform truth;
+  truth.rotation = rpy(0.15, -0.1, 0.7);
+  truth.translation = Eigen::Vector3d(2, 1, 0.5);
+  const Eigen::Matrix3Xd src = randomPoints(rng, 8, 10.0);
+  const Eigen::Matrix3Xd dst = transformed(truth, src);
+  const RigidTransform yaw = subt_scoring::yawOnly(src, dst);
+  const RigidTransform flat = subt_scoring::flatten(subt_scoring::umeyama(src, dst), src, dst);
+  const double e_yaw = subt_scoring::residuals(yaw, src, dst).squaredNorm();
+  EXPECT_LE(e_yaw, subt_scoring::residuals(flat, src, dst).squaredNorm() + 1e-12);
+  const double best = std::atan2(yaw.rotation(1, 0), yaw.rotation(0, 0));
+  for (double d = -0.05; d <= 0.05; d += 0.001)
+  {
+    RigidTransform probe;
+    probe.rotation = rpy(0, 0, best + d);
+    probe.translation = dst.rowwise().mean() - probe.rotation * src.rowwise().mean();
+    EXPECT_GE(subt_scoring::residuals(probe, src, dst).squaredNorm(), e_yaw - 1e-9);
+  }
+}
+
+TEST(YawOnly, RejectsTooFewAndXyCoincidentPoints)
+{
+  Eigen::Matrix3Xd two(3, 2);
+  two << 0, 1, 0, 0, 0, 0;
+  EXPECT_THROW(subt_scoring::yawOnly(two, two), AlignmentError);
+  Eigen::Matrix3Xd column(3, 3);
+  column << 1, 1, 1, 2, 2, 2, 0, 1, 2;  // one vertical line: no yaw information
+  EXPECT_THROW(subt_scoring::yawOnly(column, column), AlignmentError);
+}
+
+TEST(FitFiducials, LeaveOneOutFlagsAndRejectsA10mOutlier)
+{
+  std::mt19937 rng(3);
+  RigidTransform truth;
+  truth.rotation = randomRotation(rng);
+  truth.translation = Eigen::Vector3d(-7, 2, 0.3);
+  const Eigen::Matrix3Xd src = randomPoints(rng, 6, 15.0);
+  Eigen::Matrix3Xd dst = transformed(truth, src);
+  dst.col(4) += Eigen::Vector3d(10.0, 0.0, 0.0);
+  const subt_scoring::FiducialFit all = subt_scoring::fitFiducials(src, dst, subt_scoring::AlignmentModel::Full);
+  EXPECT_EQ(all.used.size(), 6u);
+  EXPECT_TRUE(all.rejected.empty());
+  int worst = 0;
+  all.leave_one_out.maxCoeff(&worst);
+  EXPECT_EQ(worst, 4);
+  EXPECT_NEAR(all.leave_one_out(4), 10.0, 1e-9);  // the others fit exactly, so it is 10 m off them
+  const subt_scoring::FiducialFit cleaned =
+      subt_scoring::fitFiducials(src, dst, subt_scoring::AlignmentModel::Full, 1.0);
+  ASSERT_EQ(cleaned.rejected, std::vector<int>({4}));
+  EXPECT_TRUE(cleaned.transform.rotation.isApprox(truth.rotation, 1e-9));
+  EXPECT_NEAR(cleaned.residuals(4), 10.0, 1e-9);
+  EXPECT_LT(cleaned.residuals.head<4>().maxCoeff(), 1e-9);
+  EXPECT_GT(cleaned.collinearity, 0.05);
+}
+
+TEST(FitFiducials, NeverRejectsBelowThreePointsAndLeaveOneOutNeedsFour)
+{
+  std::mt19937 rng(8);
+  const Eigen::Matrix3Xd src = randomPoints(rng, 3, 5.0);
+  Eigen::Matrix3Xd dst = src;
+  dst.col(0) += Eigen::Vector3d(3, 0, 0);
+  const subt_scoring::FiducialFit f = subt_scoring::fitFiducials(src, dst, subt_scoring::AlignmentModel::Full, 0.1);
+  EXPECT_EQ(f.used.size(), 3u);
+  EXPECT_TRUE(std::isnan(f.leave_one_out(0)));
+}
+
+TEST(FitFiducials, PlanarityOfAGateIsSmall)
+{
+  Eigen::Matrix3Xd gate(3, 3);  // the SR entrance tags 4, 5, 6 (x, y, z columns)
+  gate << 0.5821, 0.5746, 0.5829, 1.6848, 0.2644, -1.674, 0.501, 2.5562, 0.9853;
+  const subt_scoring::FiducialFit f = subt_scoring::fitFiducials(gate, gate, subt_scoring::AlignmentModel::Full);
+  EXPECT_LT(f.planarity, 1e-6);  // three points always span a plane
+  EXPECT_GT(f.collinearity, 0.3);
+}

@@ -18,10 +18,13 @@
 #include <Eigen/Geometry>
 #include <Eigen/SVD>
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 namespace subt_scoring
 {
@@ -230,6 +233,160 @@ inline Eigen::VectorXd residuals(const RigidTransform& T, const Eigen::Matrix3Xd
   detail::checkSizes(src, dst);
   const Eigen::Matrix3Xd mapped = (T.scale * T.rotation * src).colwise() + T.translation;
   return (mapped - dst).colwise().norm().transpose();
+}
+
+
+// The 4-DoF (x, y, z, yaw) least-squares alignment: dst_i ~= Rz(yaw) src_i + t, the
+// rotation restricted to the z axis (gravity) and no scale. This is the exact
+// minimiser of sum_i |Rz src_i + t - dst_i|^2 over yaw and t, not the full fit with
+// roll and pitch zeroed afterwards (that is flatten()):
+//   with centred points a_i = src_i - mean(src), b_i = dst_i - mean(dst), the z terms
+//   do not depend on yaw and the xy terms are minimised by
+//     yaw = atan2(sum_i (a_x b_y - a_y b_x), sum_i (a_x b_x + a_y b_y)),
+//   and t = mean(dst) - Rz mean(src) (the centroid condition, as eq. 41).
+// Throws AlignmentError for fewer than 3 pairs, non-finite coordinates, or source or
+// destination points coincident in the xy plane (their yaw is then undetermined).
+inline RigidTransform yawOnly(const Eigen::Matrix3Xd& src, const Eigen::Matrix3Xd& dst)
+{
+  detail::checkSizes(src, dst);
+  if (src.cols() < 3)
+  {
+    std::ostringstream msg;
+    msg << "need at least 3 point pairs to align, got " << src.cols();
+    throw AlignmentError(msg.str());
+  }
+  detail::checkFinite(src, "source");
+  detail::checkFinite(dst, "destination");
+  const Eigen::Vector3d mu_x = src.rowwise().mean();
+  const Eigen::Vector3d mu_y = dst.rowwise().mean();
+  const Eigen::Matrix3Xd a = src.colwise() - mu_x;
+  const Eigen::Matrix3Xd b = dst.colwise() - mu_y;
+  const double magnitude = std::max(1.0, std::max(src.cwiseAbs().maxCoeff(), dst.cwiseAbs().maxCoeff()));
+  const double n = static_cast<double>(src.cols());
+  for (const auto* set : {&a, &b})
+  {
+    const double spread = std::sqrt(set->topRows<2>().squaredNorm() / n);
+    if (spread <= kCoincidentTolerance * magnitude)
+      throw AlignmentError("the points are coincident in the xy plane: a yaw-only alignment is undetermined");
+  }
+  const double sin_sum = (a.row(0).cwiseProduct(b.row(1)) - a.row(1).cwiseProduct(b.row(0))).sum();
+  const double cos_sum = (a.row(0).cwiseProduct(b.row(0)) + a.row(1).cwiseProduct(b.row(1))).sum();
+  RigidTransform T;
+  T.rotation = Eigen::AngleAxisd(std::atan2(sin_sum, cos_sum), Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  T.translation = mu_y - T.rotation * mu_x;
+  return T;
+}
+
+// Which transform a fiducial alignment fits.
+enum class AlignmentModel
+{
+  Full,     // rigid 6-DoF, umeyama()
+  Flat,     // rigid 6-DoF, then roll and pitch zeroed: flatten(), the original's initialize_flat
+  YawOnly,  // 4-DoF least squares: yawOnly()
+};
+
+inline RigidTransform fit(const Eigen::Matrix3Xd& src, const Eigen::Matrix3Xd& dst, AlignmentModel model)
+{
+  switch (model)
+  {
+    case AlignmentModel::YawOnly:
+      return yawOnly(src, dst);
+    case AlignmentModel::Flat:
+      return flatten(umeyama(src, dst, false), src, dst);
+    default:
+      return umeyama(src, dst, false);
+  }
+}
+
+// A fiducial alignment with its diagnostics.
+struct FiducialFit
+{
+  RigidTransform transform;
+  std::vector<int> used;          // indices of the pairs in the fit
+  std::vector<int> rejected;      // indices dropped as outliers, in the order they were dropped
+  Eigen::VectorXd residuals;      // per pair (all of them, rejected included), under `transform`, metres
+  Eigen::VectorXd leave_one_out;  // per pair: its distance under the fit of the other used pairs
+                                  // (rejected pairs: under `transform`); NaN where that fit is undefined
+  double collinearity = 0.0;      // sigma2/sigma1 of the used source points (0: on a line)
+  double planarity = 0.0;         // sigma3/sigma1 (0: in a plane; a gate's tags are nearly planar)
+};
+
+namespace detail
+{
+
+inline Eigen::Matrix3Xd columns(const Eigen::Matrix3Xd& m, const std::vector<int>& idx)
+{
+  Eigen::Matrix3Xd out(3, idx.size());
+  for (std::size_t k = 0; k < idx.size(); ++k)
+    out.col(k) = m.col(idx[k]);
+  return out;
+}
+
+// Leave-one-out residual of each pair in `idx` (NaN when the others cannot be fitted).
+inline Eigen::VectorXd leaveOneOut(const Eigen::Matrix3Xd& src, const Eigen::Matrix3Xd& dst,
+                                   const std::vector<int>& idx, AlignmentModel model)
+{
+  Eigen::VectorXd out = Eigen::VectorXd::Constant(idx.size(), std::numeric_limits<double>::quiet_NaN());
+  if (idx.size() < 4)
+    return out;
+  for (std::size_t k = 0; k < idx.size(); ++k)
+  {
+    std::vector<int> others;
+    for (std::size_t j = 0; j < idx.size(); ++j)
+      if (j != k)
+        others.push_back(idx[j]);
+    try
+    {
+      const RigidTransform T = fit(columns(src, others), columns(dst, others), model);
+      out(k) = (T.apply(src.col(idx[k])) - dst.col(idx[k])).norm();
+    }
+    catch (const AlignmentError&)
+    {
+    }
+  }
+  return out;
+}
+
+}  // namespace detail
+
+// Fits `model` on every pair; with reject_threshold > 0, repeatedly drops the pair
+// whose leave-one-out residual is largest and above the threshold (metres), as long as
+// more than 3 pairs remain, then refits. Leave-one-out residuals say how well each
+// fiducial is predicted by the others: one surveyed or observed 10 m off stands out
+// even where its plain residual is shared out among the rest by the least squares.
+// Throws AlignmentError as fit() does.
+inline FiducialFit fitFiducials(const Eigen::Matrix3Xd& src, const Eigen::Matrix3Xd& dst, AlignmentModel model,
+                                double reject_threshold = 0.0)
+{
+  detail::checkSizes(src, dst);
+  FiducialFit out;
+  for (Eigen::Index i = 0; i < src.cols(); ++i)
+    out.used.push_back(static_cast<int>(i));
+  while (reject_threshold > 0.0 && out.used.size() > 3)
+  {
+    const Eigen::VectorXd loo = detail::leaveOneOut(src, dst, out.used, model);
+    Eigen::Index worst = -1;
+    for (Eigen::Index k = 0; k < loo.size(); ++k)
+      if (std::isfinite(loo(k)) && loo(k) > reject_threshold && (worst < 0 || loo(k) > loo(worst)))
+        worst = k;
+    if (worst < 0)
+      break;
+    out.rejected.push_back(out.used[worst]);
+    out.used.erase(out.used.begin() + worst);
+  }
+  const Eigen::Matrix3Xd s = detail::columns(src, out.used);
+  const Eigen::Matrix3Xd d = detail::columns(dst, out.used);
+  out.transform = fit(s, d, model);
+  out.residuals = residuals(out.transform, src, dst);
+  out.leave_one_out = out.residuals;
+  const Eigen::VectorXd loo = detail::leaveOneOut(src, dst, out.used, model);
+  for (std::size_t k = 0; k < out.used.size(); ++k)
+    out.leave_one_out(out.used[k]) = loo(k);
+  const Eigen::JacobiSVD<Eigen::Matrix3Xd> svd(s.colwise() - s.rowwise().mean());
+  const Eigen::Vector3d sigma = svd.singularValues();
+  out.collinearity = sigma(0) > 0.0 ? sigma(1) / sigma(0) : 0.0;
+  out.planarity = sigma(0) > 0.0 ? sigma(2) / sigma(0) : 0.0;
+  return out;
 }
 
 }  // namespace subt_scoring

@@ -29,11 +29,19 @@ def run_name(artifacts_path):
 
 
 def alignment_json(alignment: Optional[Alignment]):
+    """The contract's alignment block, plus its diagnostics (per-fiducial residuals,
+    leave-one-out residuals, rejected outliers, geometry condition)."""
     if alignment is None:
         return {'fiducials': [], 'T_darpa_map': None, 'rms_residual': None}
     return {'fiducials': list(alignment.fiducials),
             'T_darpa_map': [[float(v) for v in row] for row in alignment.T_darpa_map],
-            'rms_residual': float(alignment.rms_residual)}
+            'rms_residual': float(alignment.rms_residual),
+            'residuals': dict(zip(alignment.fiducials, map(float, alignment.residuals))),
+            'leave_one_out': dict(zip(alignment.fiducials, alignment.leave_one_out)),
+            'rejected': dict(zip(alignment.rejected, map(float, alignment.rejected_residuals))),
+            'collinearity': alignment.collinearity,
+            'planarity': alignment.planarity,
+            'model': alignment.model}
 
 
 def build_results(run, scorer: Scorer, alignment: Optional[Alignment], duration_s, length_m,

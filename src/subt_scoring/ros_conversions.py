@@ -41,8 +41,11 @@ def alignment_steps(history):
     for s in history.steps:
         alignment = None
         if s.valid:
+            loo = [None if not np.isfinite(v) else float(v) for v in s.leave_one_out]
             alignment = Alignment(list(s.fiducials), transform_to_matrix(s.transform),
-                                  list(s.residuals), s.rms_residual)
+                                  list(s.residuals), s.rms_residual, loo, list(s.rejected),
+                                  list(s.rejected_residuals), s.collinearity, s.planarity,
+                                  s.model or 'full')
         steps.append(AlignmentStep(s.step, time_to_ns(s.header.stamp), s.observation,
                                    s.observation_used, s.observation_reason, alignment, s.reason))
     return steps, history.observations_total
