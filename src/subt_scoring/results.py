@@ -4,6 +4,10 @@ JSON keys, in this order (see the package README):
   run score reports rmse min_error max_error score_2d rmse_2d min_error_2d
   max_error_2d relative_rmse mode threshold duration_s length_m alignment
   reports_detail
+then the extensions: thresholds (score and score_2d per threshold), duplicates,
+report_limit, and `final`: the same summary, alignment and detail when every report
+is rescored with the alignment from all fiducials (and, offline, a posterior
+trajectory). The top level is the causal timeline, the paper's.
 Statistics over no matched report are null.
 """
 
@@ -44,21 +48,38 @@ def alignment_json(alignment: Optional[Alignment]):
             'model': alignment.model}
 
 
-def build_results(run, scorer: Scorer, alignment: Optional[Alignment], duration_s, length_m,
-                  relative_rmse=None):
-    """The results dictionary, key order as the contract gives it."""
+def _timeline(scorer: Scorer, alignment: Optional[Alignment], relative_rmse):
     summary = scorer.summary()
+    out = {key: summary[key] for key in SUMMARY_KEYS}
+    out['relative_rmse'] = relative_rmse
+    out['alignment'] = alignment_json(alignment)
+    out['thresholds'] = scorer.by_threshold()
+    out['reports_detail'] = [r.to_json() for r in sorted(scorer.results, key=lambda r: r.stamp_ns)]
+    return out
+
+
+def build_results(run, scorer: Scorer, alignment: Optional[Alignment], duration_s, length_m,
+                  relative_rmse=None, final=None):
+    """The results dictionary, key order as the contract gives it, then the extensions.
+
+    `final`: (Scorer, Alignment, relative_rmse) of the final timeline, or None.
+    """
+    causal = _timeline(scorer, alignment, relative_rmse)
     out = {'run': run}
     for key in SUMMARY_KEYS:
-        out[key] = summary[key]
+        out[key] = causal[key]
     out['relative_rmse'] = relative_rmse
     out['mode'] = scorer.mode
     out['threshold'] = scorer.threshold
     out['duration_s'] = float(duration_s)
     out['length_m'] = float(length_m)
-    out['alignment'] = alignment_json(alignment)
-    ordered = sorted(scorer.results, key=lambda r: r.stamp_ns)
-    out['reports_detail'] = [r.to_json() for r in ordered]
+    out['alignment'] = causal['alignment']
+    out['reports_detail'] = causal['reports_detail']
+    out['thresholds'] = causal['thresholds']
+    out['duplicates'] = scorer.summary()['duplicates']
+    out['report_limit'] = scorer.report_limit or None
+    if final is not None:
+        out['final'] = _timeline(*final)
     return out
 
 

@@ -9,7 +9,11 @@ Semantics (the SubT-Tunnel paper's, with the original tool's defects fixed):
 - RMSE, min and max are over every matched report, scored or not, and equal
   errors all count (the original kept them in a std::set, which merged them);
 - the 2-D variant matches each report with the closest same-label artifact in XY,
-  which may be a different one than the 3-D match.
+  which may be a different one than the 3-D match;
+- an optional report budget (`report_limit`, 40 in the Tunnel Circuit rules): every
+  report spends one, and reports past the budget are not scored;
+- extra `thresholds` (e.g. 2.5 m, the drift width that matters when drilling from
+  above) are counted beside the primary one.
 """
 
 import math
@@ -47,6 +51,8 @@ class ReportResult:
     reason: Optional[str]
     gt_index_2d: Optional[int] = None
     scored_2d: bool = False
+    over_budget: bool = False
+    duplicate: bool = False
 
     @property
     def matched(self):
@@ -107,13 +113,18 @@ def _stats(errors):
 class Scorer:
     """Accumulates report results in the order they are decided."""
 
-    def __init__(self, ground_truth: GroundTruth, threshold=5.0, mode='paper'):
+    def __init__(self, ground_truth: GroundTruth, threshold=5.0, mode='paper', report_limit=0,
+                 thresholds=()):
         if mode not in MODES:
             raise ValueError('mode must be one of %s, not %r' % ('|'.join(MODES), mode))
-        if not threshold > 0:
-            raise ValueError('threshold must be positive, not %r' % threshold)
+        if not threshold > 0 or not all(t > 0 for t in thresholds):
+            raise ValueError('thresholds must be positive, not %r' % ((threshold,) + tuple(thresholds),))
+        if report_limit < 0:
+            raise ValueError('report_limit must be >= 0 (0: no limit), not %r' % report_limit)
         self.ground_truth = ground_truth
         self.threshold = float(threshold)
+        self.thresholds = sorted({float(t) for t in thresholds} | {self.threshold})
+        self.report_limit = int(report_limit)
         self.mode = mode
         self.results: List[ReportResult] = []
         self._found = set()
@@ -126,23 +137,29 @@ class Scorer:
         p = tuple(float(c) for c in position_darpa)
         gi, err = self.ground_truth.closest(label, p, 3)
         gi2, err2 = self.ground_truth.closest(label, p, 2)
+        over = self.budget_spent
         within = err <= self.threshold
-        duplicate = self.mode == 'unique' and gi in self._found
-        scored = within and not duplicate
-        scored_2d = err2 <= self.threshold and not (self.mode == 'unique' and gi2 in self._found_2d)
+        duplicate = within and gi in self._found
+        scored = within and not over and not (self.mode == 'unique' and duplicate)
+        scored_2d = (err2 <= self.threshold and not over
+                     and not (self.mode == 'unique' and gi2 in self._found_2d))
         if scored:
             self._found.add(gi)
         if scored_2d:
             self._found_2d.add(gi2)
         if scored:
             reason = None
-        elif duplicate and within:
+        elif over:
+            reason = 'over the report budget of %d (%.3f m from surveyed %s #%d)' % (
+                self.report_limit, err, label, gi)
+        elif duplicate:
             reason = 'surveyed %s #%d was already found (unique mode)' % (label, gi)
         else:
             reason = '%.3f m from the closest surveyed %s (#%d), over the %.1f m threshold' % (
                 err, label, gi, self.threshold)
         result = ReportResult(label, stamp_ns, p, gi, err, err2, scored,
-                              SCORED if scored else MISSED, reason, gi2, scored_2d)
+                              SCORED if scored else MISSED, reason, gi2, scored_2d, over,
+                              duplicate)
         self.results.append(result)
         return result
 
@@ -156,9 +173,32 @@ class Scorer:
         """Record a report that could not be placed (`unaligned`, `no_transform`, ...)."""
         if status not in (UNALIGNED, NO_TRANSFORM, UNKNOWN_LABEL):
             raise ValueError('not an unscored status: %r' % status)
-        result = ReportResult(label, stamp_ns, None, None, None, None, False, status, reason)
+        result = ReportResult(label, stamp_ns, None, None, None, None, False, status, reason,
+                              over_budget=self.budget_spent)
         self.results.append(result)
         return result
+
+    @property
+    def budget_spent(self):
+        """True once `report_limit` reports have been made (every report spends one)."""
+        return self.report_limit > 0 and len(self.results) >= self.report_limit
+
+    def _count(self, threshold, two_d):
+        """Scores at `threshold` under this scorer's mode and budget."""
+        found, n = set(), 0
+        for r in self.results:
+            if not r.matched or r.over_budget:
+                continue
+            err, gi = (r.error_2d, r.gt_index_2d) if two_d else (r.error, r.gt_index)
+            if err <= threshold and not (self.mode == 'unique' and gi in found):
+                found.add(gi)
+                n += 1
+        return n
+
+    def by_threshold(self):
+        """{threshold text: {'score', 'score_2d'}} for every threshold, primary included."""
+        return {'%g' % t: {'score': self._count(t, False), 'score_2d': self._count(t, True)}
+                for t in self.thresholds}
 
     def summary(self):
         """score, reports, rmse, min/max error and their 2-D versions, so far."""
@@ -172,6 +212,7 @@ class Scorer:
             'score_2d': sum(1 for r in self.results if r.scored_2d),
             'rmse_2d': rmse2, 'min_error_2d': lo2, 'max_error_2d': hi2,
             'matched': len(matched),
+            'duplicates': sum(1 for r in self.results if r.duplicate),
         }
 
     def timeseries_row(self, result: ReportResult, relative_rmse=None):

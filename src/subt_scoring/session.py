@@ -26,7 +26,7 @@ import numpy as np
 from .alignment import AlignmentStep
 from .formats import CodedReport
 from .geometry import apply_transform
-from .scoring import NO_TRANSFORM, UNALIGNED, ReportResult, Scorer
+from .scoring import NO_TRANSFORM, UNALIGNED, UNKNOWN_LABEL, ReportResult, Scorer
 
 Lookup = Callable[[str, int], Tuple[Optional[np.ndarray], str]]
 
@@ -46,7 +46,8 @@ class _Pending:
 
 @dataclass
 class Decision:
-    """One decided line: an artifact `result`, or a fiducial observed at `position_map`."""
+    """One decided line: an artifact `result` (with its map-frame point when TF placed
+    it), or a fiducial observed at `position_map`."""
     report: CodedReport
     result: Optional[ReportResult] = None
     position_map: Optional[np.ndarray] = None
@@ -67,6 +68,8 @@ class ScoringSession:
         self.steps: List[AlignmentStep] = []
         self.steps_total: Optional[int] = None
         self.fiducials_map: Dict[str, np.ndarray] = {}
+        # every decided artifact report: (report, its point in the map frame or None, causal result)
+        self.decided: List[Tuple[CodedReport, Optional[np.ndarray], ReportResult]] = []
 
     @property
     def done(self):
@@ -102,7 +105,9 @@ class ScoringSession:
             item = self._queue[0]
             r = item.report
             if not r.is_fiducial and not self.scorer.ground_truth.has_label(r.label):
-                decided.append(Decision(r, self.scorer.add_unknown(r.label, r.stamp_ns)))
+                decision = Decision(r, self.scorer.add_unknown(r.label, r.stamp_ns))
+                decided.append(decision)
+                self.decided.append((r, None, decision.result))
                 self._queue.pop(0)
                 continue
             if now_ns < r.stamp_ns and not final:
@@ -115,8 +120,42 @@ class ScoringSession:
             if decision is None:
                 break
             decided.append(decision)
+            if decision.result is not None:
+                self.decided.append((r, decision.position_map, decision.result))
             self._queue.pop(0)
         return decided
+
+    def positions_map(self):
+        """(label, map-frame point) of every decided report placed in the map frame."""
+        return [(r.label, p) for r, p, _ in self.decided if p is not None]
+
+    def rescore(self, scorer: Scorer, alignment, lookup: Optional[Lookup] = None) -> Scorer:
+        """The `final` timeline: every decided report rescored with one alignment.
+
+        `alignment` is typically the one from all fiducials; `lookup` (map <- frame at a
+        stamp) replaces the causal TF by another estimate, e.g. the SLAM's posterior
+        trajectory after its last loop closure.
+        """
+        for r, p_map, causal in sorted(self.decided, key=lambda d: (d[0].stamp_ns, d[0].line_number)):
+            if causal.status == UNKNOWN_LABEL:
+                scorer.add_unknown(r.label, r.stamp_ns)
+                continue
+            reason = causal.reason
+            if lookup is not None:
+                frame, point = report_point(r, self.use_optical_frame_report)
+                T, error = lookup(frame, r.stamp_ns)
+                p_map = None if T is None else apply_transform(T, point)
+                reason = 'no transform %s <- %s at t=%.6f: %s' % (self.map_frame, frame,
+                                                                  r.stamp_ns / 1e9, error)
+            if p_map is None:
+                scorer.add_unscored(r.label, r.stamp_ns, NO_TRANSFORM, reason)
+            elif alignment is None:
+                scorer.add_unscored(r.label, r.stamp_ns, UNALIGNED,
+                                    'no valid alignment from all the fiducials')
+            else:
+                scorer.add_position(r.label, r.stamp_ns,
+                                    apply_transform(alignment.T_darpa_map, p_map))
+        return scorer
 
     def _decide(self, r: CodedReport, lookup: Lookup, expired) -> Optional[Decision]:
         frame, point = report_point(r, self.use_optical_frame_report)
@@ -139,17 +178,17 @@ class ScoringSession:
             return Decision(r, position_map=p_map)
         if k == 0:
             reason = 'no fiducial observed before t=%s: no alignment yet' % stamp_text
-            return Decision(r, self.scorer.add_unscored(r.label, r.stamp_ns, UNALIGNED, reason))
+            return Decision(r, self.scorer.add_unscored(r.label, r.stamp_ns, UNALIGNED, reason), p_map)
         if k > len(self.steps):
             reason = ('the frame aligner never published its step for fiducial observation %d '
                       '(it has published %d)' % (k, len(self.steps)))
-            return Decision(r, self.scorer.add_unscored(r.label, r.stamp_ns, UNALIGNED, reason))
+            return Decision(r, self.scorer.add_unscored(r.label, r.stamp_ns, UNALIGNED, reason), p_map)
         step = self.steps[k - 1]
         if step.alignment is None:
             reason = 'not aligned at t=%s: %s' % (stamp_text, step.reason)
-            return Decision(r, self.scorer.add_unscored(r.label, r.stamp_ns, UNALIGNED, reason))
+            return Decision(r, self.scorer.add_unscored(r.label, r.stamp_ns, UNALIGNED, reason), p_map)
         p_darpa = apply_transform(step.alignment.T_darpa_map, p_map)
-        return Decision(r, self.scorer.add_position(r.label, r.stamp_ns, p_darpa))
+        return Decision(r, self.scorer.add_position(r.label, r.stamp_ns, p_darpa), p_map)
 
 
 class RunMeter:

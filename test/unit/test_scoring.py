@@ -99,9 +99,11 @@ def test_results_contract_keys_and_order(tmp_path):
     s.add_position('backpack', 2000000000, (0.0, 3.0, 4.0))
     s.add_unscored('drill', 1000000000, 'unaligned', 'early')
     res = build_results('sample', s, None, 12.5, 100.0)
-    assert list(res) == ['run', 'score', 'reports', 'rmse', 'min_error', 'max_error', 'score_2d',
-                         'rmse_2d', 'min_error_2d', 'max_error_2d', 'relative_rmse', 'mode',
-                         'threshold', 'duration_s', 'length_m', 'alignment', 'reports_detail']
+    assert list(res)[:17] == ['run', 'score', 'reports', 'rmse', 'min_error', 'max_error',
+                              'score_2d', 'rmse_2d', 'min_error_2d', 'max_error_2d',
+                              'relative_rmse', 'mode', 'threshold', 'duration_s', 'length_m',
+                              'alignment', 'reports_detail']
+    assert list(res)[17:] == ['thresholds', 'duplicates', 'report_limit']  # extensions after
     assert res['alignment'] == {'fiducials': [], 'T_darpa_map': None, 'rms_residual': None}
     detail = res['reports_detail']
     assert [d['time'] for d in detail] == [1.0, 2.0]        # stamp order
@@ -132,3 +134,34 @@ def test_table_rows():
                                         ('a.artifacts', 'a'), ('plain', 'plain')])
 def test_run_name(path, name):
     assert run_name(path) == name
+
+
+def test_report_budget_spends_one_per_report_of_any_status():
+    s = Scorer(GT, report_limit=3)
+    s.add_position('backpack', 1, (1.0, 0.0, 0.0))
+    s.add_unscored('drill', 2, 'unaligned', 'early')
+    s.add_position('robot_dog', 3, (0, 0, 0))               # unknown labels spend one too
+    late = s.add_position('backpack', 4, (10.5, 0.0, 0.0))  # within 0.5 m, but over budget
+    assert not late.scored and late.over_budget and 'report budget of 3' in late.reason
+    assert not late.scored_2d
+    summary = s.summary()
+    assert summary['score'] == 1 and summary['reports'] == 4
+    assert summary['rmse'] == pytest.approx(math.sqrt((1 + 0.25) / 2))  # still matched, still in RMSE
+    assert s.by_threshold() == {'5': {'score': 1, 'score_2d': 1}}
+
+
+def test_several_thresholds_in_one_run():
+    s = Scorer(GT, thresholds=(2.5, 10))
+    for t, x in enumerate((1.0, 2.0, 3.0, 6.0)):
+        s.add_position('backpack', t, (0.0, x, 0.0))
+    assert s.summary()['score'] == 3
+    assert s.by_threshold() == {'2.5': {'score': 2, 'score_2d': 2}, '5': {'score': 3, 'score_2d': 3},
+                                '10': {'score': 4, 'score_2d': 4}}
+    u = Scorer(GT, mode='unique', thresholds=(2.5,))
+    for t, x in enumerate((1.0, 2.0, 3.0)):
+        u.add_position('backpack', t, (0.0, x, 0.0))
+    assert u.by_threshold()['2.5']['score'] == 1 and u.summary()['duplicates'] == 2
+    with pytest.raises(ValueError):
+        Scorer(GT, thresholds=(0,))
+    with pytest.raises(ValueError):
+        Scorer(GT, report_limit=-1)

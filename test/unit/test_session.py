@@ -140,3 +140,24 @@ def test_run_meter_samples_a_fixed_grid():
     assert m.duration_s == pytest.approx(2.05)
     assert m.length_m == pytest.approx(2.0 * 2.0)   # samples 1.0 .. 3.0 s, 2 m/s
     assert len(m.positions) == 21
+
+
+def test_final_timeline_rescores_every_report_with_the_last_alignment():
+    reports = [rep('fiducial_1', 1), rep('fiducial_2', 2), rep('fiducial_3', 3), rep('backpack', 4),
+               rep('fiducial_4', 5), rep('backpack', 6), rep('robot_dog', 7), rep('drill', 500)]
+    s = session(reports)
+    tf = Tf()
+    tf.until = 100 * S
+    s.set_alignment_steps([step(1, 1, None), step(2, 2, None), step(3, 3, 1.0), step(4, 5, 3.0)])
+    s.advance(600 * S, 0.0, tf, final=True)
+    causal = [(r.status, r.position and r.position[0]) for r in s.scorer.results]
+    assert causal == [('scored', 6.0), ('scored', 10.0), ('unknown_label', None), ('no_transform', None)]
+    final = s.rescore(Scorer(GT), s.latest_alignment())
+    # p_map = 1 + t; both backpacks now with +3
+    assert [(r.status, r.position and r.position[0]) for r in final.results] == [
+        ('scored', 8.0), ('scored', 10.0), ('unknown_label', None), ('no_transform', None)]
+    # a posterior estimate: the base 0.5 m further along x than the causal TF said
+    posterior = lambda frame, stamp: (shift(stamp / S + 0.5), '')
+    moved = s.rescore(Scorer(GT), s.latest_alignment(), posterior)
+    assert [r.position[0] for r in moved.results if r.position] == [8.5, 10.5, 504.5]
+    assert [p[0] for _, p in s.positions_map()] == [5.0, 7.0]
