@@ -20,6 +20,10 @@
   <arg name="algorithm" default="$(eval 'Odometry' if str(odom_only).lower() == 'true' else 'SLAM')"/>
   <arg name="mode" default="paper"/>
   <arg name="threshold" default="5.0"/>
+  <!-- extra thresholds counted beside it, comma-separated metres, e.g. 2.5 -->
+  <arg name="thresholds" default=""/>
+  <!-- report budget (40 in the Tunnel Circuit rules); 0: none -->
+  <arg name="report_limit" default="0"/>
   <arg name="initialize_flat" default="false"/>
   <!-- exact 4-DoF (x, y, z, yaw) fit instead of the full rigid one -->
   <arg name="yaw_only" default="false"/>
@@ -68,6 +72,8 @@
     <param name="length_frame" value="$(arg robot)/odom"/>
     <param name="mode" value="$(arg mode)"/>
     <param name="threshold" value="$(arg threshold)"/>
+    <rosparam param="thresholds" subst_value="true">[$(arg thresholds)]</rosparam>
+    <param name="report_limit" value="$(arg report_limit)"/>
     <param name="use_optical_frame_report" value="$(arg use_optical_frame_report)"/>
     <param name="alignment_topic" value="/frame_aligner/alignment_history"/>
     <param name="player_node" value="/player"/>

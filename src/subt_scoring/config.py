@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 from typing import List
 
 from .errors import ConfigError
-from .scoring import MODES
+from .scoring import MODES, Scorer
 
 
 @dataclass
@@ -28,7 +28,9 @@ class ScoringConfig:
     length_frame: str = 'chinook/odom'    # frame the distance is measured in
     length_sample_period: float = 0.1     # s of ROS time between length samples
     threshold: float = 5.0            # m
+    thresholds: List[float] = field(default_factory=list)  # extra thresholds counted beside it, m
     mode: str = 'paper'               # paper | unique
+    report_limit: int = 0             # report budget (40 in the Tunnel Circuit); 0: none
     use_optical_frame_report: bool = False
     tf_timeout: float = 5.0           # ROS s past a stamp before giving up on TF
     tf_wall_timeout: float = 2.0      # and wall s since it fell due
@@ -40,6 +42,10 @@ class ScoringConfig:
             return self.rmse_file
         base = self.results[:-5] if self.results.endswith('.json') else self.results
         return base + '.rmse.txt'
+
+    def scorer(self, ground_truth):
+        """A Scorer with this configuration's threshold(s), mode and report budget."""
+        return Scorer(ground_truth, self.threshold, self.mode, self.report_limit, self.thresholds)
 
     def validate(self):
         """Raise ConfigError listing every contradiction or missing input."""
@@ -56,6 +62,11 @@ class ScoringConfig:
             problems.append('mode: %r is not one of %s' % (self.mode, ', '.join(MODES)))
         if not self.threshold > 0:
             problems.append('threshold: must be > 0 m, got %r' % self.threshold)
+        if not all(isinstance(t, (int, float)) and t > 0 for t in self.thresholds):
+            problems.append('thresholds: must be numbers > 0 m, got %r' % (self.thresholds,))
+        if not isinstance(self.report_limit, int) or self.report_limit < 0:
+            problems.append('report_limit: must be an integer >= 0 (0: no limit), got %r'
+                            % (self.report_limit,))
         for name in ('tf_timeout', 'tf_wall_timeout', 'length_sample_period', 'tf_cache_time'):
             if not getattr(self, name) > 0:
                 problems.append('%s: must be > 0, got %r' % (name, getattr(self, name)))
