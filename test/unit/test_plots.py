@@ -1,0 +1,34 @@
+"""The results picture shows what it says: surveyed (blue), scored (green), missed (red)."""
+
+import numpy as np
+
+from subt_scoring.formats import SurveyedPoint
+from subt_scoring.plots import plot_results
+from subt_scoring.results import build_results
+from subt_scoring.scoring import GroundTruth, Scorer
+
+
+def count(img, rgb, tol=0.08):
+    return int(np.all(np.abs(img[:, :, :3] - np.array(rgb) / 255.0) < tol, axis=2).sum())
+
+
+def test_plot_has_the_report_colours(tmp_path):
+    import matplotlib.image
+    gt = [SurveyedPoint('backpack', (0.0, 0.0, 0.0)), SurveyedPoint('drill', (40.0, 10.0, 0.0))]
+    s = Scorer(GroundTruth(gt))
+    s.add_position('backpack', 1000000000, (1.0, 1.0, 0.0))
+    s.add_position('drill', 2000000000, (49.0, 10.0, 0.0))
+    out = tmp_path / 'plot.png'
+    plot_results(build_results('r', s, None, 10.0, 20.0), gt, str(out),
+                 trajectory=np.array([[0, 0, 0], [40, 10, 0]]))
+    img = matplotlib.image.imread(str(out))
+    assert count(img, (0x19, 0xc8, 0x19)) > 50     # scored green
+    assert count(img, (0xe6, 0x19, 0x19)) > 50     # missed red
+    assert count(img, (0x26, 0x59, 0xff)) > 50     # surveyed blue
+
+
+def test_plot_with_no_report(tmp_path):
+    s = Scorer(GroundTruth([SurveyedPoint('backpack', (0.0, 0.0, 0.0))]))
+    out = tmp_path / 'empty.png'
+    plot_results(build_results('r', s, None, 0.0, 0.0), [], str(out))
+    assert out.stat().st_size > 1000
