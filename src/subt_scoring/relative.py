@@ -273,6 +273,8 @@ class _Search:
         if self.R <= 3:  # few enough to try every assignment outright
             for c in self._combos(list(range(self.R))):
                 self.offer(c)
+                if self._late():
+                    break
             return
         anchors = self._anchors()
         combos = self._combos(anchors)
