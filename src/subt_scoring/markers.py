@@ -1,5 +1,8 @@
 """What the scoring node draws in rviz, as plain data (converted to ROS in ros_conversions).
 
+Sizes are for a whole course on screen (a few pixels a metre): artifacts 2 m spheres,
+reports 1.6 m, labels 2 m high.
+
 Colours: surveyed artifacts blue with their label; scored reports green and missed
 reports red, each with a line to its surveyed artifact and its error as text;
 observed fiducials yellow; surveyed fiducials magenta. Everything in the darpa frame.
@@ -44,24 +47,24 @@ def scoring_markers(ground_truth, surveyed_fiducials, results: Sequence[ReportRe
     out = []
     for i, p in enumerate(ground_truth.points):
         out.append(MarkerSpec('surveyed_artifacts', i, 'sphere', tuple(p.position),
-                              (0.6, 0.6, 0.6), BLUE))
-        out.append(MarkerSpec('surveyed_labels', i, 'text', _lifted(p.position, 0.8),
-                              (0.6, 0.6, 0.6), BLUE, text=p.label))
+                              (2.0, 2.0, 2.0), BLUE))
+        out.append(MarkerSpec('surveyed_labels', i, 'text', _lifted(p.position, 2.0),
+                              (2.0, 2.0, 2.0), BLUE, text=p.label))
     for i, p in enumerate(surveyed_fiducials):
         out.append(MarkerSpec('surveyed_fiducials', i, 'cube', tuple(p.position),
-                              (0.3, 0.3, 0.3), MAGENTA))
+                              (1.0, 1.0, 1.0), MAGENTA))
     if fiducials_map and T_darpa_map is not None:
         for i, label in enumerate(sorted(fiducials_map)):
             q = apply_transform(T_darpa_map, fiducials_map[label])
             out.append(MarkerSpec('observed_fiducials', i, 'sphere', tuple(q),
-                                  (0.35, 0.35, 0.35), YELLOW))
+                                  (1.0, 1.0, 1.0), YELLOW))
     placed = [r for r in results if r.position is not None]
     for i, r in enumerate(placed):
         colour = GREEN if r.scored else RED
-        out.append(MarkerSpec('reports', i, 'sphere', tuple(r.position), (0.5, 0.5, 0.5), colour))
+        out.append(MarkerSpec('reports', i, 'sphere', tuple(r.position), (1.6, 1.6, 1.6), colour))
         gt = ground_truth.points[r.gt_index].position
-        out.append(MarkerSpec('report_lines', i, 'lines', scale=(0.08, 0.0, 0.0), rgba=colour,
+        out.append(MarkerSpec('report_lines', i, 'lines', scale=(0.4, 0.0, 0.0), rgba=colour,
                               points=[tuple(r.position), tuple(gt)]))
-        out.append(MarkerSpec('report_errors', i, 'text', _lifted(r.position, 0.7),
-                              (0.5, 0.5, 0.5), colour, text='%s %.2f m' % (r.label, r.error)))
+        out.append(MarkerSpec('report_errors', i, 'text', _lifted(r.position, -2.0),
+                              (2.0, 2.0, 2.0), colour, text='%.2f m' % r.error))
     return out
