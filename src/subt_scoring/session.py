@@ -125,9 +125,28 @@ class ScoringSession:
             self._queue.pop(0)
         return decided
 
-    def positions_map(self):
-        """(label, map-frame point) of every decided report placed in the map frame."""
-        return [(r.label, p) for r, p, _ in self.decided if p is not None]
+    def positions_map(self, upto: Optional[CodedReport] = None):
+        """(label, map-frame point) of every decided report placed in the map frame,
+        in the order decided; with `upto`, only those decided up to that report."""
+        out = []
+        for r, p, _ in self.decided:
+            if p is not None:
+                out.append((r.label, p))
+            if r is upto:
+                break
+        return out
+
+    def relative(self, previous=None, upto: Optional[CodedReport] = None, time_limit_s=2.0):
+        """The relative metric (no fiducials) over the reports placed so far, or None.
+
+        `previous` (the last answer) warm-starts the exact search.
+        """
+        from .relative import relative_metric
+        placed = self.positions_map(upto)
+        if not placed:
+            return None
+        return relative_metric(placed, self.scorer.ground_truth, warm_start=previous,
+                               time_limit_s=time_limit_s)
 
     def rescore(self, scorer: Scorer, alignment, lookup: Optional[Lookup] = None) -> Scorer:
         """The `final` timeline: every decided report rescored with one alignment.

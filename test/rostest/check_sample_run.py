@@ -82,6 +82,32 @@ def expected_reports(truth_lines, gt, surveyed, map_is_odom, threshold=5.0):
     return out
 
 
+def placed_map_points(truth_lines, gt, map_is_odom):
+    """(label, p_map) of every artifact report TF can place, in stamp order."""
+    labels = {label for label, _ in gt}
+    out = []
+    for e in sorted(truth_lines, key=lambda e: (e['stamp_ns'], e['line'])):
+        if e['label'].startswith('fiducial_') or e['label'] not in labels:
+            continue
+        if map_is_odom and e['T_odom_base'] is not None:
+            T = np.array(e['T_odom_base'])
+            out.append((e['label'], T[:3, :3].dot(e['point_report']) + T[:3, 3]))
+    return out
+
+
+def brute_force_relative_rmse(placed, gt):
+    """min over label-consistent assignments and rigid motions of the RMSE, by enumeration."""
+    import itertools
+    candidates = [[q for label, q in gt if label == l] for l, _ in placed]
+    P = np.array([p for _, p in placed])
+    best = None
+    for choice in itertools.product(*candidates):
+        R, t = kabsch(P, np.array(choice))
+        sse = float(np.sum((P.dot(R.T) + t - np.array(choice)) ** 2))
+        best = sse if best is None else min(best, sse)
+    return math.sqrt(best / len(placed))
+
+
 def stats(values):
     if not values:
         return None, None, None
@@ -193,6 +219,15 @@ class SampleRunCheck(unittest.TestCase):
             self.assertEqual(int(row[2]), i + 1)
             self.assertAlmostEqual(float(row[3]), stats([m[4] for m in matched[:i + 1]])[0],
                                    delta=1e-3)
+
+    def test_relative_metric(self):
+        res = self.results()
+        placed = placed_map_points(self.lines, self.gt, self.map_is_odom)
+        if not placed:
+            self.assertIsNone(res['relative_rmse'])
+            return
+        self.assertAlmostEqual(res['relative_rmse'], brute_force_relative_rmse(placed, self.gt),
+                               delta=1e-6)
 
     def test_nodes_stay_up(self):
         self.results()

@@ -161,3 +161,20 @@ def test_final_timeline_rescores_every_report_with_the_last_alignment():
     moved = s.rescore(Scorer(GT), s.latest_alignment(), posterior)
     assert [r.position[0] for r in moved.results if r.position] == [8.5, 10.5, 504.5]
     assert [p[0] for _, p in s.positions_map()] == [5.0, 7.0]
+
+
+def test_relative_metric_over_the_placed_reports_in_decision_order():
+    gt = GroundTruth([SurveyedPoint('backpack', (0.0, 0.0, 0.0)), SurveyedPoint('drill', (10.0, 0.0, 0.0)),
+                      SurveyedPoint('survivor', (0.0, 10.0, 0.0))])
+    # three reports whose map-frame points are the surveyed ones moved by +5 m in x:
+    # a rigid motion, so the relative RMSE is 0 whatever the fiducials say
+    reports = [CodedReport('backpack', 2 * S, 0, 0, 'cam', (0, 0, 0), 'base', (5.0, 0, 0)),
+               CodedReport('drill', 3 * S, 0, 0, 'cam', (0, 0, 0), 'base', (15.0, 0, 0)),
+               CodedReport('survivor', 4 * S, 0, 0, 'cam', (0, 0, 0), 'base', (5.0, 10.0, 0))]
+    s = ScoringSession(Scorer(gt), reports)
+    s.advance(10 * S, 0.0, lambda frame, stamp: (np.eye(4), ''))
+    assert all(r.status == 'unaligned' for r in s.scorer.results)
+    rel = s.relative()
+    assert rel.rmse == pytest.approx(0.0, abs=1e-9) and rel.assignment == [0, 1, 2]
+    assert [label for label, _ in s.positions_map(upto=reports[1])] == ['backpack', 'drill']
+    assert s.relative(upto=reports[0]).rmse == pytest.approx(0.0, abs=1e-12)
