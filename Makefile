@@ -25,7 +25,7 @@ APT_PACKAGES := ros-core-dev python3-rospy python3-tf2-ros python3-rosbag python
 ROSENV := source $(WS)/devel/setup.bash &&
 CATKIN_ARGS := -DPYTHON_EXECUTABLE=$(PY) -DCMAKE_BUILD_TYPE=Release -DCATKIN_ENABLE_TESTING=ON
 
-.PHONY: setup system venv build demo test unit clean help
+.PHONY: setup system venv build demo test unit fuzz clean help
 
 help:
 	@echo "make demo | make test | make build | make clean"
@@ -73,6 +73,10 @@ test: build
 
 unit: build
 	$(ROSENV) $(PY) -m pytest -q test/unit
+
+# The property-based parser tests at full strength (make test runs 300 inputs each).
+fuzz: build
+	$(ROSENV) SUBT_FUZZ_EXAMPLES=10000 $(PY) -m pytest -q test/unit/test_fuzz_formats.py
 
 demo: build
 	mkdir -p $(RESULTS)

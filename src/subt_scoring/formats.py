@@ -43,11 +43,11 @@ TIMESERIES_COLUMNS = ('Time', 'residual', 'points', 'RMSE', 'min_err', 'max_err'
                       'residual2d', 'points2d', 'RMSE2d', 'min_err2d', 'max_err2d',
                       'relative_RMSE')
 
-_NUMBER = re.compile(r'^[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?$')
-_TIME = re.compile(r'^(\d+)(?:\.(\d*))?$')
-_FIDUCIAL = re.compile(r'^fiducial_(\d+)$')
-_LABEL = re.compile(r'^[A-Za-z][A-Za-z0-9_\-]*$')
-_FRAME = re.compile(r'^[A-Za-z0-9_/\-.]+$')
+_NUMBER = re.compile(r'^[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?$', re.ASCII)
+_TIME = re.compile(r'^(\d+)(?:\.(\d*))?$', re.ASCII)
+_FIDUCIAL = re.compile(r'^fiducial_(0|[1-9][0-9]*)$', re.ASCII)
+_LABEL = re.compile(r'^[A-Za-z][A-Za-z0-9_\-]*$', re.ASCII)
+_FRAME = re.compile(r'^[A-Za-z0-9_/\-.]+$', re.ASCII)
 
 
 def canonical_label(label):
@@ -251,6 +251,10 @@ def read_coded_artifacts(path) -> List[CodedReport]:
         if not _LABEL.match(label):
             raise FormatError(path, number, '12 columns %r' % expected, raw,
                               detail='label %r is not a word' % label)
+        if label.startswith('fiducial_') and not is_fiducial_label(label):
+            raise FormatError(path, number, '12 columns %r' % expected, raw,
+                              detail='label %r is not fiducial_<tag id> (an integer, no '
+                                     'leading zeros)' % label)
         try:
             stamp_ns = parse_stamp_ns(tokens[1])
         except ValueError:
@@ -304,7 +308,7 @@ def read_object_classes(path) -> List[ObjectClass]:
         seen[label] = number
         rgb = []
         for token, name in zip(tokens[1:], 'rgb'):
-            if not re.match(r'^\d{1,3}$', token) or int(token) > 255:
+            if not re.match(r'^[0-9]{1,3}$', token) or int(token) > 255:
                 raise FormatError(path, number, OBJECT_CLASS_COLUMNS, raw,
                                   detail='%s %r is not an integer 0-255' % (name, token))
             rgb.append(int(token))

@@ -193,3 +193,18 @@ def test_timeseries_bad_row(tmp_path):
     path = write(tmp_path, 'r.txt', '1 2 3\n')
     with pytest.raises(FormatError, match=':1: expected 12 columns'):
         f.read_timeseries(path)
+
+
+def test_only_ascii_digits_are_numbers(tmp_path):
+    path = write(tmp_path, 'gt.txt', 'survivor \u0661\u0662 2 3\n')
+    with pytest.raises(FormatError, match='is not a number'):
+        f.read_ground_truth(path)
+    with pytest.raises(ValueError):
+        f.parse_stamp_ns('\u0661\u0662.5')
+
+
+@pytest.mark.parametrize('label', ['fiducial_04', 'fiducial_x', 'fiducial_'])
+def test_coded_fiducial_labels_must_be_canonical_like_the_aligner_reads_them(tmp_path, label):
+    line = CODED.splitlines()[0].replace('fiducial_4', label, 1)
+    with pytest.raises(FormatError, match='fiducial_<tag id>'):
+        f.read_coded_artifacts(write(tmp_path, 'x.artifacts', line + '\n'))
