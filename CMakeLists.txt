@@ -65,11 +65,13 @@ if(CATKIN_ENABLE_TESTING)
   target_link_libraries(test_aligner_formats ${catkin_LIBRARIES})
 
   # the rostest checker runs with the workspace Python (rospy), like the nodes
-  catkin_install_python(PROGRAMS test/rostest/check_sample_run.py test/rostest/check_rviz.py
+  catkin_install_python(PROGRAMS test/rostest/check_sample_run.py test/rostest/check_rviz.py test/rostest/check_kill.py
     DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
   find_package(rostest REQUIRED)
   add_rostest(test/rostest/sample_run_odom_only.test DEPENDENCIES frame_aligner sample_run)
   add_rostest(test/rostest/sample_run_faults.test DEPENDENCIES frame_aligner sample_run)
   add_rostest(test/rostest/sample_run_no_map.test DEPENDENCIES frame_aligner sample_run)
   add_rostest(test/rostest/sample_run_rviz.test DEPENDENCIES frame_aligner sample_run)
+  add_rostest(test/rostest/sample_run_kill.test DEPENDENCIES frame_aligner sample_run)
+  add_rostest(test/rostest/sample_run_rate50.test DEPENDENCIES frame_aligner sample_run)
 endif()

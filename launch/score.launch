@@ -33,6 +33,11 @@
   <arg name="rviz" default="false"/>
   <!-- false keeps scoring_node up after the Table I (rostests read its state) -->
   <arg name="exit_when_done" default="true"/>
+  <!-- none: your SLAM supplies map -> <robot>/odom; replay: slam_replay puts the bag's
+       /sim_slam/map_odom on /tf (the course-realistic sample runs' SLAM-like estimate) -->
+  <arg name="slam" default="none"/>
+  <!-- the launch ends when scoring_node ends (false: a test may kill it and look) -->
+  <arg name="scoring_required" default="true"/>
 
   <param name="use_sim_time" value="true"/>
 
@@ -49,6 +54,8 @@
   <node if="$(arg odom_only)" pkg="tf2_ros" type="static_transform_publisher" name="odom_only_map"
         args="0 0 0 0 0 0 1 $(arg map_frame) $(arg robot)/odom"/>
 
+  <node if="$(eval slam == 'replay')" pkg="subt_scoring" type="slam_replay" name="slam_replay"/>
+
   <node pkg="subt_scoring" type="frame_aligner" name="frame_aligner" output="screen">
     <param name="fiducials" value="$(arg fiducials)"/>
     <param name="artifacts" value="$(arg artifacts)"/>
@@ -60,7 +67,8 @@
     <param name="use_optical_frame_report" value="$(arg use_optical_frame_report)"/>
   </node>
 
-  <node pkg="subt_scoring" type="scoring_node" name="scoring_node" output="screen" required="true">
+  <node pkg="subt_scoring" type="scoring_node" name="scoring_node" output="screen"
+        required="$(arg scoring_required)">
     <param name="ground_truth" value="$(arg ground_truth)"/>
     <param name="fiducials" value="$(arg fiducials)"/>
     <param name="artifacts" value="$(arg artifacts)"/>
@@ -79,7 +87,7 @@
     <param name="player_node" value="/player"/>
     <param name="unpause_player" value="true"/>
     <param name="exit_when_done" value="$(arg exit_when_done)"/>
-    <rosparam param="wait_for_subscribers">[/tf_bag, /tf_static_bag]</rosparam>
+    <rosparam param="wait_for_subscribers" subst_value="true">[/tf_bag, /tf_static_bag$(eval ', /sim_slam/map_odom' if slam == 'replay' else '')]</rosparam>
   </node>
 
   <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz"
