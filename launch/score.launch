@@ -87,7 +87,8 @@
     <param name="player_node" value="/player"/>
     <param name="unpause_player" value="true"/>
     <param name="exit_when_done" value="$(arg exit_when_done)"/>
-    <rosparam param="wait_for_subscribers" subst_value="true">[/tf_bag, /tf_static_bag$(eval ', /sim_slam/map_odom' if slam == 'replay' else '')]</rosparam>
+    <rosparam unless="$(eval slam == 'replay')" param="wait_for_subscribers">[/tf_bag, /tf_static_bag]</rosparam>
+    <rosparam if="$(eval slam == 'replay')" param="wait_for_subscribers">[/tf_bag, /tf_static_bag, /sim_slam/map_odom]</rosparam>
   </node>
 
   <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz"
