@@ -37,6 +37,7 @@ set_target_properties(_umeyama PROPERTIES
 
 catkin_install_python(PROGRAMS
   scripts/scoring_node scripts/tf_filter scripts/make_sample_run scripts/subt_score
+  scripts/slam_replay
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 # The sample run's bag is generated, never committed: build it next to its
@@ -67,6 +68,8 @@ if(CATKIN_ENABLE_TESTING)
   # the rostest checker runs with the workspace Python (rospy), like the nodes
   catkin_install_python(PROGRAMS test/rostest/check_sample_run.py test/rostest/check_rviz.py test/rostest/check_kill.py
     DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+  catkin_install_python(PROGRAMS test/rostest/check_sample_run_slam.py
+    DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
   find_package(rostest REQUIRED)
   add_rostest(test/rostest/sample_run_odom_only.test DEPENDENCIES frame_aligner sample_run)
   add_rostest(test/rostest/sample_run_faults.test DEPENDENCIES frame_aligner sample_run)
@@ -74,4 +77,19 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/rostest/sample_run_rviz.test DEPENDENCIES frame_aligner sample_run)
   add_rostest(test/rostest/sample_run_kill.test DEPENDENCIES frame_aligner sample_run)
   add_rostest(test/rostest/sample_run_rate50.test DEPENDENCIES frame_aligner sample_run)
+  # sr_B_loop with its SLAM-like estimate: its bag is generated (when testing) for this test
+  set(SR_B_LOOP_BAG ${PROJECT_SOURCE_DIR}/artifacts/sr_B_loop.bag)
+  add_custom_command(
+    OUTPUT ${SR_B_LOOP_BAG}
+    COMMAND ${PYTHON_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/make_sample_run
+            --run sr_B_loop --out-dir ${PROJECT_SOURCE_DIR}/artifacts --bag-only
+    DEPENDS ${PROJECT_SOURCE_DIR}/scripts/make_sample_run
+            ${PROJECT_SOURCE_DIR}/src/subt_scoring/sim/run.py
+            ${PROJECT_SOURCE_DIR}/src/subt_scoring/sim/runs.py
+            ${PROJECT_SOURCE_DIR}/src/subt_scoring/sim/course.py
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+    COMMENT "Generating the sr_B_loop bag")
+  add_custom_target(sample_run_sr_B_loop ALL DEPENDS ${SR_B_LOOP_BAG})
+  add_rostest(test/rostest/sample_run_slam.test
+    DEPENDENCIES frame_aligner sample_run sample_run_sr_B_loop)
 endif()
