@@ -6,7 +6,7 @@ import os
 CORE = os.path.join(os.path.dirname(__file__), '..', '..', 'src', 'subt_scoring')
 ROS_MODULES = ('rospy', 'tf2_ros', 'geometry_msgs', 'visualization_msgs', 'std_msgs', 'nav_msgs',
                'sensor_msgs', 'tf2_msgs', 'rosgraph', 'subt_scoring.msg')
-ALLOWED = {'ros_conversions.py'}
+ALLOWED = {'ros_conversions.py', 'tf_source.py'}  # tf_source: the TF buffer from bags
 # the sample-run generator writes bags: rosbag and message classes are its job
 GENERATOR_OK = ('rosbag', 'tf2_msgs', 'geometry_msgs', 'sensor_msgs', 'std_msgs', 'nav_msgs', 'rospy')
 

@@ -1,0 +1,466 @@
+"""TF for offline scoring: a tf2 buffer filled from bags, or a TUM trajectory file.
+
+Bags are read with the rosbag Python API, `/tf` and `/tf_static` only, straight
+into a tf2 buffer (no playback, no master). The buffer is a `tf2_ros.Buffer`,
+i.e. a `tf2_py.BufferCore` plus the Python convenience layer the scoring node uses,
+so a lookup here runs the same tf2 code, with the same time conversions, as the
+node's `TfLookup` during playback.
+
+From a recorded run's bags (`strip=True`) every transform whose parent or child is
+in the strip list is dropped, exactly as the `tf_filter` node does it
+(`ros_conversions.strip_frames`); a recorded SLAM output is taken as it is.
+
+Speed: the records are read raw and the TFMessage bytes decoded here into one
+reused `TransformStamped` that tf2 copies from (tf2 reads nothing but its fields),
+which is several times cheaper than building a message object per transform.
+The decoding follows the ROS 1 serialization of tf2_msgs/TFMessage (little
+endian): uint32 count, then per transform: header (uint32 seq, uint32 secs,
+uint32 nsecs, string frame_id), string child_frame_id, 7 float64 (translation
+x y z, rotation x y z w); a string is a uint32 length and that many bytes.
+
+A TUM trajectory (`t x y z qx qy qz qw` a line) gives the pose of one frame in the
+map frame; poses between two lines are interpolated (position linearly, rotation
+by slerp), and nothing is extrapolated.
+"""
+
+import bisect
+import logging
+import math
+import os
+import re
+import struct
+from dataclasses import dataclass
+from typing import Callable, List, Optional, Sequence, Tuple
+
+import numpy as np
+import rosbag
+import rospy
+import tf2_py
+import tf2_ros
+from geometry_msgs.msg import TransformStamped
+from tf2_msgs.msg import TFMessage
+
+from .errors import FormatError, SubtScoringError
+from .formats import format_stamp, parse_stamp_ns
+from .geometry import matrix_to_quaternion, transform_matrix
+from .ros_conversions import TfLookup, strip_frames
+
+log = logging.getLogger(__name__)
+
+TF_TOPIC = '/tf'
+TF_STATIC_TOPIC = '/tf_static'
+TF_TYPE = TFMessage._type
+TF_MD5 = TFMessage._md5sum  # tf/tfMessage has the same layout and checksum
+
+_U32 = struct.Struct('<I')
+_HEADER = struct.Struct('<III')
+_POSE = struct.Struct('<7d')
+
+Progress = Callable[[int, int, str], None]  # (messages read, messages in all, bag path)
+
+
+def no_such_file(path, what='file'):
+    return SubtScoringError('%s: no such %s' % (path, what))
+
+
+def _time_ns(t):
+    return int(t.secs) * 1000000000 + int(t.nsecs)
+
+
+class BagTf:
+    """A tf2 buffer holding the TF of one or more bags, and the run's time span.
+
+    `first_ns`/`last_ns`: the record times (ROS time, ns) of the first and last
+    /tf or /tf_static message of the run's bags (those added with `timing=True`),
+    which is the span the scoring node sees as playback's clock.
+    """
+
+    def __init__(self, cache_time_s):
+        self.buffer = tf2_ros.Buffer(cache_time=rospy.Duration(float(cache_time_s)), debug=False)
+        self.first_ns: Optional[int] = None
+        self.last_ns: Optional[int] = None
+        self.messages = 0
+        self.transforms = 0
+        self.stripped = 0
+        self.bags: List[str] = []
+
+    # ------------------------------------------------------------------ filling
+
+    def add_identity(self, parent, child):
+        """A static identity parent -> child (odometry only: map -> <robot>/odom)."""
+        t = TransformStamped()
+        t.header.frame_id, t.child_frame_id = parent, child
+        t.transform.rotation.w = 1.0
+        self.buffer.set_transform_static(t, 'odom_only')
+
+    def add_bag(self, bag: 'OpenBag', strip_frames_list: Sequence[str] = (), timing=True,
+                progress: Optional[Progress] = None, done=0, total=0):
+        """Read the bag's /tf and /tf_static into the buffer; returns messages read."""
+        strip_list = list(strip_frames_list)
+        kept_pairs = {}
+
+        def keep(parent, child):
+            # tf_filter's own rule (strip_frames), decided once per frame pair
+            if (parent, child) not in kept_pairs:
+                t = TransformStamped()
+                t.header.frame_id, t.child_frame_id = parent, child
+                kept_pairs[parent, child] = bool(strip_frames(TFMessage(transforms=[t]),
+                                                              strip_list))
+            return kept_pairs[parent, child]
+
+        # A one-transform message (the usual kind) is laid out as count, seq, secs, nsecs,
+        # the two frame strings, the pose: its frame bytes identify its frames, so they
+        # are decoded once per layout.
+        layouts = {}
+
+        def layout(region):
+            (n1,) = _U32.unpack_from(region, 0)
+            (n2,) = _U32.unpack_from(region, 4 + n1)
+            if 8 + n1 + n2 != len(region):
+                raise ValueError('frame ids of %d and %d bytes in %d' % (n1, n2, len(region)))
+            parent = region[4:4 + n1].decode('utf-8')
+            child = region[8 + n1:].decode('utf-8')
+            return parent, child, keep(parent, child)
+
+        ts = TransformStamped()
+        header, tr, rot = ts.header, ts.transform.translation, ts.transform.rotation
+        stamp = header.stamp
+        set_dynamic, set_static = self.buffer.set_transform, self.buffer.set_transform_static
+        authority = os.path.basename(bag.path)
+        unpack_u32, unpack_header, unpack_pose = (_U32.unpack_from, _HEADER.unpack_from,
+                                                  _POSE.unpack_from)
+        one = _U32.pack(1)
+        count = transforms = stripped = 0
+        first = last = None
+        next_progress = 4096
+        try:
+            for topic, raw, t in bag.bag.read_messages(topics=[TF_TOPIC, TF_STATIC_TOPIC],
+                                                       raw=True):
+                if raw[2] != TF_MD5:
+                    raise FormatError(bag.path, 0, '%s messages on %s' % (TF_TYPE, topic),
+                                      detail='got %s' % raw[0])
+                data = raw[1]
+                setter = set_dynamic if topic == TF_TOPIC else set_static
+                if first is None:
+                    first = t
+                last = t
+                count += 1
+                if count == next_progress:
+                    next_progress += 4096
+                    if progress is not None:
+                        progress(done + count, total, bag.path)
+                try:
+                    if data[:4] == one and len(data) >= 80:
+                        region = data[16:-56]
+                        entry = layouts.get(region)
+                        if entry is None:
+                            entry = layouts[region] = layout(region)
+                        if not entry[2]:
+                            stripped += 1
+                            continue
+                        _seq, stamp.secs, stamp.nsecs = unpack_header(data, 4)
+                        tr.x, tr.y, tr.z, rot.x, rot.y, rot.z, rot.w = unpack_pose(data, len(data) - 56)
+                        header.frame_id, ts.child_frame_id = entry[0], entry[1]
+                        setter(ts, authority)
+                        transforms += 1
+                        continue
+                    (n,) = unpack_u32(data, 0)
+                    offset = 4
+                    for _ in range(n):
+                        _seq, secs, nsecs = unpack_header(data, offset)
+                        (n1,) = unpack_u32(data, offset + 12)
+                        (n2,) = unpack_u32(data, offset + 16 + n1)
+                        parent, child, kept = layout(data[offset + 12:offset + 20 + n1 + n2])
+                        offset += 20 + n1 + n2
+                        pose = unpack_pose(data, offset)
+                        offset += 56
+                        if not kept:
+                            stripped += 1
+                            continue
+                        tr.x, tr.y, tr.z, rot.x, rot.y, rot.z, rot.w = pose
+                        stamp.secs, stamp.nsecs = secs, nsecs
+                        header.frame_id, ts.child_frame_id = parent, child
+                        setter(ts, authority)
+                        transforms += 1
+                    if offset != len(data):
+                        raise ValueError('%d bytes left over' % (len(data) - offset))
+                except (struct.error, ValueError, UnicodeDecodeError) as e:
+                    raise FormatError(bag.path, 0, 'a serialized %s' % TF_TYPE,
+                                      detail='the %s message at t=%s is not one (%s)'
+                                      % (topic, format_stamp(_time_ns(t)), e)) from None
+        except rosbag.ROSBagException as e:
+            raise FormatError(bag.path, 0, 'a readable ROS bag', detail=str(e)) from None
+        self.messages += count
+        self.transforms += transforms
+        self.stripped += stripped
+        self.bags.append(bag.path)
+        if timing and first is not None:
+            f, l = _time_ns(first), _time_ns(last)
+            self.first_ns = f if self.first_ns is None else min(self.first_ns, f)
+            self.last_ns = l if self.last_ns is None else max(self.last_ns, l)
+        return count
+
+    # ------------------------------------------------------------------ lookups
+
+    def has_frame(self, frame):
+        """True when some transform read names `frame` (as parent or child)."""
+        return bool(self.buffer._frameExists(frame))
+
+    def lookup(self, target_frame):
+        """`lookup(frame, stamp_ns) -> (T_target_frame 4x4 or None, error)`, as the node's."""
+        return TfLookup(self.buffer, target_frame)
+
+    def position_lookup(self, target_frame, frame):
+        """`lookup(stamp_ns) -> (T_target_frame, error)` for many samples (the run length).
+
+        The same tf2 lookup as `lookup`, without its separate can-transform check
+        (which only words the error) and with a cheaper matrix conversion.
+        """
+        core = self.buffer.lookup_transform_core
+        query = rospy.Time(0, 0)  # reused: tf2 reads it through to_sec() at once
+
+        def lookup(stamp_ns):
+            query.secs, query.nsecs = divmod(stamp_ns, 1000000000)
+            try:
+                msg = core(target_frame, frame, query)
+            except tf2_py.TransformException as e:
+                return None, str(e)
+            return _matrix(msg.transform), ''
+        return lookup
+
+
+def _matrix(t):
+    """4x4 of a geometry_msgs/Transform (normalising its quaternion), in plain floats."""
+    p, q = t.translation, t.rotation
+    x, y, z, w = q.x, q.y, q.z, q.w
+    n = x * x + y * y + z * z + w * w
+    s = 2.0 / n if n > 0 else 0.0
+    xx, yy, zz = x * x * s, y * y * s, z * z * s
+    xy, xz, yz = x * y * s, x * z * s, y * z * s
+    wx, wy, wz = w * x * s, w * y * s, w * z * s
+    return np.array([[1.0 - yy - zz, xy - wz, xz + wy, p.x],
+                     [xy + wz, 1.0 - xx - zz, yz - wx, p.y],
+                     [xz - wy, yz + wx, 1.0 - xx - yy, p.z],
+                     [0.0, 0.0, 0.0, 1.0]])
+
+
+@dataclass
+class OpenBag:
+    path: str
+    bag: rosbag.Bag
+    tf_messages: int
+    static_messages: int
+    start_s: float
+    end_s: float
+
+
+def open_bag(path, need_tf=True) -> OpenBag:
+    """Open a bag for reading; a file that is not a bag, or has no TF, is a FormatError."""
+    path = os.fspath(path)
+    if not os.path.exists(path):
+        raise no_such_file(path)
+    if os.path.isdir(path):
+        raise SubtScoringError('%s: is a directory, not a bag' % path)
+    try:
+        bag = rosbag.Bag(path, 'r')
+    except rosbag.ROSBagUnindexedException:
+        raise FormatError(path, 0, 'an indexed ROS bag',
+                          detail='it is not indexed (rosbag reindex it first)') from None
+    except rosbag.ROSBagException as e:
+        raise FormatError(path, 0, 'a ROS bag', detail=str(e).strip() or 'it is not one') from None
+    except OSError as e:
+        raise SubtScoringError('%s: %s' % (path, e.strerror or e)) from None
+    except Exception as e:  # rosbag lets struct/value errors of a garbled header through
+        raise FormatError(path, 0, 'a ROS bag', detail='%s: %s' % (type(e).__name__, e)) from None
+    try:
+        n_tf = bag.get_message_count(topic_filters=[TF_TOPIC])
+        n_static = bag.get_message_count(topic_filters=[TF_STATIC_TOPIC])
+        if n_tf + n_static == 0:
+            raise FormatError(path, 0, 'a bag with %s messages' % TF_TOPIC,
+                              detail='it has none (topics: %s)'
+                              % (', '.join(sorted(bag.get_type_and_topic_info().topics))
+                                 or 'none'))
+        if need_tf and n_tf == 0:
+            raise FormatError(path, 0, 'a bag with %s messages' % TF_TOPIC,
+                              detail='it has only %s' % TF_STATIC_TOPIC)
+        return OpenBag(path, bag, n_tf, n_static, bag.get_start_time(), bag.get_end_time())
+    except BaseException:
+        bag.close()
+        raise
+
+
+def read_bags(bags: Sequence[str] = (), slam_bags: Sequence[str] = (),
+              strip: Sequence[str] = ('map', 'chinook/map'),
+              identity: Optional[Tuple[str, str]] = None, min_cache_time_s=7200.0,
+              progress: Optional[Progress] = None) -> BagTf:
+    """A `BagTf` from a run's bags (stripped) and recorded SLAM bags (as they are).
+
+    The run's time span comes from `bags`, or from `slam_bags` when there are none.
+    `identity` (parent, child) adds a static identity transform (odometry only).
+    The buffer keeps the whole run (the longer of `min_cache_time_s` and its span).
+    """
+    if not bags and not slam_bags:
+        raise SubtScoringError('no bag to read TF from')
+    opened = []
+    try:
+        for path in bags:
+            opened.append((open_bag(path, need_tf=True), True))
+        for path in slam_bags:
+            opened.append((open_bag(path, need_tf=False), False))
+        start = min(b.start_s for b, _ in opened)
+        end = max(b.end_s for b, _ in opened)
+        tf = BagTf(max(float(min_cache_time_s), end - start + 60.0))
+        total = sum(b.tf_messages + b.static_messages for b, _ in opened)
+        done = 0
+        for b, is_run in opened:
+            done += tf.add_bag(b, strip if is_run else (), timing=is_run or not bags,
+                               progress=progress, done=done, total=total)
+        if progress is not None:
+            progress(total, total, '')
+    finally:
+        for b, _ in opened:
+            b.bag.close()
+    if identity is not None:
+        tf.add_identity(*identity)
+    log.info('read %d TF messages (%d transforms kept, %d stripped) from %s',
+             tf.messages, tf.transforms, tf.stripped, ', '.join(tf.bags))
+    return tf
+
+
+# ---------------------------------------------------------------------- TUM files
+
+TUM_COLUMNS = 't x y z qx qy qz qw'
+_TUM_EXPECTED = '8 columns %r' % TUM_COLUMNS
+_FLOAT = re.compile(r'^[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?$')
+
+
+def _slerp(q0, q1, r):
+    """Spherical interpolation between unit quaternions (x, y, z, w), 0 <= r <= 1."""
+    d = float(np.dot(q0, q1))
+    if d < 0.0:  # the shorter way round
+        q1, d = -q1, -d
+    if d > 0.9999995:  # nearly equal: the normalised lerp is exact to rounding
+        q = q0 + r * (q1 - q0)
+        return q / np.linalg.norm(q)
+    theta = math.acos(min(1.0, d))
+    s = math.sin(theta)
+    return (math.sin((1.0 - r) * theta) / s) * q0 + (math.sin(r * theta) / s) * q1
+
+
+class TumTrajectory:
+    """Poses of `frame` in `parent_frame` from a TUM file, interpolated between lines.
+
+    Each line is `t x y z qx qy qz qw`: ROS time (s), position (m), unit quaternion.
+    Lines must be in strictly increasing time. A stamp outside the first..last line
+    has no pose (no extrapolation).
+    """
+
+    def __init__(self, path, frame, parent_frame, stamps_ns, positions, quaternions):
+        self.path = os.fspath(path)
+        self.frame = frame
+        self.parent_frame = parent_frame
+        self.stamps_ns = list(stamps_ns)
+        self.positions = np.asarray(positions, dtype=float).reshape(-1, 3)
+        self.quaternions = np.asarray(quaternions, dtype=float).reshape(-1, 4)
+
+    @property
+    def first_ns(self):
+        return self.stamps_ns[0]
+
+    @property
+    def last_ns(self):
+        return self.stamps_ns[-1]
+
+    def span_text(self):
+        return '[%s, %s]' % (format_stamp(self.first_ns), format_stamp(self.last_ns))
+
+    def pose(self, stamp_ns):
+        """(T_parent_frame 4x4 or None, reason) at `stamp_ns`."""
+        stamps = self.stamps_ns
+        if stamp_ns < stamps[0] or stamp_ns > stamps[-1]:
+            return None, ('t=%s is outside the time span %s of the trajectory %s'
+                          % (format_stamp(stamp_ns), self.span_text(), self.path))
+        i = bisect.bisect_left(stamps, stamp_ns)
+        if stamps[i] == stamp_ns:
+            return transform_matrix(self.positions[i], self.quaternions[i]), ''
+        t0, t1 = stamps[i - 1], stamps[i]
+        r = (stamp_ns - t0) / (t1 - t0)
+        p = self.positions[i - 1] + r * (self.positions[i] - self.positions[i - 1])
+        q = _slerp(self.quaternions[i - 1], self.quaternions[i], r)
+        return transform_matrix(p, q), ''
+
+    def lookup(self, target_frame):
+        """`lookup(frame, stamp_ns)` like `BagTf.lookup`: only this trajectory's frame."""
+        def lookup(frame, stamp_ns):
+            if target_frame != self.parent_frame or frame != self.frame:
+                return None, ('the trajectory %s gives only %s in %s, not %s in %s'
+                              % (self.path, self.frame, self.parent_frame, frame, target_frame))
+            return self.pose(stamp_ns)
+        return lookup
+
+    def position_lookup(self, target_frame, frame):
+        lookup = self.lookup(target_frame)
+        return lambda stamp_ns: lookup(frame, stamp_ns)
+
+
+def read_tum(path, frame, parent_frame='map') -> TumTrajectory:
+    """A TUM trajectory file: the pose of `frame` in `parent_frame` per line.
+
+    Raises FormatError naming the file, the line and the expected columns.
+    """
+    path = os.fspath(path)
+    try:
+        with open(path, 'r', encoding='utf-8', newline='') as f:
+            text = f.read()
+    except FileNotFoundError:
+        raise no_such_file(path) from None
+    except IsADirectoryError:
+        raise SubtScoringError('%s: is a directory, not a trajectory file' % path) from None
+    except UnicodeDecodeError as e:
+        raise FormatError(path, 0, 'UTF-8 text', detail=str(e)) from None
+    except OSError as e:
+        raise SubtScoringError('%s: %s' % (path, e.strerror or e)) from None
+    stamps, positions, quaternions = [], [], []
+    last_line = 0
+    for number, raw in enumerate(text.splitlines(), start=1):
+        tokens = raw.split('#', 1)[0].split()
+        if not tokens:
+            continue
+        if len(tokens) != 8:
+            raise FormatError(path, number, _TUM_EXPECTED, raw, detail='got %d' % len(tokens))
+        try:
+            stamp = parse_stamp_ns(tokens[0])
+        except ValueError:
+            raise FormatError(path, number, _TUM_EXPECTED, raw,
+                              detail='t %r is not ROS time in seconds' % tokens[0]) from None
+        values = []
+        for token, name in zip(tokens[1:], TUM_COLUMNS.split()[1:]):
+            if not _FLOAT.match(token) or not math.isfinite(float(token)):
+                raise FormatError(path, number, _TUM_EXPECTED, raw,
+                                  detail='%s %r is not a finite number' % (name, token))
+            values.append(float(token))
+        q = np.array(values[3:])
+        norm = float(np.linalg.norm(q))
+        if norm < 1e-9:
+            raise FormatError(path, number, _TUM_EXPECTED, raw,
+                              detail='the quaternion is zero')
+        if stamps and stamp <= stamps[-1]:
+            raise FormatError(path, number, 'times in increasing order', raw,
+                              detail='t=%s is not after line %d\'s' % (tokens[0], last_line))
+        stamps.append(stamp)
+        positions.append(values[:3])
+        quaternions.append(q / norm)
+        last_line = number
+    if not stamps:
+        raise FormatError(path, 0, 'at least one pose line %r' % TUM_COLUMNS,
+                          detail='the file has none')
+    return TumTrajectory(path, frame, parent_frame, stamps, positions, quaternions)
+
+
+def format_tum_line(stamp_ns, T):
+    """One TUM line for the pose T (4x4): time with 9 decimals, metres, x y z w."""
+    T = np.asarray(T, dtype=float)
+    q = matrix_to_quaternion(T[:3, :3])
+    return '%d.%09d %s %s' % (stamp_ns // 1000000000, stamp_ns % 1000000000,
+                              ' '.join('%.9f' % v for v in T[:3, 3]),
+                              ' '.join('%.9f' % v for v in q))

@@ -1,0 +1,286 @@
+"""TF from bags and TUM files (subt_scoring.tf_source), without a master.
+
+Bags are written here with rosbag; the raw decoder is checked against rosbag's own
+message deserialization on the sample run.
+"""
+
+import math
+import os
+
+import numpy as np
+import pytest
+import rosbag
+import rospy
+from geometry_msgs.msg import TransformStamped
+from std_msgs.msg import String
+from tf2_msgs.msg import TFMessage
+
+from subt_scoring import tf_source
+from subt_scoring.errors import FormatError, SubtScoringError
+from subt_scoring.tf_source import read_bags, read_tum
+
+REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+SAMPLE_BAG = os.path.join(REPO, 'artifacts', 'sample_sr.bag')
+S = 1000000000
+T0 = 1500000000 * S
+
+
+def tf(stamp_ns, parent, child, xyz=(0.0, 0.0, 0.0), yaw=0.0):
+    t = TransformStamped()
+    t.header.stamp = rospy.Time(stamp_ns // S, stamp_ns % S)
+    t.header.frame_id, t.child_frame_id = parent, child
+    t.transform.translation.x, t.transform.translation.y, t.transform.translation.z = xyz
+    t.transform.rotation.z, t.transform.rotation.w = math.sin(yaw / 2), math.cos(yaw / 2)
+    return t
+
+
+def when(stamp_ns):
+    return rospy.Time(stamp_ns // S, stamp_ns % S)
+
+
+def write_bag(path, messages):
+    """messages: (topic, msg, stamp_ns)."""
+    with rosbag.Bag(str(path), 'w') as bag:
+        for topic, msg, stamp in messages:
+            bag.write(topic, msg, when(stamp))
+    return str(path)
+
+
+@pytest.fixture
+def run_bag(tmp_path):
+    """odom -> base moving 1 m/s in x for 2 s at 10 Hz, the recording team's map (and
+    a /chinook/map with a leading slash) in one two-transform message, a camera."""
+    msgs = [('/tf_static', TFMessage([tf(T0, 'chinook/base', 'cam', (0.5, 0, 0))]), T0)]
+    for k in range(21):
+        stamp = T0 + k * S // 10
+        msgs.append(('/tf', TFMessage([tf(stamp, 'chinook/odom', 'chinook/base', (k / 10, 0, 0))]),
+                     stamp))
+        if k % 5 == 0:
+            msgs.append(('/tf', TFMessage([tf(stamp, 'map', 'chinook/odom', (100, 0, 0)),
+                                           tf(stamp, '/chinook/map', 'x', (1, 0, 0)),
+                                           tf(stamp, 'chinook/odom', 'wheel', (0, 1, 0))]), stamp))
+    return write_bag(tmp_path / 'run.bag', msgs)
+
+
+def position(lookup, *args):
+    T, error = lookup(*args)
+    assert T is not None, error
+    return T[:3, 3]
+
+
+def test_run_bag_is_stripped_like_tf_filter(run_bag):
+    b = read_bags([run_bag])
+    assert not b.has_frame('map') and not b.has_frame('chinook/map') and not b.has_frame('x')
+    assert b.has_frame('wheel')  # same message as the stripped ones, kept
+    assert b.stripped == 10 and b.messages == 1 + 21 + 5
+    assert (b.first_ns, b.last_ns) == (T0, T0 + 2 * S)
+    odom = b.lookup('chinook/odom')
+    assert position(odom, 'cam', T0 + S // 4) == pytest.approx([0.75, 0, 0])  # interpolated
+    T, error = b.lookup('map')('chinook/base', T0 + S)
+    assert T is None and 'map' in error
+
+
+def test_odometry_only_identity(run_bag):
+    b = read_bags([run_bag], identity=('map', 'chinook/odom'))
+    assert position(b.lookup('map'), 'chinook/base', T0 + S) == pytest.approx([1.0, 0, 0])
+
+
+def test_slam_bag_is_taken_as_it_is(run_bag, tmp_path):
+    slam = write_bag(tmp_path / 'slam.bag',
+                     [('/tf', TFMessage([tf(T0 + k * S, 'map', 'chinook/odom', (k, 0, 0))]),
+                       T0 + 5 * S + k) for k in range(3)])
+    b = read_bags([run_bag], [slam])
+    assert position(b.lookup('map'), 'chinook/base', T0 + S // 2) == pytest.approx([1.0, 0, 0])
+    assert (b.first_ns, b.last_ns) == (T0, T0 + 2 * S)  # the run's span, not the SLAM bag's
+    alone = read_bags([], [slam])
+    assert (alone.first_ns, alone.last_ns) == (T0 + 5 * S, T0 + 5 * S + 2)
+
+
+def test_position_lookup_matches_the_node_lookup(run_bag):
+    b = read_bags([run_bag])
+    node, fast = b.lookup('chinook/odom'), b.position_lookup('chinook/odom', 'cam')
+    for k in range(0, 15):  # 0 .. 2 s
+        stamp = T0 + k * S // 7
+        T1, _ = node('cam', stamp)
+        T2, _ = fast(stamp)
+        assert np.allclose(T1, T2, atol=1e-12)
+    T, error = fast(T0 + 3 * S)
+    assert T is None and 'extrapolation' in error
+
+
+def test_raw_decoder_equals_rosbag_deserialization():
+    """The sample bag through rosbag's messages + strip_frames, into a plain buffer."""
+    import tf2_ros
+    from subt_scoring.ros_conversions import TfLookup, strip_frames
+    if not os.path.exists(SAMPLE_BAG):
+        pytest.skip('the sample bag is built by catkin_make')
+    reference = tf2_ros.Buffer(cache_time=rospy.Duration(7200), debug=False)
+    with rosbag.Bag(SAMPLE_BAG) as bag:
+        for topic, msg, _ in bag.read_messages(topics=['/tf', '/tf_static']):
+            msg = TFMessage([_real(t) for t in msg.transforms])
+            for t in strip_frames(msg, ['map', 'chinook/map']):
+                if topic == '/tf':
+                    reference.set_transform(t, 'ref')
+                else:
+                    reference.set_transform_static(t, 'ref')
+    ours = read_bags([SAMPLE_BAG], strip=['map', 'chinook/map'])
+    a = TfLookup(reference, 'chinook/odom')
+    b = ours.lookup('chinook/odom')
+    first, last = ours.first_ns, ours.last_ns
+    for stamp in np.linspace(first, last, 997).astype(np.int64):
+        for frame in ('chinook/base', 'chinook/multisense/left_camera_optical_frame'):
+            Ta, ea = a(frame, int(stamp))
+            Tb, eb = b(frame, int(stamp))
+            assert (Ta is None) == (Tb is None) and ea == eb
+            assert np.array_equal(Ta, Tb)
+
+
+def _real(t):
+    """A rosbag (dynamically generated) TransformStamped as geometry_msgs' own class."""
+    out = TransformStamped()
+    out.header.stamp = rospy.Time(t.header.stamp.secs, t.header.stamp.nsecs)
+    out.header.frame_id, out.child_frame_id = t.header.frame_id, t.child_frame_id
+    for part in ('translation', 'rotation'):
+        src, dst = getattr(t.transform, part), getattr(out.transform, part)
+        for axis in dst.__slots__:
+            setattr(dst, axis, getattr(src, axis))
+    return out
+
+
+def test_not_a_bag(tmp_path):
+    path = tmp_path / 'text.bag'
+    path.write_text('hello\n')
+    with pytest.raises(FormatError, match='text.bag: expected a ROS bag'):
+        read_bags([str(path)])
+    with pytest.raises(SubtScoringError, match='missing.bag: no such file'):
+        read_bags([str(tmp_path / 'missing.bag')])
+    with pytest.raises(SubtScoringError, match='is a directory'):
+        read_bags([str(tmp_path)])
+
+
+def test_bag_without_tf(tmp_path):
+    path = write_bag(tmp_path / 'chatter.bag', [('/chatter', String('hi'), T0)])
+    with pytest.raises(FormatError, match=r'chatter.bag: expected a bag with /tf messages, it has '
+                                          r'none \(topics: /chatter\)'):
+        read_bags([path])
+    static_only = write_bag(tmp_path / 'static.bag',
+                            [('/tf_static', TFMessage([tf(T0, 'a', 'b')]), T0)])
+    with pytest.raises(FormatError, match='it has only /tf_static'):
+        read_bags([static_only])
+    assert read_bags([], [static_only]).has_frame('b')  # a SLAM bag may have only static TF
+
+
+def test_tf_topic_of_another_type(tmp_path):
+    path = write_bag(tmp_path / 'wrong.bag', [('/tf', String('not tf'), T0)])
+    with pytest.raises(FormatError, match='expected tf2_msgs/TFMessage messages on /tf, '
+                                          'got std_msgs/String'):
+        read_bags([path])
+
+
+def test_progress_is_reported(run_bag):
+    calls = []
+    read_bags([run_bag], progress=lambda done, total, path: calls.append((done, total)))
+    assert calls[-1] == (27, 27)
+
+
+# ---------------------------------------------------------------------- TUM files
+
+
+def write_tum(tmp_path, text, name='traj.tum'):
+    path = tmp_path / name
+    path.write_bytes(text.encode())
+    return str(path)
+
+
+TUM = ('# t x y z qx qy qz qw\n'
+       '\n'
+       '100.0 0 0 0 0 0 0 1\r\n'
+       '102.0 2 4 0 0 0 0.7071067811865476 0.7071067811865476  # yaw 90 deg\n'
+       '104.5 2 4 1 0 0 -0.7071067811865476 -0.7071067811865476\n')
+
+
+def yaw_of(T):
+    return math.degrees(math.atan2(T[1, 0], T[0, 0]))
+
+
+def test_tum_interpolates_linearly_and_by_slerp(tmp_path):
+    traj = read_tum(write_tum(tmp_path, TUM), 'base', 'map')
+    assert traj.stamps_ns == [100 * S, 102 * S, 104500000000]
+    T, _ = traj.pose(100 * S + S // 2)  # a quarter of the way
+    assert T[:3, 3] == pytest.approx([0.5, 1.0, 0.0])
+    assert yaw_of(T) == pytest.approx(22.5)
+    c, s = math.cos(math.radians(22.5)), math.sin(math.radians(22.5))
+    assert np.allclose(T[:3, :3], [[c, -s, 0], [s, c, 0], [0, 0, 1]], atol=1e-12)
+    T, _ = traj.pose(101 * S)
+    assert T[:3, 3] == pytest.approx([1.0, 2.0, 0.0]) and yaw_of(T) == pytest.approx(45.0)
+    # the last line's quaternion is the same rotation with the other sign: no spin
+    T, _ = traj.pose(103 * S)
+    assert T[:3, 3] == pytest.approx([2.0, 4.0, 0.4]) and yaw_of(T) == pytest.approx(90.0)
+    T, _ = traj.pose(102 * S)  # exactly on a line
+    assert np.allclose(T, [[0, -1, 0, 2], [1, 0, 0, 4], [0, 0, 1, 0], [0, 0, 0, 1]], atol=1e-12)
+
+
+def test_tum_slerp_keeps_constant_angular_speed(tmp_path):
+    # 0 -> 170 deg about an inclined axis: a normalised lerp would not be uniform
+    axis = np.array([1.0, 2.0, 2.0]) / 3.0
+    half = math.radians(170) / 2
+    q = list(axis * math.sin(half)) + [math.cos(half)]
+    traj = read_tum(write_tum(tmp_path, '0 0 0 0 0 0 0 1\n1 0 0 0 %r %r %r %r\n' % tuple(q)),
+                    'base', 'map')
+    for r in (0.1, 0.3, 0.5, 0.9):
+        T, _ = traj.pose(int(r * S))
+        angle = math.degrees(math.acos((np.trace(T[:3, :3]) - 1) / 2))
+        assert angle == pytest.approx(170 * r, abs=1e-9)
+
+
+def test_tum_refuses_stamps_outside_its_span(tmp_path):
+    path = write_tum(tmp_path, TUM)
+    traj = read_tum(path, 'base', 'map')
+    for stamp in (100 * S - 1, 104500000001):
+        T, reason = traj.pose(stamp)
+        assert T is None
+        assert 'outside the time span [100.000000, 104.500000]' in reason and path in reason
+    assert traj.pose(100 * S)[0] is not None and traj.pose(104500000000)[0] is not None
+
+
+def test_tum_lookup_only_for_its_frame(tmp_path):
+    traj = read_tum(write_tum(tmp_path, TUM), 'chinook/base', 'map')
+    assert traj.lookup('map')('chinook/base', 101 * S)[0] is not None
+    T, reason = traj.lookup('map')('camera', 101 * S)
+    assert T is None and 'gives only chinook/base in map, not camera in map' in reason
+    T, reason = traj.lookup('chinook/odom')('chinook/base', 101 * S)
+    assert T is None and 'not chinook/base in chinook/odom' in reason
+
+
+@pytest.mark.parametrize('text, message', [
+    ('1 2 3 4 5 6 7\n', r":1: expected 8 columns 't x y z qx qy qz qw', got 7: '1 2 3 4 5 6 7'"),
+    ('# c\n1 0 0 0 0 0 0 1\n2 0 0 zero 0 0 0 1\n', r":3: expected 8 columns .*z 'zero' is not a "
+                                                     r"finite number"),
+    ('1 0 0 0 0 0 0 nan\n', r":1: .*qw 'nan' is not a finite number"),
+    ('-1 0 0 0 0 0 0 1\n', r":1: .*t '-1' is not ROS time in seconds"),
+    ('1 0 0 0 0 0 0 0\n', r":1: .*the quaternion is zero"),
+    ('1 0 0 0 0 0 0 1\n1 0 0 0 0 0 0 1\n', r":2: expected times in increasing order, t=1 is not "
+                                           r"after line 1's"),
+    ('# nothing\n\n', r"traj.tum: expected at least one pose line"),
+])
+def test_tum_format_errors(tmp_path, text, message):
+    path = write_tum(tmp_path, text)
+    with pytest.raises(FormatError, match=message) as e:
+        read_tum(path, 'base')
+    assert str(e.value).startswith(path)
+
+
+def test_tum_missing_file(tmp_path):
+    with pytest.raises(SubtScoringError, match='nope.tum: no such file'):
+        read_tum(str(tmp_path / 'nope.tum'), 'base')
+
+
+def test_tum_line_round_trip(tmp_path):
+    T = np.eye(4)
+    T[:3, :3] = [[0, -1, 0], [1, 0, 0], [0, 0, 1]]
+    T[:3, 3] = [1.5, -2, 3]
+    text = tf_source.format_tum_line(1566248111460000001, T)
+    assert text == ('1566248111.460000001 1.500000000 -2.000000000 3.000000000 '
+                    '0.000000000 0.000000000 0.707106781 0.707106781')
+    traj = read_tum(write_tum(tmp_path, text + '\n'), 'base')
+    assert np.allclose(traj.pose(1566248111460000001)[0], T, atol=1e-9)
