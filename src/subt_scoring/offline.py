@@ -1,0 +1,456 @@
+"""Offline scoring: a recorded run scored in seconds, with the scoring node's semantics.
+
+Where `score.launch` plays a bag through `tf_filter`, `frame_aligner` and
+`scoring_node`, this reads the bag's TF straight into a tf2 buffer
+(`tf_source.read_bags`) or takes a TUM trajectory, and then does what the nodes do:
+
+- the aligner's steps (`aligner_steps`): the fiducial lines in (stamp, file line)
+  order, each placed in the map frame with TF at its own stamp, the latest sighting
+  of each fiducial kept, one step after every observation, valid from three distinct
+  fiducials on, fitted with `alignment.align_fiducials` (the node's C++ Umeyama);
+- the reports: `session.ScoringSession` given every step, then one final `advance`
+  past the end of the run, which is the node's verdict once the bag has ended;
+- the run's duration and length: `session.RunMeter` on the node's grid (from the
+  bag's first message time, every `length_sample_period`, the report frame in the
+  length frame);
+- the results: `results.build_results`, the time series and Table I, as the node.
+
+Only what playback adds is missing: waiting. An observation or report is decided
+with all the TF the run has, which is what the nodes reach after waiting for it.
+As in playback, fiducial lines stamped after the run's last message are never
+processed, and one whose TF is missing within `tf_timeout` of the end stops the
+aligner there (the node would still be waiting for it when the bag ends).
+"""
+
+import csv
+import io
+import logging
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Dict, List, Optional, Sequence
+
+import numpy as np
+
+from .alignment import AlignmentStep, align_fiducials
+from .config import ScoringConfig
+from .errors import AlignmentError, ConfigError, SubtScoringError
+from .formats import (CodedReport, fiducial_id, format_stamp, read_coded_artifacts,
+                      read_fiducials, read_ground_truth)
+from .geometry import apply_transform
+from .results import (TimeseriesWriter, build_results, format_table, run_name, table_rows,
+                      write_json_atomic)
+from .scoring import GroundTruth, Scorer
+from .session import Decision, RunMeter, ScoringSession, report_point
+from .tf_source import Progress, format_tum_line, read_bags, read_tum
+
+log = logging.getLogger(__name__)
+
+MIN_FIDUCIALS = 3  # the aligner's ~min_fiducials default
+CSV_COLUMNS = ('label', 'time', 'status', 'scored', 'x', 'y', 'z', 'gt_index', 'error',
+               'error_2d', 'reason')
+
+
+@dataclass
+class TfOptions:
+    """Where the TF of a run comes from.
+
+    `bags`: the recorded run (its `strip` frames removed, as tf_filter does);
+    `slam_bags`: a recorded SLAM output, used as it is; `trajectory`: a TUM file of
+    the report frame in the map frame, instead of any bag. `odom_only` adds the
+    identity map -> <robot>/odom. `strip` defaults to [map_frame, <robot>/map].
+    """
+    bags: Sequence[str] = ()
+    slam_bags: Sequence[str] = ()
+    trajectory: Optional[str] = None
+    robot: str = 'chinook'
+    odom_only: bool = False
+    strip: Optional[Sequence[str]] = None
+
+    def strip_frames(self, map_frame):
+        if self.strip is not None:
+            return list(self.strip)
+        return [map_frame, self.robot + '/map']
+
+    def problems(self):
+        out = []
+        if self.trajectory:
+            if self.bags or self.slam_bags:
+                out.append('--trajectory replaces the bags\' TF: give it without --bag/--slam-bag')
+            if self.odom_only:
+                out.append('--odom-only needs bag odometry, not a --trajectory')
+        elif not self.bags and not self.slam_bags:
+            out.append('no TF source: give --bag (and --slam-bag) or --trajectory')
+        if self.odom_only and self.slam_bags:
+            out.append('--odom-only stands in for SLAM: it contradicts --slam-bag')
+        if not self.robot or self.robot.startswith('/'):
+            out.append('robot: %r is not a frame prefix' % self.robot)
+        return out
+
+
+@dataclass
+class AlignerOptions:
+    """The frame aligner's fit options (its ~initialize_flat, ~yaw_only, ~reject_outliers)."""
+    initialize_flat: bool = False
+    yaw_only: bool = False
+    reject_outliers: float = 0.0   # m; 0: never
+
+    def problems(self):
+        out = []
+        if self.initialize_flat and self.yaw_only:
+            out.append('--initialize-flat and --yaw-only exclude each other (yaw_only is the '
+                       'exact 4-DoF fit, initialize_flat zeroes roll and pitch of the full fit)')
+        if not (self.reject_outliers >= 0 and self.reject_outliers < float('inf')):
+            out.append('reject_outliers: must be a finite number >= 0 m, got %r'
+                       % self.reject_outliers)
+        return out
+
+
+def check_options(cfg: ScoringConfig, tf: TfOptions, aligner: Optional[AlignerOptions] = None):
+    """Raise ConfigError naming every problem of the configuration and the options."""
+    problems = tf.problems() + (aligner.problems() if aligner else [])
+    try:
+        cfg.validate()
+    except ConfigError as e:
+        problems.insert(0, str(e))
+    if problems:
+        raise ConfigError('; '.join(problems))
+
+
+def default_results_path(tf: TfOptions, cwd=None):
+    """`$PWD/results/<bag name>.json`, as score.launch names it."""
+    source = (list(tf.bags) + list(tf.slam_bags) + [tf.trajectory or 'run'])[0]
+    name = os.path.basename(source)
+    for suffix in ('.bag', '.tum', '.txt'):
+        if name.endswith(suffix):
+            name = name[:-len(suffix)]
+            break
+    return os.path.join(cwd or os.getcwd(), 'results', name + '.json')
+
+
+def load_tf(cfg: ScoringConfig, tf: TfOptions, progress: Optional[Progress] = None):
+    """The run's TF source: a `tf_source.BagTf` or a `tf_source.TumTrajectory`."""
+    if tf.trajectory:
+        return read_tum(tf.trajectory, cfg.report_frame, cfg.map_frame)
+    identity = (cfg.map_frame, tf.robot + '/odom') if tf.odom_only else None
+    return read_bags(tf.bags, tf.slam_bags, tf.strip_frames(cfg.map_frame), identity,
+                     cfg.tf_cache_time, progress)
+
+
+def _stamp_text(stamp_ns):
+    return '%d.%09d' % (stamp_ns // 1000000000, stamp_ns % 1000000000)
+
+
+def aligner_steps(reports: Sequence[CodedReport], surveyed: Dict[str, Sequence[float]],
+                  lookup, map_frame='map', fiducials_path='the fiducials file',
+                  aligner: Optional[AlignerOptions] = None, use_optical_frame_report=False,
+                  horizon_ns=None, tf_timeout_ns=None,
+                  min_fiducials=MIN_FIDUCIALS) -> List[AlignmentStep]:
+    """The frame aligner's history for these coded lines, as the node publishes it.
+
+    `surveyed`: fiducial label -> darpa position, in the fiducials file's order.
+    `lookup(frame, stamp_ns) -> (T_map_frame or None, error)`. Observations stamped
+    after `horizon_ns` (the run's end) are never processed; with `tf_timeout_ns`, an
+    observation without TF within that much of the horizon stops the history there.
+    """
+    aligner = aligner or AlignerOptions()
+    observations = sorted((r for r in reports if r.is_fiducial),
+                          key=lambda r: (r.stamp_ns, r.line_number))
+    surveyed_names = ', '.join(surveyed)
+    sightings: Dict[str, np.ndarray] = {}
+    steps: List[AlignmentStep] = []
+    for obs in observations:
+        if horizon_ns is not None and obs.stamp_ns > horizon_ns:
+            break
+        used, why = False, ''
+        if obs.label not in surveyed:
+            why = '%s is not in the fiducials file %s (surveyed: %s)' % (
+                obs.label, fiducials_path, surveyed_names)
+        else:
+            frame, point = report_point(obs, use_optical_frame_report)
+            T, error = lookup(frame, obs.stamp_ns)
+            if T is None:
+                if (horizon_ns is not None and tf_timeout_ns is not None
+                        and horizon_ns - obs.stamp_ns <= tf_timeout_ns):
+                    log.warning('%s at t=%s: no TF by the end of the run; the aligner stops '
+                                'there as the node would', obs.label, format_stamp(obs.stamp_ns))
+                    break
+                why = 'no transform from %s to %s at stamp %s: %s' % (
+                    frame, map_frame, _stamp_text(obs.stamp_ns), error or 'no data')
+            else:
+                sightings[obs.label] = apply_transform(T, point)
+                used = True
+        if not used:
+            log.info('aligner step %d: %s (line %d) not used: %s', len(steps) + 1,
+                     obs.label, obs.line_number, why)
+        held = sorted(sightings, key=fiducial_id)
+        alignment, reason = None, ''
+        if len(held) < min_fiducials:
+            reason = 'holding %d of the %d fiducials needed (~min_fiducials)' % (
+                len(held), min_fiducials)
+            if held:
+                reason += ': ' + ', '.join(held)
+        else:
+            try:
+                alignment = align_fiducials(sightings, surveyed, aligner.initialize_flat,
+                                            aligner.yaw_only, aligner.reject_outliers)
+            except AlignmentError as e:
+                reason = str(e)
+        steps.append(AlignmentStep(len(steps) + 1, obs.stamp_ns, obs.label, used, why,
+                                   alignment, reason))
+    return steps
+
+
+@dataclass
+class OfflineRun:
+    """Everything one offline scoring produced; `results` is the JSON contract."""
+    cfg: ScoringConfig
+    results: dict
+    steps: List[AlignmentStep]
+    decisions: List[Decision]
+    scorer: Scorer
+    timeseries: List[list] = field(default_factory=list)
+    source: object = None
+    seconds: Dict[str, float] = field(default_factory=dict)
+
+    def table(self, fmt='markdown'):
+        return format_table(table_rows(self.results, self.cfg.algorithm), fmt)
+
+
+def score(cfg: ScoringConfig, tf: TfOptions, aligner: Optional[AlignerOptions] = None,
+          progress: Optional[Progress] = None, source=None) -> OfflineRun:
+    """Score a recorded run; raises the package's errors on bad input.
+
+    `source` (a BagTf or TumTrajectory already loaded) skips reading TF again.
+    """
+    aligner = aligner or AlignerOptions()
+    check_options(cfg, tf, aligner)
+    t0 = time.perf_counter()
+    ground_truth = GroundTruth(read_ground_truth(cfg.ground_truth))
+    surveyed = {p.label: p.position for p in read_fiducials(cfg.fiducials)}
+    reports = read_coded_artifacts(cfg.artifacts)
+    t1 = time.perf_counter()
+    if source is None:
+        source = load_tf(cfg, tf, progress)
+    t2 = time.perf_counter()
+    if source.first_ns is None:
+        raise SubtScoringError('%s: no TF message read' % ', '.join(tf.bags or tf.slam_bags))
+    map_lookup = source.lookup(cfg.map_frame)
+    is_bag = not tf.trajectory
+    if is_bag and not source.has_frame(cfg.map_frame):
+        log.warning('no %s frame in the TF read (after stripping %s): nothing can be placed; '
+                    'give --odom-only or a --slam-bag with %s', cfg.map_frame,
+                    ', '.join(tf.strip_frames(cfg.map_frame)), cfg.map_frame)
+    steps = aligner_steps(reports, surveyed, map_lookup, cfg.map_frame, cfg.fiducials,
+                          aligner, cfg.use_optical_frame_report,
+                          horizon_ns=source.last_ns if is_bag else None,
+                          tf_timeout_ns=int(cfg.tf_timeout * 1e9) if is_bag else None)
+
+    scorer = cfg.scorer(ground_truth)
+    session = ScoringSession(scorer, reports, cfg.map_frame, cfg.use_optical_frame_report,
+                             cfg.tf_timeout, cfg.tf_wall_timeout)
+    session.set_alignment_steps(steps, len(steps))
+    end_ns = max([source.last_ns] + [r.stamp_ns for r in reports])
+    decisions = session.advance(end_ns + int(cfg.tf_timeout * 1e9) + 1, time.time(), map_lookup,
+                                final=True)
+    # The node writes a time-series row as each report is decided, with the statistics
+    # and the relative metric so far; here every report is decided at once, so the rows
+    # are made by replaying the decisions into a second scorer.
+    replay = cfg.scorer(ground_truth)
+    timeseries = []
+    relative = None
+    for d in decisions:
+        if d.result is not None:
+            _log_decision(d)
+            replay.results.append(d.result)
+            if d.position_map is not None:
+                relative = session.relative(relative, upto=d.report)
+            if d.result.matched:
+                timeseries.append(replay.timeseries_row(
+                    d.result, None if relative is None else relative.rmse))
+        elif d.reason:
+            log.info('fiducial %s not placed: %s', d.report.label, d.reason)
+    t3 = time.perf_counter()
+
+    meter = RunMeter(cfg.length_sample_period * 1e9, cfg.tf_timeout * 1e9)
+    length_frame = cfg.map_frame if tf.trajectory else cfg.length_frame
+    length_lookup = source.position_lookup(length_frame, cfg.report_frame)
+    meter.advance(source.first_ns, length_lookup)
+    meter.advance(source.last_ns, length_lookup)
+    t4 = time.perf_counter()
+
+    run = cfg.run or run_name(cfg.artifacts)
+    alignment = session.latest_alignment()
+    final = session.rescore(cfg.scorer(ground_truth), alignment)
+    relative_rmse = None if relative is None else relative.rmse
+    results = build_results(run, scorer, alignment, meter.duration_s, meter.length_m,
+                            relative_rmse, final=(final, alignment, relative_rmse))
+    return OfflineRun(cfg, results, steps, decisions, scorer, timeseries, source,
+                      {'inputs': t1 - t0, 'tf': t2 - t1, 'score': t3 - t2, 'length': t4 - t3})
+
+
+def _log_decision(d: Decision):
+    r = d.result
+    if r.matched:
+        log.info('%s at t=%s: %s, error %.3f m (2D %.3f m) to surveyed #%d', r.label,
+                 format_stamp(r.stamp_ns), r.status, r.error, r.error_2d, r.gt_index)
+    else:
+        log.info('%s at t=%s: %s: %s', r.label, format_stamp(r.stamp_ns), r.status, r.reason)
+
+
+def csv_text(scorer: Scorer):
+    """The per-report detail as CSV, in the results' order (by stamp)."""
+    out = io.StringIO()
+    w = csv.writer(out, lineterminator='\n')
+    w.writerow(CSV_COLUMNS)
+    number = lambda v: '' if v is None else repr(float(v))
+    for r in sorted(scorer.results, key=lambda r: r.stamp_ns):
+        p = r.position if r.position is not None else (None, None, None)
+        w.writerow([r.label, format_stamp(r.stamp_ns), r.status, 'true' if r.scored else 'false',
+                    number(p[0]), number(p[1]), number(p[2]),
+                    '' if r.gt_index is None else r.gt_index,
+                    number(r.error), number(r.error_2d), r.reason or ''])
+    return out.getvalue()
+
+
+def _write_text_atomic(path, text):
+    path = os.fspath(path)
+    directory = os.path.dirname(os.path.abspath(path))
+    os.makedirs(directory, exist_ok=True)
+    tmp = os.path.join(directory, '.%s.tmp.%d' % (os.path.basename(path), os.getpid()))
+    with open(tmp, 'w', encoding='utf-8') as f:
+        f.write(text)
+    os.replace(tmp, path)
+
+
+def _writing(path, write, *args):
+    try:
+        return write(*args)
+    except OSError as e:
+        raise SubtScoringError('%s: cannot write it: %s' % (path, e.strerror or e)) from None
+
+
+def write_outputs(run: OfflineRun, csv_path=None):
+    """The results JSON, the time series (the node's files) and optionally the CSV."""
+    _writing(run.cfg.results, write_json_atomic, run.cfg.results, run.results)
+    rmse_file = run.cfg.derived_rmse_file()
+
+    def timeseries():
+        writer = TimeseriesWriter(rmse_file)
+        for row in run.timeseries:
+            writer.append(row)
+    _writing(rmse_file, timeseries)
+    if csv_path:
+        _writing(csv_path, _write_text_atomic, csv_path, csv_text(run.scorer))
+
+
+# ---------------------------------------------------------------------- export-tum
+
+@dataclass
+class Export:
+    path: str
+    poses: int
+    skipped: int
+    alignment_step: AlignmentStep
+
+
+def export_tum(tf: TfOptions, fiducials, artifacts, out, frame='chinook/base', rate=10.0,
+               map_frame='map', aligner: Optional[AlignerOptions] = None,
+               use_optical_frame_report=False, progress: Optional[Progress] = None) -> Export:
+    """The darpa-frame trajectory of `frame` as a TUM file, for evo and other tools.
+
+    darpa <- frame at every 1/rate s of the run = the final alignment (from every
+    fiducial, the aligner's last valid step) x map <- frame from TF. Samples where TF
+    cannot place the frame are left out.
+    """
+    aligner = aligner or AlignerOptions()
+    problems = tf.problems() + aligner.problems()
+    if tf.trajectory:
+        problems.append('export-tum reads bags, not a --trajectory')
+    for name, path in (('fiducials', fiducials), ('artifacts', artifacts)):
+        if not path:
+            problems.append('%s: a file is required' % name)
+        elif not os.path.isfile(path):
+            problems.append('%s: no such file %s' % (name, path))
+    if not out:
+        problems.append('output: a TUM file path is required (-o)')
+    if not rate > 0:
+        problems.append('rate: must be > 0 Hz, got %r' % rate)
+    if problems:
+        raise ConfigError('invalid export options: ' + '; '.join(problems))
+    surveyed = {p.label: p.position for p in read_fiducials(fiducials)}
+    reports = read_coded_artifacts(artifacts)
+    cfg = ScoringConfig()
+    source = read_bags(tf.bags, tf.slam_bags, tf.strip_frames(map_frame),
+                       (map_frame, tf.robot + '/odom') if tf.odom_only else None,
+                       cfg.tf_cache_time, progress)
+    steps = aligner_steps(reports, surveyed, source.lookup(map_frame), map_frame, fiducials,
+                          aligner, use_optical_frame_report,
+                          horizon_ns=source.last_ns, tf_timeout_ns=int(cfg.tf_timeout * 1e9))
+    valid = [s for s in steps if s.alignment is not None]
+    if not valid:
+        why = steps[-1].reason if steps else 'it has no fiducial line'
+        if not source.has_frame(map_frame):
+            why += '; no %s frame in the TF read (give --odom-only or a --slam-bag)' % map_frame
+        raise AlignmentError('%s: the fiducials never align %s to darpa: %s'
+                             % (artifacts, map_frame, why))
+    final = valid[-1]
+    T_darpa_map = final.alignment.T_darpa_map
+    lookup = source.position_lookup(map_frame, frame)
+    period_ns = int(round(1e9 / rate))
+    lines, skipped = [], 0
+    for stamp in range(source.first_ns, source.last_ns + 1, period_ns):
+        T, _ = lookup(stamp)
+        if T is None:
+            skipped += 1
+            continue
+        lines.append(format_tum_line(stamp, np.dot(T_darpa_map, T)))
+    if not lines:
+        raise SubtScoringError('%s: TF never places %s in %s' % (', '.join(source.bags), frame,
+                                                                 map_frame))
+    header = ('# %s in darpa (aligned on %s, step %d of %d), every %g s of the run, from %s\n'
+              '# t x y z qx qy qz qw\n'
+              % (frame, ', '.join(final.alignment.fiducials), final.step, len(steps),
+                 period_ns / 1e9, ', '.join(os.path.basename(b) for b in source.bags)))
+    _writing(out, _write_text_atomic, out, header + '\n'.join(lines) + '\n')
+    return Export(os.fspath(out), len(lines), skipped, final)
+
+
+# ---------------------------------------------------------------------- progress
+
+class TerminalProgress:
+    """A one-line progress bar on a terminal stream (rewritten in place)."""
+
+    def __init__(self, stream, width=30):
+        self.stream = stream
+        self.width = width
+        self._last = -1
+        self._path = ''
+
+    def __call__(self, done, total, path):
+        if self._last is None:
+            return  # finished
+        finished = done >= total
+        percent = 100 if finished else int(100 * done / total)
+        if percent == self._last and not finished:
+            return
+        self._last = percent
+        if path:
+            self._path = os.path.basename(path)
+        filled = self.width * percent // 100
+        self.stream.write('\rreading TF %s [%s%s] %3d%%' % (
+            self._path, '#' * filled, '.' * (self.width - filled), percent))
+        if finished:
+            self.stream.write('\n')
+            self._last = None
+        self.stream.flush()
+
+
+def terminal_progress(stream=None) -> Optional[Progress]:
+    """A progress callback for `stream` (stderr) when it is a terminal, else None."""
+    stream = sys.stderr if stream is None else stream
+    try:
+        return TerminalProgress(stream) if stream.isatty() else None
+    except (AttributeError, ValueError):
+        return None
