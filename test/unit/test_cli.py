@@ -1,0 +1,177 @@
+"""The subt_score command line, run as a user runs it (a subprocess of the venv Python).
+
+Bad input must end with exactly one line, `subt_score: <file>: <problem>`, and exit
+code 1, never a traceback.
+"""
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+SCRIPT = os.path.join(REPO, 'scripts', 'subt_score')
+BAG = os.path.join(REPO, 'artifacts', 'sample_sr.bag')
+MAIN = os.path.join(REPO, 'artifacts', 'sample_sr.bag.artifacts')
+FAULTS = os.path.join(REPO, 'artifacts', 'sample_sr_faults.bag.artifacts')
+GT = os.path.join(REPO, 'ground_truth', 'gt_sr_B.txt')
+FIDUCIALS = os.path.join(REPO, 'ground_truth', 'fiducials_sr.txt')
+
+pytestmark = pytest.mark.skipif(not os.path.exists(BAG), reason='the sample bag is built by catkin_make')
+
+
+def cli(*args, cwd=None):
+    return subprocess.run([sys.executable, SCRIPT] + [str(a) for a in args], cwd=cwd,
+                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, timeout=120)
+
+
+def inputs(artifacts=MAIN):
+    return ['--ground-truth', GT, '--fiducials', FIDUCIALS, '--artifacts', artifacts]
+
+
+def one_line_error(p, *fragments):
+    assert p.returncode == 1, (p.stdout, p.stderr)
+    assert 'Traceback' not in p.stderr
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1, p.stderr
+    assert lines[0].startswith('subt_score: '), lines[0]
+    for f in fragments:
+        assert f in lines[0], lines[0]
+    return lines[0]
+
+
+def test_score_writes_the_node_files_and_prints_table_one(tmp_path):
+    out = tmp_path / 'odom.json'
+    p = cli('score', '--bag', BAG, '--odom-only', *inputs(), '--json', out, '--csv',
+            tmp_path / 'odom.csv')
+    assert p.returncode == 0, p.stderr
+    assert p.stderr == ''  # no progress bar when stderr is not a terminal
+    assert '| sample_sr | 230    | Odometry    | 5/7   |' in p.stdout
+    assert 'Odometry.2D' in p.stdout
+    res = json.loads(out.read_text())
+    assert res['score'] == 5 and res['reports'] == 7
+    assert (tmp_path / 'odom.rmse.txt').read_text().startswith('# Time residual points RMSE')
+    assert (tmp_path / 'odom.csv').read_text().startswith('label,time,status,scored,')
+    # and the table subcommand reads it as before
+    t = cli('table', '%s=Odometry' % out, '--format', 'csv')
+    assert t.returncode == 0, t.stderr
+    assert t.stdout.splitlines()[1].startswith('sample_sr,230,Odometry,5/7,')
+
+
+def test_options_reach_the_results(tmp_path):
+    out = tmp_path / 'x.json'
+    p = cli('score', '--bag', BAG, '--odom-only', *inputs(FAULTS), '--json', out,
+            '--rmse-file', tmp_path / 'series.txt', '--mode', 'unique', '--threshold', '2',
+            '--run', 'named', '--algorithm', 'Wheels', '--format', 'latex')
+    assert p.returncode == 0, p.stderr
+    res = json.loads(out.read_text())
+    assert (res['run'], res['mode'], res['threshold']) == ('named', 'unique', 2.0)
+    assert res['score'] < 5 and (tmp_path / 'series.txt').exists()
+    assert r'\begin{tabular}' in p.stdout and 'Wheels' in p.stdout
+
+
+def test_default_results_path_is_the_launch_files(tmp_path):
+    p = cli('score', '--bag', BAG, '--odom-only', *inputs(), cwd=str(tmp_path))
+    assert p.returncode == 0, p.stderr
+    assert (tmp_path / 'results' / 'sample_sr.json').exists()
+    assert (tmp_path / 'results' / 'sample_sr.rmse.txt').exists()
+
+
+def test_same_bag_twice_byte_identical(tmp_path):
+    for name in ('a', 'b'):
+        p = cli('score', '--bag', BAG, '--odom-only', *inputs(FAULTS), '--json',
+                tmp_path / (name + '.json'), '--run', 'same')
+        assert p.returncode == 0, p.stderr
+    assert (tmp_path / 'a.json').read_bytes() == (tmp_path / 'b.json').read_bytes()
+    assert (tmp_path / 'a.rmse.txt').read_bytes() == (tmp_path / 'b.rmse.txt').read_bytes()
+
+
+def test_export_tum(tmp_path):
+    out = tmp_path / 'darpa.tum'
+    p = cli('export-tum', '--bag', BAG, '--odom-only', '--fiducials', FIDUCIALS,
+            '--artifacts', MAIN, '-o', out, '--rate', 2)
+    assert p.returncode == 0, p.stderr
+    rows = [l.split() for l in out.read_text().splitlines() if not l.startswith('#')]
+    assert len(rows) == 481 and all(len(r) == 8 for r in rows)  # 240.3 s at 2 Hz
+    assert '481 poses of chinook/base in darpa' in p.stdout
+
+
+def test_export_tum_without_alignment(tmp_path):
+    p = cli('export-tum', '--bag', BAG, '--fiducials', FIDUCIALS, '--artifacts', MAIN,
+            '-o', tmp_path / 'x.tum')
+    one_line_error(p, MAIN + ': the fiducials never align map to darpa')
+    assert not (tmp_path / 'x.tum').exists()
+
+
+def test_missing_bag(tmp_path):
+    one_line_error(cli('score', '--bag', tmp_path / 'nope.bag', *inputs(),
+                       '--json', tmp_path / 'x.json'),
+                   'subt_score: %s: no such file' % (tmp_path / 'nope.bag'))
+
+
+def test_not_a_bag(tmp_path):
+    fake = tmp_path / 'fake.bag'
+    fake.write_text('not a bag\n')
+    one_line_error(cli('score', '--bag', fake, *inputs(), '--json', tmp_path / 'x.json'),
+                   'subt_score: %s: expected a ROS bag' % fake)
+
+
+def test_bag_without_tf(tmp_path):
+    import rosbag
+    import rospy
+    from std_msgs.msg import String
+    path = tmp_path / 'chatter.bag'
+    with rosbag.Bag(str(path), 'w') as bag:
+        bag.write('/chatter', String('hi'), rospy.Time(1))
+    one_line_error(cli('score', '--bag', path, *inputs(), '--json', tmp_path / 'x.json'),
+                   'subt_score: %s: expected a bag with /tf messages' % path)
+
+
+def test_malformed_artifacts_line(tmp_path):
+    bad = tmp_path / 'bad.artifacts'
+    bad.write_text(open(MAIN).read() + 'drill 1566248250.46 1 2 cam 0 0 0 base 1 2\n')
+    line = one_line_error(cli('score', '--bag', BAG, '--odom-only', *inputs(bad), '--json',
+                              tmp_path / 'x.json'))
+    n = len(open(MAIN).read().splitlines()) + 1
+    assert line.startswith('subt_score: %s:%d: expected 12 columns' % (bad, n)), line
+    assert not (tmp_path / 'x.json').exists()
+
+
+def test_malformed_trajectory(tmp_path):
+    tum = tmp_path / 'x.tum'
+    tum.write_text('1566248111.46 0 0 0 0 0 0 1\n1566248112.46 0 0 0 0 0 1\n')
+    one_line_error(cli('score', '--trajectory', tum, *inputs(), '--json', tmp_path / 'x.json'),
+                   'subt_score: %s:2: expected 8 columns' % tum)
+
+
+@pytest.mark.parametrize('extra, fragment', [
+    (['--bag', BAG, '--trajectory', 'x.tum'], '--trajectory replaces'),
+    (['--bag', BAG, '--slam-bag', BAG, '--odom-only'], 'contradicts --slam-bag'),
+    (['--bag', BAG, '--initialize-flat', '--yaw-only'], 'exclude each other'),
+    (['--bag', BAG, '--mode', 'darpa'], "mode: 'darpa' is not one of paper, unique"),
+    (['--bag', BAG, '--threshold', '0'], 'threshold: must be > 0 m'),
+    ([], 'no TF source'),
+])
+def test_contradictory_options(tmp_path, extra, fragment):
+    one_line_error(cli('score', *extra, *inputs(), '--json', tmp_path / 'x.json'), fragment)
+
+
+def test_missing_input_file(tmp_path):
+    one_line_error(cli('score', '--bag', BAG, '--ground-truth', tmp_path / 'gt.txt',
+                       '--fiducials', FIDUCIALS, '--artifacts', MAIN, '--json',
+                       tmp_path / 'x.json'),
+                   'ground_truth: no such file %s' % (tmp_path / 'gt.txt'))
+
+
+def test_unwritable_output(tmp_path):
+    blocker = tmp_path / 'file'
+    blocker.write_text('')
+    target = blocker / 'x.json'  # a directory that is a file
+    one_line_error(cli('score', '--bag', BAG, '--odom-only', *inputs(), '--json', target),
+                   'subt_score: %s: cannot write it' % target)
+
+
+def test_table_errors_still_one_line(tmp_path):
+    one_line_error(cli('table', tmp_path / 'none.json'), 'not a results JSON file')
