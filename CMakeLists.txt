@@ -67,6 +67,7 @@ if(CATKIN_ENABLE_TESTING)
 
   # the rostest checker runs with the workspace Python (rospy), like the nodes
   catkin_install_python(PROGRAMS test/rostest/check_sample_run.py test/rostest/check_rviz.py test/rostest/check_kill.py
+    test/rostest/check_online_offline.py
     DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
   catkin_install_python(PROGRAMS test/rostest/check_sample_run_slam.py
     DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
@@ -77,6 +78,7 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/rostest/sample_run_rviz.test DEPENDENCIES frame_aligner sample_run)
   add_rostest(test/rostest/sample_run_kill.test DEPENDENCIES frame_aligner sample_run)
   add_rostest(test/rostest/sample_run_rate50.test DEPENDENCIES frame_aligner sample_run)
+  add_rostest(test/rostest/online_offline_agree.test DEPENDENCIES frame_aligner sample_run)
   # sr_B_loop with its SLAM-like estimate: its bag is generated (when testing) for this test
   set(SR_B_LOOP_BAG ${PROJECT_SOURCE_DIR}/artifacts/sr_B_loop.bag)
   add_custom_command(
