@@ -110,13 +110,33 @@ def _apply(T, p):
 
 # --------------------------------------------------------------------------- files
 
+def _close(a, b, path='truth'):
+    """JSON values equal, floats to 1e-9 relative: the last digits of a float depend on
+    the BLAS numpy runs on (reference BLAS vs OpenBLAS differ), nothing else may."""
+    if isinstance(a, float) or isinstance(b, float):
+        assert a == pytest.approx(b, rel=1e-9, abs=1e-9), path
+    elif isinstance(a, dict):
+        assert a.keys() == b.keys(), path
+        for k in a:
+            _close(a[k], b[k], '%s.%s' % (path, k))
+    elif isinstance(a, list):
+        assert len(a) == len(b), path
+        for i, (x, y) in enumerate(zip(a, b)):
+            _close(x, y, '%s[%d]' % (path, i))
+    else:
+        assert a == b, path
+
+
 @pytest.mark.parametrize('filename', TEXT_FILES)
 def test_generation_reproduces_committed_files(generated, filename):
     with open(os.path.join(generated, filename), 'rb') as f:
         made = f.read()
     with open(os.path.join(ARTIFACTS, filename), 'rb') as f:
         committed = f.read()
-    assert made == committed, '%s differs from a fresh make_sample_run' % filename
+    if filename.endswith('.json'):
+        _close(json.loads(made), json.loads(committed))
+    else:
+        assert made == committed, '%s differs from a fresh make_sample_run' % filename
 
 
 def test_bag_only_writes_only_the_same_bag(generated, tmp_path):
