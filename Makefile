@@ -10,7 +10,7 @@ VENV := $(ROOT)/.venv
 PY := $(VENV)/bin/python3
 WS := $(ROOT)/.ws
 RESULTS := $(ROOT)/results
-RATE ?= 10
+RATE ?= 25
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 
 # Debian 12's own ROS Noetic packages and the tools the tests use.
@@ -78,11 +78,39 @@ unit: build
 fuzz: build
 	$(ROSENV) SUBT_FUZZ_EXAMPLES=10000 $(PY) -m pytest -q test/unit/test_fuzz_formats.py
 
-demo: build
+# The demo: the course-realistic SR run (10 minutes of bag) played twice through
+# roslaunch, odometry only and with the run's SLAM-like estimate (slam_replay),
+# then Table I with both rows. RVIZ=1 plays the SLAM run at 1x with rviz open.
+DEMO_RUN ?= sr_B_loop
+DEMO_BAG := $(ROOT)/artifacts/$(DEMO_RUN).bag
+
+$(DEMO_BAG): | build
+	$(ROSENV) $(PY) scripts/make_sample_run --run $(DEMO_RUN) --out-dir artifacts --bag-only
+
+ifeq ($(RVIZ),1)
+demo: build $(DEMO_BAG)
 	mkdir -p $(RESULTS)
-	$(ROSENV) roslaunch subt_scoring score.launch bag:=$(ROOT)/artifacts/sample_sr.bag \
-	  odom_only:=true rate:=$(RATE) results:=$(RESULTS)/sample_sr_odometry.json
-	$(ROSENV) rosrun subt_scoring subt_score table $(RESULTS)/sample_sr_odometry.json=Odometry
+	$(ROSENV) roslaunch subt_scoring score.launch bag:=$(DEMO_BAG) slam:=replay rate:=1 rviz:=true \
+	  algorithm:=SLAM-like results:=$(RESULTS)/$(DEMO_RUN)_slam.json
+else
+demo: build $(DEMO_BAG)
+	mkdir -p $(RESULTS)
+	$(ROSENV) roslaunch subt_scoring score.launch bag:=$(DEMO_BAG) odom_only:=true rate:=$(RATE) \
+	  algorithm:=Odometry results:=$(RESULTS)/$(DEMO_RUN)_odometry.json > $(RESULTS)/demo_odometry.log 2>&1 \
+	  || { tail -n 40 $(RESULTS)/demo_odometry.log; exit 1; }
+	$(ROSENV) roslaunch subt_scoring score.launch bag:=$(DEMO_BAG) slam:=replay rate:=$(RATE) \
+	  algorithm:=SLAM-like results:=$(RESULTS)/$(DEMO_RUN)_slam.json > $(RESULTS)/demo_slam.log 2>&1 \
+	  || { tail -n 40 $(RESULTS)/demo_slam.log; exit 1; }
+	@echo; echo "Table I, $(DEMO_RUN) (results and logs in $(RESULTS)/):"; echo
+	@$(ROSENV) rosrun subt_scoring subt_score table $(RESULTS)/$(DEMO_RUN)_odometry.json=Odometry \
+	  $(RESULTS)/$(DEMO_RUN)_slam.json=SLAM-like
+endif
 
 clean:
 	rm -rf $(WS) $(RESULTS)
+
+# Benchmarks: every plain script under bench/, run with the workspace sourced; each
+# prints its measurements side by side. Non-zero when one of them fails.
+.PHONY: bench
+bench: build
+	@rc=0; for f in bench/*.py; do echo "== $$f"; $(ROSENV) $(PY) $$f || rc=1; done; exit $$rc
