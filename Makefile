@@ -25,7 +25,7 @@ APT_PACKAGES := ros-core-dev python3-rospy python3-tf2-ros python3-rosbag python
 ROSENV := source $(WS)/devel/setup.bash &&
 CATKIN_ARGS := -DPYTHON_EXECUTABLE=$(PY) -DCMAKE_BUILD_TYPE=Release -DCATKIN_ENABLE_TESTING=ON
 
-.PHONY: setup system venv build demo test unit fuzz clean help
+.PHONY: setup system venv link build demo test unit fuzz clean help
 
 help:
 	@echo "make demo | make test | make build | make clean"
@@ -49,11 +49,18 @@ venv: $(VENV)/.installed
 
 setup: system venv
 
-$(WS)/src/subt_scoring:
-	mkdir -p $(WS)/src
-	ln -sfn ../.. $(WS)/src/subt_scoring
+# .ws/src/subt_scoring holds one link per top-level entry of the checkout, except
+# .ws, .venv, .git and results: a single link to the checkout would put .ws inside the
+# package, and rosrun's `find -L` would then find every executable twice.
+link:
+	@mkdir -p $(WS)/src
+	@[ ! -L $(WS)/src/subt_scoring ] || rm $(WS)/src/subt_scoring
+	@mkdir -p $(WS)/src/subt_scoring
+	@for f in $$(ls -A $(ROOT)); do case $$f in .ws|.venv|.git|results) ;; \
+	  *) ln -sfn ../../../$$f $(WS)/src/subt_scoring/$$f ;; esac; done
+	@find $(WS)/src/subt_scoring -maxdepth 1 -xtype l -delete
 
-build: setup $(WS)/src/subt_scoring
+build: setup link
 	cd $(WS) && catkin_make $(CATKIN_ARGS) > $(WS)/build.log 2>&1 \
 	  || { tail -n 60 $(WS)/build.log; echo "build failed: see $(WS)/build.log"; exit 1; }
 	@echo "built: source $(WS)/devel/setup.bash"
