@@ -31,10 +31,10 @@ class FakeCamera:
         depth = np.full((h, w), depth_value, np.float32)
         depth[:, :8] = np.nan  # a strip with no depth
         corners = [(10, 10), (20, 10), (20, 20), (10, 20)]
-        return self.frames.add(Frame(int(stamp_s * 1e9), CAMERA, image, [(5, corners)], depth))
+        return self.frames.add(Frame(int(stamp_s * 1e9), CAMERA, image, [(5, corners)], depth=depth))
 
     def click(self, frame, u, v):
-        z = float(frame.payload[int(v), int(u)])
+        z = float(frame.depth[int(v), int(u)])
         if not np.isfinite(z):
             raise CodingError('no depth at (%d, %d)' % (u, v))
         p = (0.01 * u, 0.01 * v, z)
@@ -81,7 +81,7 @@ def test_page_state_and_image(served):
     status, state = request(server, 'GET', '/state')
     assert status == 200 and state['paused'] is True
     assert state['frames']['newest']['time'] == '10.500000'
-    assert state['frames']['newest']['tags'] == [5]
+    assert state['frames']['newest']['tags'] == [5] and state['frames']['newest']['depth']
     assert [c['label'] for c in state['classes']] == ['survivor', 'drill']
 
 

@@ -9,7 +9,9 @@ pixel of the frame shown; a refusal (no depth there, no class selected, ...) is 
 as the server's message.
 
 The elements a test drives have ids: `image` (data-seq, data-stamp), `class-<label>`,
-`pause`, `resume`, `prev`, `next`, `undo`, `message`, `frame-stamp`, `coded`.
+`pause`, `resume`, `prev`, `next`, `live`, `undo`, `message`, `frame-stamp`,
+`frame-depth`, `coded`. Frames without a depth image (depth may come more rarely
+than images) can be looked at but not coded.
 """
 
 PAGE_HTML = r"""<!DOCTYPE html>
@@ -41,7 +43,8 @@ PAGE_HTML = r"""<!DOCTYPE html>
 <body>
 <header>
   <h1>subt_scoring: code artifacts</h1>
-  <span>frame <span id="frame-seq">-</span> at <span id="frame-stamp" class="mono">-</span> s</span>
+  <span>frame <span id="frame-seq">-</span> at <span id="frame-stamp" class="mono">-</span> s
+    (<span id="frame-depth">-</span>)</span>
   <span id="playback">-</span>
   <span>output <span id="output" class="mono">-</span></span>
 </header>
@@ -131,6 +134,7 @@ function showFrame(seq) {
     img.dataset.height = String(f.height);
     $("frame-seq").textContent = f.seq;
     $("frame-stamp").textContent = f.time;
+    $("frame-depth").textContent = f.depth ? "depth" : "no depth";
   };
   next.src = "/image.jpg?seq=" + f.seq;
   shownSeq = seq;

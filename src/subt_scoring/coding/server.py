@@ -54,16 +54,19 @@ class Frame:
     """One camera frame as the page shows it.
 
     `image` is a BGR (or grey) uint8 array; `outlines` a list of (tag id, 4x2 corner
-    pixels) drawn on the JPEG; `payload` whatever the backend needs to code a click on
-    this frame (the node keeps its depth image and intrinsics there).
+    pixels) drawn on the JPEG; `depth` the depth image matched to it, or None (the page
+    shows which frames have one; it may be attached after the frame is held);
+    `payload` whatever else the backend needs to code a click on this frame.
     """
 
-    def __init__(self, stamp_ns, frame_id, image, outlines=(), payload=None, seq=None):
+    def __init__(self, stamp_ns, frame_id, image, outlines=(), depth=None, payload=None,
+                 seq=None):
         self.stamp_ns = int(stamp_ns)
         self.frame_id = frame_id
         self.image = image
         self.height, self.width = image.shape[:2]
         self.outlines = list(outlines)
+        self.depth = depth
         self.payload = payload
         self.seq = seq
         self._jpeg = None
@@ -95,7 +98,7 @@ class Frame:
     def describe(self):
         return {'seq': self.seq, 'time': format_stamp(self.stamp_ns), 'stamp_ns': self.stamp_ns,
                 'width': self.width, 'height': self.height, 'frame_id': self.frame_id,
-                'tags': [int(t) for t, _ in self.outlines]}
+                'tags': [int(t) for t, _ in self.outlines], 'depth': self.depth is not None}
 
 
 class FrameStore:
