@@ -37,7 +37,7 @@ set_target_properties(_umeyama PROPERTIES
 
 catkin_install_python(PROGRAMS
   scripts/scoring_node scripts/tf_filter scripts/make_sample_run scripts/subt_score
-  scripts/slam_replay
+  scripts/slam_replay scripts/coding_node
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 # The sample run's bag is generated, never committed: build it next to its
@@ -94,4 +94,19 @@ if(CATKIN_ENABLE_TESTING)
   add_custom_target(sample_run_sr_B_loop ALL DEPENDS ${SR_B_LOOP_BAG})
   add_rostest(test/rostest/sample_run_slam.test
     DEPENDENCIES frame_aligner sample_run sample_run_sr_B_loop)
+  # the coding page in headless Chromium: the sample run with its rendered camera bag
+  catkin_install_python(PROGRAMS test/rostest/check_coding_browser.py
+    DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+  set(SAMPLE_CAMERA_BAG ${PROJECT_SOURCE_DIR}/artifacts/sample_sr_camera.bag)
+  add_custom_command(
+    OUTPUT ${SAMPLE_CAMERA_BAG}
+    COMMAND ${PYTHON_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/make_camera_bag
+            --out-dir ${PROJECT_SOURCE_DIR}/artifacts --run sample_sr
+    DEPENDS ${PROJECT_SOURCE_DIR}/scripts/make_camera_bag
+            ${PROJECT_SOURCE_DIR}/src/subt_scoring/sim/camera.py
+            ${PROJECT_SOURCE_DIR}/src/subt_scoring/sim/run.py
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+    COMMENT "Generating the sample run's camera bag")
+  add_custom_target(sample_run_camera ALL DEPENDS ${SAMPLE_CAMERA_BAG})
+  add_rostest(test/rostest/coding_browser.test DEPENDENCIES sample_run sample_run_camera)
 endif()

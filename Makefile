@@ -19,7 +19,8 @@ APT_PACKAGES := ros-core-dev python3-rospy python3-tf2-ros python3-rosbag python
   libeigen3-dev pybind11-dev python3-dev python3-visualization-msgs python3-geometry-msgs \
   python3-nav-msgs python3-std-srvs libstd-srvs-dev libtf2-ros-dev python3-nose \
   libgtest-dev libgmock-dev googletest ros-message-generation ros-message-runtime \
-  python3-venv python3-matplotlib build-essential cmake rviz xvfb xauth imagemagick
+  python3-venv python3-matplotlib build-essential cmake rviz xvfb xauth imagemagick \
+  chromium chromium-driver
 
 # Everything ROS runs with: the workspace overlay on top of Debian's ROS.
 ROSENV := source $(WS)/devel/setup.bash &&
