@@ -1,0 +1,175 @@
+"""The rendered camera data of the sample run (subt_scoring.sim.camera, make_camera_bag).
+
+Rendered frames: depth at the tags against their true optical-frame z, poses against the
+committed truth file; the camera bag: topics, counts, stamps on the 50 Hz odometry grid,
+frame ids, CameraInfo, decodable images in which the coded tags are found. No ROS master.
+"""
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from subt_scoring.coding import depth as dp
+from subt_scoring.coding import detector
+from subt_scoring.sim import camera
+from subt_scoring.sim import run as sim
+
+REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+SCRIPT = os.path.join(REPO, 'scripts', 'make_camera_bag')
+TRUTH = os.path.join(REPO, 'artifacts', 'sample_sr.truth.json')
+TOPICS = (camera.IMAGE_TOPIC, camera.IMAGE_INFO_TOPIC, camera.DEPTH_TOPIC, camera.DEPTH_INFO_TOPIC)
+
+
+@pytest.fixture(scope='module')
+def sample():
+    return sim.SampleRun()
+
+
+@pytest.fixture(scope='module')
+def bag_path(tmp_path_factory):
+    out = tmp_path_factory.mktemp('camera_bag')
+    subprocess.run([sys.executable, SCRIPT, '--out-dir', str(out)], check=True,
+                   capture_output=True, cwd=str(out))
+    return os.path.join(str(out), 'sample_sr_camera.bag')
+
+
+def test_true_poses_match_the_truth_file(sample):
+    with open(TRUTH) as f:
+        truth = json.load(f)
+    assert np.allclose(truth['camera']['T_base_camera'], sim.camera_transform())
+    for r in truth['reports']['sample_sr.bag.artifacts']:
+        k = r['sample_index']
+        assert np.allclose(sample.poses[k], r['T_darpa_base'], atol=1e-9)
+        T = camera.camera_pose(sample.poses[k])
+        uvz = camera.project(T, r['true_position_darpa'])[0]
+        assert np.allclose(uvz[:2], (r['u'], r['v']), atol=0.51)
+        assert np.isclose(uvz[2], r['point_image'][2], atol=1e-5)
+
+
+def test_frame_shape_and_determinism(sample):
+    T = camera.camera_pose(sample.poses[sample.fiducials[0]['k']])
+    img, depth = camera.render_frame(T)
+    assert img.shape == (camera.HEIGHT, camera.WIDTH, 3) and img.dtype == np.uint8
+    assert depth.shape == (camera.HEIGHT, camera.WIDTH) and depth.dtype == np.float32
+    img2, depth2 = camera.render_frame(T)
+    assert np.array_equal(img, img2)
+    assert np.array_equal(depth, depth2, equal_nan=True)
+    finite = depth[np.isfinite(depth)]
+    assert finite.min() > 0 and finite.max() <= camera.MAX_DEPTH
+    assert np.isnan(depth).any()              # the far end of the tunnel is out of range
+
+
+def test_depth_at_tag_centres_is_true_z(sample):
+    checked = []
+    for e in sample.fiducials:
+        T = camera.camera_pose(sample.poses[e['k']])
+        _, depth = camera.render_frame(T)
+        for tag in camera.default_scene().tags:
+            u, v, z = camera.project(T, tag.centre)[0]
+            if not (0 < z < camera.MAX_DEPTH and 0 <= u < camera.WIDTH and 0 <= v < camera.HEIGHT):
+                continue
+            checked.append(tag.tag_id)
+            p = dp.point_from_depth(depth, u, v, camera.K)
+            truth = sim.apply(sim.invert(T), tag.centre)
+            assert abs(p[2] - truth[2]) < 0.01, (tag.tag_id, p, truth)
+            assert np.linalg.norm(p - truth) < 0.01
+    assert sorted(set(checked)) == [4, 5, 6, 7]
+
+
+def test_depth_at_artifacts(sample):
+    for i in camera.ARTIFACT_WINDOWS:
+        e = sample.reports[i]
+        T = camera.camera_pose(sample.poses[e['k']])
+        _, depth = camera.render_frame(T)
+        u, v, z = camera.project(T, e['true_position'])[0]
+        p = dp.point_from_depth(depth, u, v, camera.K)
+        # the box's front face: nearer than the centre by at most half its diagonal
+        assert 0.0 < z - p[2] < 0.5, (e['label'], p, z)
+
+
+def test_tag_orientation_and_size():
+    tag = camera.default_scene().tag(5)
+    assert np.allclose(tag.normal, (-1, 0, 0)) and np.allclose(tag.up, (0, 0, 1))
+    c = tag.corners()
+    assert np.isclose(np.linalg.norm(c[0] - c[1]), camera.TAG_SIZE)
+    assert np.allclose(c.mean(axis=0), sim.FIDUCIALS_SR[5])
+    tex = camera.marker_texture(5)
+    q = camera.QUIET_CELLS
+    assert tex.shape == (10, 10) and np.all(tex[:q] == 1) and np.all(tex[q, q:-q] == 0)
+
+
+def test_windows_cover_the_coded_sightings(sample):
+    wins = camera.windows(sample)
+    assert len(wins) == 2 + len(camera.ARTIFACT_WINDOWS)
+    coded = {e['k'] for e in sample.fiducials} | \
+        {sample.reports[i]['k'] for i in camera.ARTIFACT_WINDOWS}
+    assert coded <= {k for w in wins for k in w['frames']}
+    assert coded <= {k for w in wins for k in w['depth']}
+    for w in wins:
+        assert set(w['depth']) <= set(w['frames'])
+        assert w['frames'] == sorted(set(w['frames']))
+
+
+def test_camera_bag(bag_path, sample):
+    import cv2
+    import rosbag
+    wins = camera.windows(sample)
+    n_img = sum(len(w['frames']) for w in wins)
+    n_depth = sum(len(w['depth']) for w in wins)
+    depth_ks = {k for w in wins for k in w['depth']}
+    coded = {sim.T0_NS + e['k'] * sim.DT_NS: e['fiducial_id'] for e in sample.fiducials}
+    counts = dict.fromkeys(TOPICS, 0)
+    stamps = {t: [] for t in TOPICS}
+    found = {}
+    with rosbag.Bag(bag_path) as bag:
+        info = bag.get_type_and_topic_info().topics
+        assert set(info) == set(TOPICS)
+        assert info[camera.IMAGE_TOPIC].msg_type == 'sensor_msgs/CompressedImage'
+        assert info[camera.DEPTH_TOPIC].msg_type == 'sensor_msgs/Image'
+        assert info[camera.IMAGE_INFO_TOPIC].msg_type == 'sensor_msgs/CameraInfo'
+        for topic, msg, t in bag.read_messages():
+            counts[topic] += 1
+            ns = msg.header.stamp.to_nsec()
+            assert ns == t.to_nsec()
+            assert (ns - sim.T0_NS) % sim.DT_NS == 0 and sim.T0_NS <= ns <= sample.last_ns
+            assert msg.header.frame_id == sim.CAMERA_FRAME
+            stamps[topic].append(ns)
+            if topic.endswith('camera_info'):
+                assert (msg.width, msg.height) == (1024, 544)
+                assert np.allclose(msg.K, [600, 0, 512, 0, 600, 272, 0, 0, 1])
+                assert np.allclose(msg.P, [600, 0, 512, 0, 0, 600, 272, 0, 0, 0, 1, 0])
+            elif topic == camera.DEPTH_TOPIC:
+                assert (msg.encoding, msg.width, msg.height, msg.step) == ('32FC1', 1024, 544, 4096)
+                assert (ns - sim.T0_NS) // sim.DT_NS in depth_ks
+                if ns in coded:
+                    z = np.frombuffer(msg.data, dtype='<f4').reshape(544, 1024)
+                    k = (ns - sim.T0_NS) // sim.DT_NS
+                    T = camera.camera_pose(sample.poses[k])
+                    tag = camera.default_scene().tag(coded[ns])
+                    u, v, _ = camera.project(T, tag.centre)[0]
+                    p = dp.point_from_depth(z, u, v, camera.K)
+                    assert abs(p[2] - sim.apply(sim.invert(T), tag.centre)[2]) < 0.01
+            elif topic == camera.IMAGE_TOPIC:
+                assert msg.format == 'jpeg'
+                if ns in coded:
+                    img = cv2.imdecode(np.frombuffer(msg.data, np.uint8), cv2.IMREAD_COLOR)
+                    assert img.shape == (544, 1024, 3)
+                    found[coded[ns]] = [d.tag_id for d in detector.detect_tags(img)]
+    assert counts == {camera.IMAGE_TOPIC: n_img, camera.IMAGE_INFO_TOPIC: n_img,
+                      camera.DEPTH_TOPIC: n_depth, camera.DEPTH_INFO_TOPIC: n_depth}
+    assert stamps[camera.IMAGE_TOPIC] == sorted(stamps[camera.IMAGE_TOPIC])
+    assert stamps[camera.IMAGE_TOPIC] == stamps[camera.IMAGE_INFO_TOPIC]
+    assert stamps[camera.DEPTH_TOPIC] == stamps[camera.DEPTH_INFO_TOPIC]
+    assert sorted(found) == [4, 5, 6, 7]
+    for tag_id, ids in found.items():         # the coded tag is found in its JPEG frame
+        assert tag_id in ids
+    assert os.path.getsize(bag_path) < 15e6
+
+
+def test_other_runs_are_refused(tmp_path):
+    with pytest.raises(ValueError):
+        camera.write_camera_bag(str(tmp_path), 'sr_B_loop')
