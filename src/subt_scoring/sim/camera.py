@@ -32,7 +32,15 @@ NaN where nothing is hit or farther than MAX_DEPTH (the stereo range). Everythin
 deterministic; no OpenGL.
 
 `render_frame(T_darpa_camera)` renders one frame (for tests and benchmarks);
-`write_camera_bag(out_dir)` writes `<run>_camera.bag` (see `scripts/make_camera_bag`).
+`write_camera_bag(out_dir)` writes `<run>_camera.bag` (see `scripts/make_camera_bag`):
+five windows (the gate while tags 5, 6, 4 are coded, the distal tag 7, and the first
+cell phone, first fire extinguisher and drill reports), each from WINDOW_S before its
+first to WINDOW_S after its last coded stamp, a frame every FRAME_EVERY odometry samples
+(5 Hz) plus the coded stamps themselves; every stamp is a 50 Hz odometry sample of the
+run (integer ns). Images are JPEG (quality 90) with their camera_info on every frame;
+depth (32FC1, quantised to DEPTH_STEP = 1/1024 m so bz2 compresses it) with its
+camera_info on every DEPTH_EVERY-th frame (1 Hz) and at every coded stamp. The bag is
+bz2-compressed, about 7 MB. Only the sample run (sample_sr) has camera data.
 """
 
 import math
