@@ -55,7 +55,7 @@ class ScoringConfig:
             if not path:
                 problems.append('%s: a file is required' % name)
             elif not os.path.isfile(path):
-                problems.append('%s: no such file %s' % (name, path))
+                problems.append('%s: no such file (the %s file)' % (path, name))
         if not self.results:
             problems.append('results: an output path is required')
         if self.mode not in MODES:

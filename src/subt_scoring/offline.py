@@ -255,19 +255,16 @@ def score(cfg: ScoringConfig, tf: TfOptions, aligner: Optional[AlignerOptions] =
     decisions = session.advance(end_ns + int(cfg.tf_timeout * 1e9) + 1, time.time(), map_lookup,
                                 final=True)
     # The node writes a time-series row as each report is decided, with the statistics
-    # and the relative metric so far; here every report is decided at once, so the rows
-    # are made by replaying the decisions into a second scorer.
-    replay = cfg.scorer(ground_truth)
+    # and the relative metric up to it; the same rows here, decided all at once.
     timeseries = []
     relative = None
     for d in decisions:
         if d.result is not None:
             _log_decision(d)
-            replay.results.append(d.result)
             if d.position_map is not None:
                 relative = session.relative(relative, upto=d.report)
             if d.result.matched:
-                timeseries.append(replay.timeseries_row(
+                timeseries.append(scorer.timeseries_row(
                     d.result, None if relative is None else relative.rmse))
         elif d.reason:
             log.info('fiducial %s not placed: %s', d.report.label, d.reason)

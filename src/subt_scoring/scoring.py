@@ -200,24 +200,34 @@ class Scorer:
         return {'%g' % t: {'score': self._count(t, False), 'score_2d': self._count(t, True)}
                 for t in self.thresholds}
 
-    def summary(self):
-        """score, reports, rmse, min/max error and their 2-D versions, so far."""
-        matched = [r for r in self.results if r.matched]
+    def _upto(self, result: Optional[ReportResult]):
+        if result is None:
+            return self.results
+        for i, r in enumerate(self.results):
+            if r is result:
+                return self.results[:i + 1]
+        raise ValueError('not a result of this scorer')
+
+    def summary(self, upto: Optional[ReportResult] = None):
+        """score, reports, rmse, min/max error and their 2-D versions, so far
+        (or over the results up to and including `upto`)."""
+        results = self._upto(upto)
+        matched = [r for r in results if r.matched]
         rmse, lo, hi = _stats([r.error for r in matched])
         rmse2, lo2, hi2 = _stats([r.error_2d for r in matched])
         return {
-            'score': sum(1 for r in self.results if r.scored),
-            'reports': len(self.results),
+            'score': sum(1 for r in results if r.scored),
+            'reports': len(results),
             'rmse': rmse, 'min_error': lo, 'max_error': hi,
-            'score_2d': sum(1 for r in self.results if r.scored_2d),
+            'score_2d': sum(1 for r in results if r.scored_2d),
             'rmse_2d': rmse2, 'min_error_2d': lo2, 'max_error_2d': hi2,
             'matched': len(matched),
-            'duplicates': sum(1 for r in self.results if r.duplicate),
+            'duplicates': sum(1 for r in results if r.duplicate),
         }
 
     def timeseries_row(self, result: ReportResult, relative_rmse=None):
-        """The time-series line for `result` (just added): its residuals and the running stats."""
-        s = self.summary()
+        """The time-series line for `result`: its residuals and the stats up to it."""
+        s = self.summary(upto=result)
         return [result.stamp_ns / 1e9, result.error, s['matched'], s['rmse'], s['min_error'],
                 s['max_error'], result.error_2d, s['matched'], s['rmse_2d'], s['min_error_2d'],
                 s['max_error_2d'], relative_rmse]

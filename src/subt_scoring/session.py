@@ -136,17 +136,19 @@ class ScoringSession:
                 break
         return out
 
-    def relative(self, previous=None, upto: Optional[CodedReport] = None, time_limit_s=2.0):
+    def relative(self, previous=None, upto: Optional[CodedReport] = None, node_limit=20000):
         """The relative metric (no fiducials) over the reports placed so far, or None.
 
-        `previous` (the last answer) warm-starts the exact search.
+        `previous` (the last answer) warm-starts the exact search. The search is bounded
+        by a node count, not wall time, so the answer (exact or, past the limit, the best
+        found, `exact=False`) is the same on every machine and every run.
         """
         from .relative import relative_metric
         placed = self.positions_map(upto)
         if not placed:
             return None
         return relative_metric(placed, self.scorer.ground_truth, warm_start=previous,
-                               time_limit_s=time_limit_s)
+                               node_limit=node_limit, time_limit_s=None)
 
     def rescore(self, scorer: Scorer, alignment, lookup: Optional[Lookup] = None) -> Scorer:
         """The `final` timeline: every decided report rescored with one alignment.

@@ -162,7 +162,7 @@ def test_missing_input_file(tmp_path):
     one_line_error(cli('score', '--bag', BAG, '--ground-truth', tmp_path / 'gt.txt',
                        '--fiducials', FIDUCIALS, '--artifacts', MAIN, '--json',
                        tmp_path / 'x.json'),
-                   'ground_truth: no such file %s' % (tmp_path / 'gt.txt'))
+                   '%s: no such file (the ground_truth file)' % (tmp_path / 'gt.txt'))
 
 
 def test_unwritable_output(tmp_path):

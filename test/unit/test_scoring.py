@@ -165,3 +165,12 @@ def test_several_thresholds_in_one_run():
         Scorer(GT, thresholds=(0,))
     with pytest.raises(ValueError):
         Scorer(GT, report_limit=-1)
+
+
+def test_timeseries_row_has_the_stats_up_to_its_report_only():
+    s = Scorer(GT)
+    a = s.add_position('backpack', 1, (1.0, 0.0, 0.0))
+    s.add_position('backpack', 2, (3.0, 0.0, 0.0))   # decided in the same batch, later
+    row = s.timeseries_row(a)
+    assert row[2] == 1 and row[3] == 1.0 and row[5] == 1.0
+    assert s.summary(upto=a)['reports'] == 1 and s.summary()['reports'] == 2
