@@ -250,16 +250,17 @@ class CodingBrowserCheck(unittest.TestCase):
         print('coding_browser: %s coded %.3f m from the true point; %d fiducials; %.1f s'
               % (a.label, error, len(fid), self.wall))
 
-    def test_fiducial_points_are_near_the_truth(self):
-        truth_fid = {e['label']: e for e in json.load(open(rospy.get_param('~truth')))
-                     ['reports'][os.path.basename(rospy.get_param('~artifacts'))]
-                     if e['kind'] == 'fiducial'}
+    def test_fiducial_points_lie_on_their_pixels_rays(self):
+        """Stereo or tag pose, a fiducial's optical-frame point projects onto its (u, v)."""
+        cam = json.load(open(rospy.get_param('~truth')))['camera']
         for r in read_coded_artifacts(self.output):
-            if r.is_fiducial and r.label in truth_fid:
-                # a different frame of the same tag: compare the camera-to-tag distance
-                d_true = np.linalg.norm(truth_fid[r.label]['point_image'])
-                self.assertGreater(np.linalg.norm(r.point_image), 1.0, r.label)
-                self.assertLess(np.linalg.norm(r.point_image), d_true + 40.0, r.label)
+            if not r.is_fiducial:
+                continue
+            x, y, z = r.point_image
+            self.assertGreater(z, 0.5, r.label)
+            u, v = cam['cx'] + cam['fx'] * x / z, cam['cy'] + cam['fy'] * y / z
+            self.assertLess(np.hypot(u - r.u, v - r.v), 2.0, '%s: (%.1f, %.1f) vs (%.1f, %.1f)'
+                            % (r.label, u, v, r.u, r.v))
 
     def test_screenshot_kept(self):
         self.assertTrue(os.path.getsize(self.screenshot_path) > 10000)

@@ -25,6 +25,10 @@ PAGE_HTML = r"""<!DOCTYPE html>
   header h1 { font-size: 16px; margin: 0; }
   main { display: flex; gap: 12px; padding: 10px; }
   #view { position: relative; flex: none; }
+  .mark { position: absolute; width: 14px; height: 14px; margin: -9px 0 0 -9px;
+          border: 2px solid #fff; border-radius: 50%; pointer-events: none; }
+  .mark span { position: absolute; left: 16px; top: -4px; font-size: 11px; white-space: nowrap;
+               text-shadow: 0 0 2px #000; pointer-events: none; }
   #image { display: block; max-width: 1024px; cursor: crosshair; background: #000;
            min-width: 320px; min-height: 240px; }
   #panel { flex: 1; min-width: 300px; font-size: 13px; }
@@ -135,9 +139,33 @@ function showFrame(seq) {
     $("frame-seq").textContent = f.seq;
     $("frame-stamp").textContent = f.time;
     $("frame-depth").textContent = f.depth ? "depth" : "no depth";
+    drawMarks();
   };
   next.src = "/image.jpg?seq=" + f.seq;
   shownSeq = seq;
+}
+
+// Circles where artifacts were coded on the frame shown (same stamp).
+function drawMarks() {
+  var img = $("image"), view = $("view");
+  Array.prototype.slice.call(view.querySelectorAll(".mark")).forEach(function (m) { m.remove(); });
+  if (!state || !img.dataset.seq) { return; }
+  var sx = img.clientWidth / Number(img.dataset.width), sy = img.clientHeight / Number(img.dataset.height);
+  var colours = {};
+  state.classes.forEach(function (c) { colours[c.label] = "rgb(" + c.rgb.join(",") + ")"; });
+  state.artifacts.forEach(function (a) {
+    if (a.time !== img.dataset.stamp) { return; }
+    var m = document.createElement("div");
+    m.className = "mark";
+    m.style.left = (img.offsetLeft + (a.u + 0.5) * sx) + "px";
+    m.style.top = (img.offsetTop + (a.v + 0.5) * sy) + "px";
+    m.style.borderColor = colours[a.label] || "#fff";
+    var t = document.createElement("span");
+    t.textContent = a.label;
+    t.style.color = colours[a.label] || "#fff";
+    m.appendChild(t);
+    view.appendChild(m);
+  });
 }
 
 function render() {
@@ -170,6 +198,7 @@ function render() {
     r.insertCell().textContent = a.u + " " + a.v;
     r.insertCell().textContent = a.point_report.map(function (x) { return x.toFixed(2); }).join(" ");
   });
+  drawMarks();
 }
 
 function refresh() {
