@@ -109,7 +109,14 @@ demo: build $(DEMO_BAG)
 	$(ROSENV) roslaunch subt_scoring score.launch bag:=$(DEMO_BAG) slam:=replay rate:=$(RATE) \
 	  algorithm:=SLAM-like results:=$(RESULTS)/$(DEMO_RUN)_slam.json > $(RESULTS)/demo_slam.log 2>&1 \
 	  || { tail -n 40 $(RESULTS)/demo_slam.log; exit 1; }
-	@echo; echo "Table I, $(DEMO_RUN) (results and logs in $(RESULTS)/):"; echo
+	@$(ROSENV) rosrun subt_scoring subt_score export-tum --bag $(DEMO_BAG) --odom-only \
+	  --fiducials ground_truth/fiducials_sr.txt --artifacts artifacts/$(DEMO_RUN).bag.artifacts \
+	  -o $(RESULTS)/$(DEMO_RUN)_odometry.tum > /dev/null
+	@for a in odometry slam; do $(ROSENV) rosrun subt_scoring subt_score plot \
+	  $(RESULTS)/$(DEMO_RUN)_$$a.json --ground-truth ground_truth/gt_sr_B.txt \
+	  --fiducials ground_truth/fiducials_sr.txt -o $(RESULTS)/$(DEMO_RUN)_$$a.png \
+	  $$([ $$a = odometry ] && echo --trajectory $(RESULTS)/$(DEMO_RUN)_odometry.tum) > /dev/null; done
+	@echo; echo "Table I, $(DEMO_RUN) (results, plots and logs in $(RESULTS)/):"; echo
 	@$(ROSENV) rosrun subt_scoring subt_score table $(RESULTS)/$(DEMO_RUN)_odometry.json=Odometry \
 	  $(RESULTS)/$(DEMO_RUN)_slam.json=SLAM-like
 endif

@@ -175,3 +175,17 @@ def test_unwritable_output(tmp_path):
 
 def test_table_errors_still_one_line(tmp_path):
     one_line_error(cli('table', tmp_path / 'none.json'), 'not a results JSON file')
+
+
+def test_plot_draws_a_scored_run_and_refuses_a_non_results_file(tmp_path):
+    out = tmp_path / 'r.json'
+    assert cli('score', '--bag', BAG, '--odom-only', '--ground-truth', GT, '--fiducials', FIDUCIALS,
+               '--artifacts', MAIN, '--json', out).returncode == 0
+    tum = tmp_path / 'r.tum'
+    assert cli('export-tum', '--bag', BAG, '--odom-only', '--fiducials', FIDUCIALS, '--artifacts',
+               MAIN, '-o', tum).returncode == 0
+    png = tmp_path / 'r.png'
+    p = cli('plot', out, '--ground-truth', GT, '--fiducials', FIDUCIALS, '--trajectory', tum, '-o', png)
+    assert p.returncode == 0, p.stderr
+    assert png.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n' and png.stat().st_size > 20000
+    one_line_error(cli('plot', GT, '--ground-truth', GT, '-o', png), 'not a results JSON file')
