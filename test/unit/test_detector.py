@@ -136,3 +136,16 @@ def test_best_sightings_over_the_gate_window(sample):
     for i, s in best.items():
         assert s.margin >= 45.0
         assert (s.stamp_ns - sim.T0_NS) % sim.DT_NS == 0
+
+
+def test_stale_eagain_on_a_tagless_frame_is_no_tags():
+    """Debian's binding reports 'Unable to create threads' when it found nothing while
+    errno holds a stale EAGAIN; detect_tags turns that into an empty answer."""
+    import ctypes
+    import errno
+    import numpy as np
+    from subt_scoring.coding.detector import detect_tags
+    libc = ctypes.CDLL(None)
+    libc.__errno_location.restype = ctypes.POINTER(ctypes.c_int)
+    libc.__errno_location()[0] = errno.EAGAIN
+    assert detect_tags(np.full((120, 160), 128, np.uint8)) == []

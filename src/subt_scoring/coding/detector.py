@@ -84,7 +84,15 @@ def detect_tags(gray, family=TAG_FAMILY, min_margin=MIN_MARGIN,
     hamming <= max_hamming; sorted by id, then by decreasing margin."""
     if max_hamming < 0 or max_hamming > 1:
         raise ValueError('max_hamming must be 0 or 1, got %r' % (max_hamming,))
-    raw = _detector(family).detect(to_gray(gray))
+    try:
+        raw = _detector(family).detect(to_gray(gray))
+    except RuntimeError as e:
+        # Debian's binding raises "Unable to create N threads" when it found no tag while
+        # errno happens to hold a stale EAGAIN (left by non-blocking sockets in the
+        # calling thread, as rospy's): that is a frame without tags, not a failure.
+        if 'Unable to create' not in str(e):
+            raise
+        raw = []
     out = []
     for d in raw:
         if d['hamming'] > max_hamming or d['margin'] < min_margin:
