@@ -43,7 +43,7 @@ from .results import (TimeseriesWriter, build_results, format_table, run_name, t
                       write_json_atomic)
 from .scoring import GroundTruth, Scorer
 from .session import Decision, RunMeter, ScoringSession, report_point
-from .tf_source import Progress, format_tum_line, read_bags, read_tum
+from .tf_source import Progress, format_tum_line, read_bags, read_path, read_tum
 
 log = logging.getLogger(__name__)
 
@@ -67,6 +67,8 @@ class TfOptions:
     robot: str = 'chinook'
     odom_only: bool = False
     strip: Optional[Sequence[str]] = None
+    posterior: Optional[str] = None        # TUM file: the SLAM's final trajectory of the report frame
+    posterior_topic: Optional[str] = None  # or a nav_msgs/Path topic in the bags (last message)
 
     def strip_frames(self, map_frame):
         if self.strip is not None:
@@ -84,6 +86,11 @@ class TfOptions:
             out.append('no TF source: give --bag (and --slam-bag) or --trajectory')
         if self.odom_only and self.slam_bags:
             out.append('--odom-only stands in for SLAM: it contradicts --slam-bag')
+        if self.posterior and self.posterior_topic:
+            out.append('--posterior and --posterior-topic both give the final trajectory: '
+                       'choose one')
+        if self.posterior_topic and not (self.bags or self.slam_bags):
+            out.append('--posterior-topic reads the bags: give --bag or --slam-bag')
         if not self.robot or self.robot.startswith('/'):
             out.append('robot: %r is not a frame prefix' % self.robot)
         return out
@@ -136,6 +143,19 @@ def load_tf(cfg: ScoringConfig, tf: TfOptions, progress: Optional[Progress] = No
     identity = (cfg.map_frame, tf.robot + '/odom') if tf.odom_only else None
     return read_bags(tf.bags, tf.slam_bags, tf.strip_frames(cfg.map_frame), identity,
                      cfg.tf_cache_time, progress)
+
+
+def load_posterior(cfg: ScoringConfig, tf: TfOptions):
+    """The SLAM's final trajectory of the report frame in the map frame, or None."""
+    if tf.posterior:
+        return read_tum(tf.posterior, cfg.report_frame, cfg.map_frame)
+    if tf.posterior_topic:
+        path = read_path(list(tf.bags) + list(tf.slam_bags), tf.posterior_topic, cfg.report_frame)
+        if path.parent_frame != cfg.map_frame:
+            raise SubtScoringError('%s: the path is in %s, not in the map frame %s'
+                                   % (path.path, path.parent_frame, cfg.map_frame))
+        return path
+    return None
 
 
 def _stamp_text(stamp_ns):
@@ -279,7 +299,17 @@ def score(cfg: ScoringConfig, tf: TfOptions, aligner: Optional[AlignerOptions] =
 
     run = cfg.run or run_name(cfg.artifacts)
     alignment = session.latest_alignment()
-    final = session.rescore(cfg.scorer(ground_truth), alignment)
+    posterior = load_posterior(cfg, tf)
+    if posterior is None:
+        final = session.rescore(cfg.scorer(ground_truth), alignment)
+    else:
+        # the final timeline with the SLAM's final trajectory: fiducials and reports
+        # placed with it, the alignment from all fiducials placed so
+        post_lookup = posterior.lookup(cfg.map_frame)
+        post_steps = aligner_steps(reports, surveyed, post_lookup, cfg.map_frame, cfg.fiducials,
+                                   aligner, cfg.use_optical_frame_report)
+        alignment = next((s.alignment for s in reversed(post_steps) if s.alignment), None)
+        final = session.rescore(cfg.scorer(ground_truth), alignment, post_lookup)
     relative_rmse = None if relative is None else relative.rmse
     results = build_results(run, scorer, alignment, meter.duration_s, meter.length_m,
                             relative_rmse, final=(final, alignment, relative_rmse))

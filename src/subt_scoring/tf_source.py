@@ -403,6 +403,38 @@ class TumTrajectory:
         return lambda stamp_ns: lookup(frame, stamp_ns)
 
 
+def read_path(bags: Sequence[str], topic: str, frame: str) -> TumTrajectory:
+    """The last `nav_msgs/Path` on `topic` in the bags (a SLAM's final trajectory of
+    `frame`, after its last loop closure) as a trajectory in the path's frame.
+
+    Raises SubtScoringError when no bag has a Path there or the poses are not in
+    increasing time.
+    """
+    last, where = None, None
+    for path in bags:
+        bag = open_bag(path, need_tf=False)
+        try:
+            for _, msg, _ in bag.bag.read_messages(topics=[topic]):
+                if getattr(msg, '_type', '') != 'nav_msgs/Path':
+                    raise FormatError(path, 0, 'nav_msgs/Path on %s' % topic,
+                                      detail='it carries %s' % getattr(msg, '_type', '?'))
+                last, where = msg, path
+        finally:
+            bag.bag.close()
+    if last is None or not last.poses:
+        raise SubtScoringError('%s: no nav_msgs/Path with poses on %s'
+                               % (', '.join(bags) or 'no bag', topic))
+    stamps = [_time_ns(p.header.stamp) for p in last.poses]
+    if any(b <= a for a, b in zip(stamps, stamps[1:])):
+        raise SubtScoringError('%s: the path on %s is not in increasing time' % (where, topic))
+    positions = [(p.pose.position.x, p.pose.position.y, p.pose.position.z) for p in last.poses]
+    quaternions = [(p.pose.orientation.x, p.pose.orientation.y, p.pose.orientation.z,
+                    p.pose.orientation.w) for p in last.poses]
+    parent = last.header.frame_id or last.poses[0].header.frame_id
+    return TumTrajectory('%s:%s' % (where, topic), frame, parent.lstrip('/'), stamps, positions,
+                         quaternions)
+
+
 def read_tum(path, frame, parent_frame='map') -> TumTrajectory:
     """A TUM trajectory file: the pose of `frame` in `parent_frame` per line.
 

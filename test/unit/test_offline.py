@@ -361,3 +361,61 @@ def test_progress_only_on_a_terminal():
     text = stream.getvalue()
     assert text.startswith('\rreading TF run.bag [') and ' 50%' in text
     assert text.endswith('100%\n')
+
+
+LOOP_BAG = os.path.join(ARTIFACTS, 'sr_B_loop.bag')
+
+
+@pytest.mark.skipif(not os.path.exists(LOOP_BAG), reason='sr_B_loop.bag is built with the tests')
+def test_final_timeline_with_the_posterior_path(tmp_path):
+    """The final timeline rescored with the SLAM's final path (/sim_slam/path): fiducials and
+    reports placed with the path (interpolated here with scipy's Slerp, independently of
+    tf_source), aligned on all fiducials; the causal timeline stays odometry's."""
+    from scipy.spatial.transform import Rotation, Slerp
+    with open(os.path.join(ARTIFACTS, 'sr_B_loop.truth.json')) as f:
+        truth = json.load(f)
+    path = truth['posterior_path']
+    stamps = np.array([p['stamp_ns'] for p in path['poses']], dtype=np.int64)
+    tq = np.array([p['tq'] for p in path['poses']])
+    slerp = Slerp((stamps - stamps[0]) / 1e9, Rotation.from_quat(tq[:, 3:7]))
+
+    def pose(stamp_ns):
+        s = (stamp_ns - stamps[0]) / 1e9
+        return slerp([s]).as_matrix()[0], np.array([np.interp(s, (stamps - stamps[0]) / 1e9, tq[:, i])
+                                                    for i in range(3)])
+    lines = sorted(truth['reports']['sr_B_loop.bag.artifacts'], key=lambda e: e['stamp_ns'])
+    placed = {}
+    for e in lines:
+        R, t = pose(e['stamp_ns'])
+        placed[e['line']] = R @ np.array(e['point_report']) + t
+    surveyed = dict(points(FIDUCIALS))
+    fid = {e['label']: placed[e['line']] for e in lines if e['label'].startswith('fiducial_')}
+    names = sorted(fid)
+    R, t = kabsch([fid[n] for n in names], [surveyed[n] for n in names])
+    gt = points(GT)
+    want = []
+    for e in lines:
+        if not e['label'].startswith('fiducial_'):
+            p = R @ placed[e['line']] + t
+            want.append((e['label'], p, min(np.linalg.norm(q - p) for l, q in gt if l == e['label'])))
+
+    cfg = ScoringConfig(ground_truth=GT, fiducials=FIDUCIALS,
+                        artifacts=os.path.join(ARTIFACTS, 'sr_B_loop.bag.artifacts'),
+                        results=str(tmp_path / 'loop.json'))
+    run = offline.score(cfg, TfOptions(bags=[LOOP_BAG], odom_only=True,
+                                       posterior_topic='/sim_slam/path'))
+    final = run.results['final']
+    assert [d['label'] for d in final['reports_detail']] == [w[0] for w in want]
+    for d, (label, p, err) in zip(final['reports_detail'], want):
+        assert np.linalg.norm(np.array(d['position']) - p) < 1e-6, label
+        assert d['error'] == pytest.approx(err, abs=1e-6)
+    assert final['score'] == sum(1 for w in want if w[2] <= THRESHOLD)
+    assert run.results['score'] < final['score']  # odometry's causal row is worse
+    assert sorted(final['alignment']['fiducials']) == names
+
+
+def test_posterior_options_contradicting(tmp_path):
+    from subt_scoring.errors import ConfigError
+    with pytest.raises(ConfigError, match='choose one'):
+        offline.score(config(tmp_path), TfOptions(bags=[BAG], odom_only=True, posterior='x.tum',
+                                                   posterior_topic='/p'))
