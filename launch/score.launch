@@ -87,6 +87,8 @@
     <param name="player_node" value="/player"/>
     <param name="unpause_player" value="true"/>
     <param name="exit_when_done" value="$(arg exit_when_done)"/>
+    <!-- draws the course's drifts (approximate, src/subt_scoring/sim/course.py) in rviz -->
+    <param name="course" value="$(arg course)"/>
     <rosparam unless="$(eval slam == 'replay')" param="wait_for_subscribers">[/tf_bag, /tf_static_bag]</rosparam>
     <rosparam if="$(eval slam == 'replay')" param="wait_for_subscribers">[/tf_bag, /tf_static_bag, /sim_slam/map_odom]</rosparam>
   </node>

@@ -22,6 +22,7 @@ RED = (1.0, 0.1, 0.1, 1.0)
 YELLOW = (1.0, 0.9, 0.0, 1.0)
 MAGENTA = (1.0, 0.0, 1.0, 1.0)
 WHITE = (1.0, 1.0, 1.0, 1.0)
+GREY = (0.55, 0.55, 0.6, 0.8)
 
 
 @dataclass
@@ -68,3 +69,19 @@ def scoring_markers(ground_truth, surveyed_fiducials, results: Sequence[ReportRe
         out.append(MarkerSpec('report_errors', i, 'text', _lifted(r.position, -2.0),
                               (2.0, 2.0, 2.0), colour, text='%.2f m' % r.error))
     return out
+
+
+def course_outline(drifts, z=0.0):
+    """The drifts' walls as one line list (grey), each drift `width` wide about its
+    centre-line. `drifts`: objects with `.points` [(x, y), ...] and `.width` (metres)."""
+    segments = []
+    for d in drifts:
+        p = np.asarray(d.points, dtype=float)
+        for a, b in zip(p[:-1], p[1:]):
+            v = b - a
+            n = np.array([-v[1], v[0]]) / max(np.linalg.norm(v), 1e-9) * d.width / 2.0
+            for side in (n, -n):
+                segments += [(float(a[0] + side[0]), float(a[1] + side[1]), z),
+                             (float(b[0] + side[0]), float(b[1] + side[1]), z)]
+    return [MarkerSpec('course_outline', 0, 'lines', scale=(0.15, 0.0, 0.0), rgba=GREY,
+                       points=segments)] if segments else []

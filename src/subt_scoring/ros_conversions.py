@@ -2,7 +2,8 @@
 
 import numpy as np
 import rospy
-from geometry_msgs.msg import Point, Transform
+from geometry_msgs.msg import Point, PoseStamped, Transform
+from nav_msgs.msg import Path
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -97,3 +98,18 @@ class TfLookup:
         except tf2_ros.TransformException as e:
             return None, str(e)
         return transform_to_matrix(msg.transform), ''
+
+
+def path_message(samples, frame_id):
+    """[(stamp_ns, position)] -> nav_msgs/Path in `frame_id` (orientation left identity)."""
+    out = Path()
+    out.header.frame_id = frame_id
+    out.header.stamp = ns_to_time(samples[-1][0]) if samples else rospy.Time(0)
+    for stamp_ns, p in samples:
+        pose = PoseStamped()
+        pose.header.frame_id = frame_id
+        pose.header.stamp = ns_to_time(stamp_ns)
+        pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = (float(c) for c in p)
+        pose.pose.orientation.w = 1.0
+        out.poses.append(pose)
+    return out

@@ -32,3 +32,14 @@ def test_plot_with_no_report(tmp_path):
     out = tmp_path / 'empty.png'
     plot_results(build_results('r', s, None, 0.0, 0.0), [], str(out))
     assert out.stat().st_size > 1000
+
+
+def test_course_outline_walls_are_half_a_width_off_the_centre_line():
+    from types import SimpleNamespace
+    from subt_scoring.markers import course_outline
+    drift = SimpleNamespace(points=[(0.0, 0.0), (10.0, 0.0), (10.0, 20.0)], width=6.0)
+    (m,) = course_outline([drift])
+    assert m.kind == 'lines' and len(m.points) == 8   # 2 segments x 2 walls x 2 ends
+    assert m.points[:4] == [(0.0, 3.0, 0.0), (10.0, 3.0, 0.0), (0.0, -3.0, 0.0), (10.0, -3.0, 0.0)]
+    assert m.points[4:6] == [(7.0, 0.0, 0.0), (7.0, 20.0, 0.0)]
+    assert course_outline([]) == []
