@@ -20,6 +20,7 @@ import re
 from dataclasses import dataclass, field
 from typing import List, Optional, Sequence, Tuple
 
+from .atomic import write_text_atomic
 from .errors import FormatError
 
 #: The DARPA Tunnel Circuit artifact types, as this package spells them.
@@ -216,17 +217,9 @@ def _format_float(value):
 
 
 def _write_lines(path, lines, header=()):
-    """Write text lines atomically (temp file in the same directory, then rename)."""
-    path = os.fspath(path)
-    tmp = '%s.tmp.%d' % (path, os.getpid())
-    with open(tmp, 'w', encoding='utf-8') as f:
-        for h in header:
-            f.write('# %s\n' % h if h else '#\n')
-        for line in lines:
-            f.write(line + '\n')
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    """Write text lines atomically (see atomic.write_text_atomic)."""
+    text = ''.join(('# %s\n' % h if h else '#\n') for h in header)
+    write_text_atomic(path, text + ''.join(line + '\n' for line in lines))
 
 
 def format_surveyed_point(point: SurveyedPoint):

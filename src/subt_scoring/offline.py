@@ -34,6 +34,7 @@ from typing import Dict, List, Optional, Sequence
 import numpy as np
 
 from .alignment import AlignmentStep, align_fiducials
+from .atomic import write_text_atomic
 from .config import ScoringConfig
 from .errors import AlignmentError, ConfigError, SubtScoringError
 from .formats import (CodedReport, fiducial_id, format_stamp, read_coded_artifacts,
@@ -341,16 +342,6 @@ def csv_text(scorer: Scorer):
     return out.getvalue()
 
 
-def _write_text_atomic(path, text):
-    path = os.fspath(path)
-    directory = os.path.dirname(os.path.abspath(path))
-    os.makedirs(directory, exist_ok=True)
-    tmp = os.path.join(directory, '.%s.tmp.%d' % (os.path.basename(path), os.getpid()))
-    with open(tmp, 'w', encoding='utf-8') as f:
-        f.write(text)
-    os.replace(tmp, path)
-
-
 def _writing(path, write, *args):
     try:
         return write(*args)
@@ -369,7 +360,7 @@ def write_outputs(run: OfflineRun, csv_path=None):
             writer.append(row)
     _writing(rmse_file, timeseries)
     if csv_path:
-        _writing(csv_path, _write_text_atomic, csv_path, csv_text(run.scorer))
+        _writing(csv_path, write_text_atomic, csv_path, csv_text(run.scorer))
 
 
 # ---------------------------------------------------------------------- export-tum
@@ -440,7 +431,7 @@ def export_tum(tf: TfOptions, fiducials, artifacts, out, frame='chinook/base', r
               '# t x y z qx qy qz qw\n'
               % (frame, ', '.join(final.alignment.fiducials), final.step, len(steps),
                  period_ns / 1e9, ', '.join(os.path.basename(b) for b in source.bags)))
-    _writing(out, _write_text_atomic, out, header + '\n'.join(lines) + '\n')
+    _writing(out, write_text_atomic, out, header + '\n'.join(lines) + '\n')
     return Export(os.fspath(out), len(lines), skipped, final)
 
 

@@ -16,6 +16,7 @@ import os
 from typing import List, Optional, Sequence
 
 from .alignment import Alignment
+from .atomic import write_text_atomic
 from .formats import format_timeseries_row, timeseries_header
 from .scoring import Scorer
 
@@ -85,16 +86,7 @@ def build_results(run, scorer: Scorer, alignment: Optional[Alignment], duration_
 
 def write_json_atomic(path, data):
     """Write JSON so a reader (or a crash) never sees a half-written file."""
-    path = os.fspath(path)
-    directory = os.path.dirname(os.path.abspath(path))
-    os.makedirs(directory, exist_ok=True)
-    tmp = os.path.join(directory, '.%s.tmp.%d' % (os.path.basename(path), os.getpid()))
-    with open(tmp, 'w', encoding='utf-8') as f:
-        json.dump(data, f, indent=2)
-        f.write('\n')
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    write_text_atomic(path, json.dumps(data, indent=2) + '\n')
 
 
 def read_results(path):

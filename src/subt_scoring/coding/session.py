@@ -24,6 +24,7 @@ import threading
 from dataclasses import dataclass
 from typing import Dict, List, Optional, Sequence
 
+from ..atomic import write_text_atomic
 from ..errors import SubtScoringError
 from ..formats import (CODED_COLUMNS, CodedReport, ObjectClass, format_coded_report,
                        format_stamp, is_fiducial_label)
@@ -168,22 +169,8 @@ class CodingSession:
         self.writes += 1
 
     def _rewrite(self):
-        directory = os.path.dirname(os.path.abspath(self.output))
-        os.makedirs(directory, exist_ok=True)
-        tmp = '%s.tmp.%d' % (self.output, os.getpid())
-        with open(tmp, 'w', encoding='utf-8') as f:
-            for h in self.header:
-                f.write('# %s\n' % h)
-            for line in self.lines():
-                f.write(line + '\n')
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, self.output)
-        fd = os.open(directory, os.O_RDONLY)
-        try:
-            os.fsync(fd)  # the rename itself is durable
-        finally:
-            os.close(fd)
+        write_text_atomic(self.output, ''.join('# %s\n' % h for h in self.header) +
+                          ''.join(line + '\n' for line in self.lines()))
         self.writes += 1
 
     # -- what the page shows --------------------------------------------------------

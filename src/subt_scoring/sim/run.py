@@ -29,6 +29,7 @@ import os
 import numpy as np
 
 from .. import formats
+from ..atomic import write_text_atomic
 
 ROUTE_VERSION = 1
 GENERATOR = 'make_sample_run'
@@ -664,10 +665,7 @@ class SampleRun:
         self.write_artifacts(paths['artifacts'])
         self.write_artifacts(paths['faults'], faults=True)
         doc = self.truth([(art, False), (faults, True)])
-        tmp = paths['truth'] + '.tmp.%d' % os.getpid()
-        with open(tmp, 'w', encoding='utf-8') as f:
-            f.write(dumps(doc) + '\n')
-        os.replace(tmp, paths['truth'])
+        write_text_atomic(paths['truth'], dumps(doc) + '\n')
         return paths
 
 

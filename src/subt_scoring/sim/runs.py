@@ -32,6 +32,7 @@ import os
 import numpy as np
 
 from .. import formats
+from ..atomic import write_text_atomic
 from . import course
 from . import run as base
 
@@ -578,10 +579,7 @@ class CourseRun:
         paths['artifacts'] = os.path.join(out_dir, art)
         paths['truth'] = os.path.join(out_dir, self.name + '.truth.json')
         self.write_artifacts(paths['artifacts'])
-        tmp = paths['truth'] + '.tmp.%d' % os.getpid()
-        with open(tmp, 'w', encoding='utf-8') as f:
-            f.write(base.dumps(self.truth(art)) + '\n')
-        os.replace(tmp, paths['truth'])
+        write_text_atomic(paths['truth'], base.dumps(self.truth(art)) + '\n')
         return paths
 
 
