@@ -7,6 +7,7 @@
   <arg name="bag"/>
   <arg name="rate" default="1.0"/>
   <arg name="robot" default="chinook"/>
+  <!-- Tunnel Circuit: sr | ex with config A | B; Urban Circuit: alpha | beta with config 1 | 2 -->
   <arg name="course" default="sr"/>
   <arg name="config" default="B"/>
   <arg name="ground_truth" default="$(find subt_scoring)/ground_truth/gt_$(arg course)_$(arg config).txt"/>
@@ -38,13 +39,15 @@
   <arg name="slam" default="none"/>
   <!-- the launch ends when scoring_node ends (false: a test may kill it and look) -->
   <arg name="scoring_required" default="true"/>
+  <!-- extra rosbag play options, e.g. "-u 60" (play 60 s of bag) or "-l" (loop) -->
+  <arg name="play_args" default=""/>
 
   <param name="use_sim_time" value="true"/>
 
   <!-- The bag starts paused; scoring_node unpauses it once every listener is up,
        so nothing misses the start of the run at any rate. -->
   <node pkg="rosbag" type="play" name="player" required="false"
-        args="--clock --pause -r $(arg rate) $(arg bag) /tf:=/tf_bag /tf_static:=/tf_static_bag"/>
+        args="--clock --pause -r $(arg rate) $(arg play_args) $(arg bag) /tf:=/tf_bag /tf_static:=/tf_static_bag"/>
 
   <node pkg="subt_scoring" type="tf_filter" name="tf_filter">
     <param name="robot" value="$(arg robot)"/>
@@ -88,7 +91,8 @@
     <param name="unpause_player" value="true"/>
     <param name="exit_when_done" value="$(arg exit_when_done)"/>
     <!-- draws the course's drifts (approximate, src/subt_scoring/sim/course.py) in rviz -->
-    <param name="course" value="$(arg course)"/>
+    <!-- (only sr and ex have one: the Urban courses alpha and beta are drawn without) -->
+    <param name="course" value="$(eval course if course in ('sr', 'ex') else '')"/>
     <rosparam unless="$(eval slam == 'replay')" param="wait_for_subscribers">[/tf_bag, /tf_static_bag]</rosparam>
     <rosparam if="$(eval slam == 'replay')" param="wait_for_subscribers">[/tf_bag, /tf_static_bag, /sim_slam/map_odom]</rosparam>
   </node>

@@ -1,9 +1,10 @@
 #!/usr/bin/env python3
 """Make ground_truth/gt_<course>_<config>.txt and fiducials_<course>.txt from the survey.
 
-Reads only the copies in this directory (artifacts_survey.csv, fiducials_survey.csv;
-see README.md for their source) and writes the package's ground-truth files with
-`subt_scoring.formats`. Run from anywhere:
+Reads only the copies in this directory (Tunnel Circuit: artifacts_survey.csv,
+fiducials_survey.csv; Urban Circuit: urban/*.yaml, urban/fiducials_survey.csv; see
+README.md and urban/README.md for their sources) and writes the package's ground-truth
+files with `subt_scoring.formats`. Run from anywhere:
 
     .venv/bin/python3 ground_truth/survey/make_ground_truth.py
 
@@ -30,6 +31,16 @@ SOURCE = ("DARPA's public survey, repository subtchallenge/systems_tunnel_ground
 COURSE_NAMES = {'sr': 'Safety Research', 'ex': 'Experimental'}
 FIDUCIAL_IDS = {'sr': (4, 5, 6, 7), 'ex': (24, 25, 26, 27)}
 _TAG = re.compile(r'AprilTag \(ID = (\d+)\)')
+
+URBAN_DIR = os.path.join(HERE, 'urban')
+URBAN_SOURCE = ("DARPA's public survey, repository subtchallenge/systems_urban_ground_truth "
+                "(copied as ground_truth/survey/urban/%s)")
+URBAN_COURSES = ('alpha', 'beta')
+URBAN_CONFIGS = ('1', '2')
+URBAN_FIDUCIAL_IDS = {'alpha': (4, 5, 6, 7), 'beta': (24, 25, 26, 27)}
+#: The Urban Circuit's artifact types, as this package spells them (the survey says
+#: `cell phone`); formats.LABELS holds the Tunnel Circuit's.
+URBAN_LABELS = ('survivor', 'backpack', 'cell_phone', 'gas', 'vent')
 
 
 def normalise_type(text):
@@ -72,7 +83,68 @@ def survey_fiducials(course, path=None):
     return out
 
 
+def normalise_urban_type(text):
+    """'cell phone' -> 'cell_phone'; `gas`, `vent` kept; anything else is an error."""
+    label = formats.canonical_label(text.strip().replace(' ', '_'))
+    if label not in URBAN_LABELS:
+        raise ValueError('unknown Urban Circuit artifact type %r' % text)
+    return label
+
+
+def urban_artifacts(course, config, directory=None):
+    """[(label, (x, y, z))] of one Urban course (alpha|beta) and configuration (1|2),
+    in the yaml's order, darpa frame."""
+    import yaml
+    path = os.path.join(directory or URBAN_DIR, '%s_artifacts_%s.yaml' % (course, config))
+    with open(path) as f:
+        doc = yaml.safe_load(f)
+    if str(doc.get('frame_id', '')).strip() != 'darpa':
+        raise ValueError('%s: frame_id is %r, not darpa' % (path, doc.get('frame_id')))
+    return [(normalise_urban_type(a['type']), tuple(float(v) for v in a['position']))
+            for a in doc['artifacts']]
+
+
+def urban_fiducials(course, path=None):
+    """[(tag id, (x, y, z))] of an Urban course's AprilTags, in csv order."""
+    return survey_fiducials(course, path or os.path.join(URBAN_DIR, 'fiducials_survey.csv'))
+
+
+def write_urban():
+    for course in URBAN_COURSES:
+        for config in URBAN_CONFIGS:
+            name = '%s_artifacts_%s.yaml' % (course, config)
+            header = [
+                'Surveyed artifacts, DARPA SubT Urban Circuit, %s course, configuration %s'
+                % (course, config),
+                "Frame: DARPA 'darpa' frame of the %s course, metres. Columns: label x y z" % course,
+                'Source: ' + URBAN_SOURCE % name,
+                "Types: the survey's 'cell phone' written cell_phone; gas and vent kept",
+                'Written by ground_truth/survey/make_ground_truth.py',
+            ]
+            points = [formats.SurveyedPoint(label, xyz)
+                      for label, xyz in urban_artifacts(course, config)]
+            formats.write_ground_truth(
+                os.path.join(GT_DIR, 'gt_%s_%s.txt' % (course, config)), points, header=header)
+        fids = urban_fiducials(course)
+        ids = tuple(i for i, _ in fids)
+        if ids != URBAN_FIDUCIAL_IDS[course]:
+            raise ValueError('%s: expected AprilTags %s, found %s'
+                             % (course, URBAN_FIDUCIAL_IDS[course], ids))
+        header = [
+            'Surveyed AprilTag fiducials, DARPA SubT Urban Circuit, %s course: '
+            'tags %d %d %d on the entrance gate, %d distal' % ((course,) + ids),
+            "Frame: DARPA 'darpa' frame of the %s course, metres. "
+            "Columns: fiducial_<tag id> x y z" % course,
+            'Source: ' + URBAN_SOURCE % 'fiducials_survey.csv',
+            'Written by ground_truth/survey/make_ground_truth.py',
+        ]
+        points = [formats.SurveyedPoint('fiducial_%d' % i, xyz) for i, xyz in fids]
+        formats.write_fiducials(os.path.join(GT_DIR, 'fiducials_%s.txt' % course), points,
+                                header=header)
+
+
 def main():
+    write_urban()
     for course in ('sr', 'ex'):
         for config in ('A', 'B'):
             arts = survey_artifacts(course, config)

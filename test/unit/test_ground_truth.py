@@ -1,6 +1,7 @@
 """The shipped ground-truth files agree with the copied DARPA survey (ground_truth/survey/)."""
 
 import csv
+import math
 import os
 import re
 
@@ -108,3 +109,82 @@ def test_fiducial_geometry():
         gate = [xyz for label, xyz in points.items() if label != distal]
         assert len(gate) == 3 and all(0.5 < xyz[0] < 0.7 for xyz in gate)
         assert 29 < points[distal][0] < 30
+
+
+# --------------------------------------------------------------------------- Urban Circuit
+# Expectations read straight from the copied survey (ground_truth/survey/urban/), with
+# this file's own label mapping; the package's writer is not used.
+
+URBAN = os.path.join(SURVEY, 'urban')
+URBAN_TYPES = {'survivor': 'survivor', 'backpack': 'backpack', 'cell phone': 'cell_phone',
+               'gas': 'gas', 'vent': 'vent'}
+URBAN_CONFIGS = [(c, k) for c in ('alpha', 'beta') for k in ('1', '2')]
+
+
+@pytest.mark.parametrize('course,config', URBAN_CONFIGS)
+def test_urban_artifacts_match_yaml(course, config):
+    path = os.path.join(GT, 'gt_%s_%s.txt' % (course, config))
+    points = formats.read_ground_truth(path)
+    with open(os.path.join(URBAN, '%s_artifacts_%s.yaml' % (course, config))) as f:
+        doc = yaml.safe_load(f)
+    assert doc['frame_id'].strip() == 'darpa'
+    assert len(doc['artifacts']) == len(points) == 20
+    for point, art in zip(points, doc['artifacts']):
+        assert point.label == URBAN_TYPES[art['type']]
+        assert point.position == pytest.approx(art['position'], abs=1e-9)
+    assert {p.label for p in points} <= set(URBAN_TYPES.values())
+    header = ''.join(header_lines(path))
+    assert 'Urban Circuit, %s course, configuration %s' % (course, config) in header
+    assert 'subtchallenge/systems_urban_ground_truth' in header
+    assert '%s_artifacts_%s.yaml' % (course, config) in header
+
+
+def test_urban_alpha_1_examples():
+    """Spot checks against the yaml: first and fifth artifact, the label spellings."""
+    points = formats.read_ground_truth(os.path.join(GT, 'gt_alpha_1.txt'))
+    assert points[0] == formats.SurveyedPoint('survivor', (14.296, 43.504, 2.028))
+    assert points[4] == formats.SurveyedPoint('cell_phone', (9.134, 70.894, 1.08))
+    assert {'gas', 'vent', 'cell_phone'} <= {p.label for p in points}
+
+
+@pytest.mark.parametrize('course,ids', [('alpha', (4, 5, 6, 7)), ('beta', (24, 25, 26, 27))])
+def test_urban_fiducials_match_survey(course, ids):
+    path = os.path.join(GT, 'fiducials_%s.txt' % course)
+    points = formats.read_fiducials(path)
+    tags = []
+    with open(os.path.join(URBAN, 'fiducials_survey.csv'), newline='') as f:
+        for row in csv.DictReader(f):
+            m = re.search(r'AprilTag \(ID = (\d+)\)', row['reference_point'])
+            if row['course'] == course and m:
+                tags.append((int(m.group(1)), [float(row[a]) for a in 'xyz']))
+    assert [t for t, _ in tags] == list(ids)
+    assert [p.label for p in points] == ['fiducial_%d' % i for i in ids]
+    for point, (_, xyz) in zip(points, tags):
+        assert point.position == pytest.approx(xyz, abs=1e-4)
+    assert 'subtchallenge/systems_urban_ground_truth' in ''.join(header_lines(path))
+
+
+def test_urban_fiducial_geometry():
+    """Gate tags at x ~ 0.5; the distal tag 21 m in (alpha) or 16 m (beta), at gate height."""
+    for course, distal, dist in (('alpha', 'fiducial_7', 21.2), ('beta', 'fiducial_27', 15.85)):
+        points = {p.label: p.position
+                  for p in formats.read_fiducials(os.path.join(GT, 'fiducials_%s.txt' % course))}
+        gate = [xyz for label, xyz in points.items() if label != distal]
+        assert len(gate) == 3 and all(0.4 < xyz[0] < 0.6 for xyz in gate)
+        assert math.hypot(*points[distal][:2]) == pytest.approx(dist, abs=0.1)
+
+
+def test_generator_is_deterministic(tmp_path):
+    """The script rewrites every shipped file byte for byte (Tunnel and Urban)."""
+    import importlib.util
+    import shutil
+    survey = tmp_path / 'ground_truth' / 'survey'
+    shutil.copytree(SURVEY, survey)
+    spec = importlib.util.spec_from_file_location('mgt', str(survey / 'make_ground_truth.py'))
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    mod.main()
+    for name in ['gt_%s_%s.txt' % ck for ck in CONFIGS + URBAN_CONFIGS] + [
+            'fiducials_%s.txt' % c for c in ('sr', 'ex', 'alpha', 'beta')]:
+        with open(os.path.join(GT, name)) as a, open(str(tmp_path / 'ground_truth' / name)) as b:
+            assert a.read() == b.read(), name
