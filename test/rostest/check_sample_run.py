@@ -22,64 +22,13 @@ from std_msgs.msg import Bool
 
 PKG = 'subt_scoring'
 
-
-def read_points(path):
-    out = []
-    for line in open(path):
-        tokens = line.split('#')[0].split()
-        if tokens:
-            out.append((tokens[0], np.array([float(v) for v in tokens[1:4]])))
-    return out
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.realpath(__file__))))
+from reference import expected_reports as _expected, kabsch, odom_point, read_points, stats  # noqa: E402,F401
 
 
-def kabsch(src, dst):
-    """R, t minimising sum |R src + t - dst|^2 (proper rotation)."""
-    src, dst = np.asarray(src), np.asarray(dst)
-    ms, md = src.mean(0), dst.mean(0)
-    H = (src - ms).T.dot(dst - md)
-    U, _, Vt = np.linalg.svd(H)
-    D = np.diag([1.0, 1.0, np.sign(np.linalg.det(Vt.T.dot(U.T)))])
-    R = Vt.T.dot(D).dot(U.T)
-    return R, md - R.dot(ms)
-
-
-def expected_reports(truth_lines, gt, surveyed, map_is_odom, threshold=5.0):
-    """[(stamp_ns, label, status, position or None, error, error_2d)] in stamp order."""
-    lines = sorted(truth_lines, key=lambda e: (e['stamp_ns'], e['line']))
-    observed = []  # (stamp, label, p_map)
-    out = []
-    gt_labels = {label for label, _ in gt}
-    for e in lines:
-        p_map = None
-        if map_is_odom and e['T_odom_base'] is not None:
-            T = np.array(e['T_odom_base'])
-            p_map = T[:3, :3].dot(e['point_report']) + T[:3, 3]
-        if e['label'].startswith('fiducial_'):
-            if p_map is not None:
-                observed.append((e['stamp_ns'], e['label'], p_map))
-            continue
-        if e['label'] not in gt_labels:
-            out.append((e['stamp_ns'], e['label'], 'unknown_label', None, None, None))
-            continue
-        if p_map is None:
-            out.append((e['stamp_ns'], e['label'], 'no_transform', None, None, None))
-            continue
-        latest = {}
-        for stamp, label, p in observed:
-            if stamp <= e['stamp_ns']:
-                latest[label] = p
-        if len(latest) < 3:
-            out.append((e['stamp_ns'], e['label'], 'unaligned', None, None, None))
-            continue
-        labels = sorted(latest)
-        R, t = kabsch([latest[l] for l in labels], [surveyed[l] for l in labels])
-        p = R.dot(p_map) + t
-        same = [q for label, q in gt if label == e['label']]
-        err = min(np.linalg.norm(q - p) for q in same)
-        err2 = min(np.linalg.norm((q - p)[:2]) for q in same)
-        out.append((e['stamp_ns'], e['label'], 'scored' if err <= threshold else 'missed',
-                    p, err, err2))
-    return out
+def expected_reports(truth_lines, gt, surveyed, map_is_odom):
+    """The reference expectations with map = odom, or with no map frame at all."""
+    return _expected(truth_lines, gt, surveyed, odom_point if map_is_odom else (lambda e: None))
 
 
 def placed_map_points(truth_lines, gt, map_is_odom):
@@ -106,13 +55,6 @@ def brute_force_relative_rmse(placed, gt):
         sse = float(np.sum((P.dot(R.T) + t - np.array(choice)) ** 2))
         best = sse if best is None else min(best, sse)
     return math.sqrt(best / len(placed))
-
-
-def stats(values):
-    if not values:
-        return None, None, None
-    v = np.array(values)
-    return math.sqrt(np.mean(v * v)), v.min(), v.max()
 
 
 class SampleRunCheck(unittest.TestCase):

@@ -27,59 +27,18 @@ import rostest
 from std_msgs.msg import Bool
 
 PKG = 'subt_scoring'
-THRESHOLD = 5.0
 
-
-def read_points(path):
-    out = []
-    for line in open(path):
-        tokens = line.split('#')[0].split()
-        if tokens:
-            out.append((tokens[0], np.array([float(v) for v in tokens[1:4]])))
-    return out
-
-
-def kabsch(src, dst):
-    """R, t minimising sum |R src + t - dst|^2 (proper rotation)."""
-    src, dst = np.asarray(src), np.asarray(dst)
-    ms, md = src.mean(0), dst.mean(0)
-    H = (src - ms).T.dot(dst - md)
-    U, _, Vt = np.linalg.svd(H)
-    D = np.diag([1.0, 1.0, np.sign(np.linalg.det(Vt.T.dot(U.T)))])
-    R = Vt.T.dot(D).dot(U.T)
-    return R, md - R.dot(ms)
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.realpath(__file__))))
+from reference import (THRESHOLD, expected_reports as _expected, kabsch, odom_point,  # noqa: E402
+                       read_points, slam_point)
 
 
 def map_point(e, slam):
-    T = np.array(e['T_odom_base'])
-    if slam:
-        T = np.array(e['T_map_odom_slam']).dot(T)
-    return T[:3, :3].dot(e['point_report']) + T[:3, 3]
+    return slam_point(e) if slam else odom_point(e)
 
 
 def expected_reports(truth_lines, gt, surveyed, slam):
-    """[(stamp_ns, label, status, position, error, error_2d)] in stamp order."""
-    lines = sorted(truth_lines, key=lambda e: (e['stamp_ns'], e['line']))
-    observed, out = [], []
-    for e in lines:
-        p_map = map_point(e, slam)
-        if e['label'].startswith('fiducial_'):
-            observed.append((e['stamp_ns'], e['label'], p_map))
-            continue
-        latest = {}
-        for stamp, label, p in observed:
-            if stamp <= e['stamp_ns']:
-                latest[label] = p
-        assert len(latest) >= 3, 'the new runs code every report after the fiducials'
-        labels = sorted(latest)
-        R, t = kabsch([latest[l] for l in labels], [surveyed[l] for l in labels])
-        p = R.dot(p_map) + t
-        same = [q for label, q in gt if label == e['label']]
-        err = min(np.linalg.norm(q - p) for q in same)
-        err2 = min(np.linalg.norm((q - p)[:2]) for q in same)
-        out.append((e['stamp_ns'], e['label'], 'scored' if err <= THRESHOLD else 'missed',
-                    p, err, err2))
-    return out
+    return _expected(truth_lines, gt, surveyed, slam_point if slam else odom_point)
 
 
 def row(expected):

@@ -13,6 +13,7 @@ import os
 import numpy as np
 import pytest
 
+from reference import expected_reports, kabsch, odom_point, read_points as points
 from subt_scoring import offline
 from subt_scoring.config import ScoringConfig
 from subt_scoring.formats import CodedReport
@@ -37,58 +38,10 @@ def truth():
         return json.load(f)
 
 
-def points(path):
-    out = []
-    for line in open(path):
-        tokens = line.split('#')[0].split()
-        if tokens:
-            out.append((tokens[0], np.array([float(v) for v in tokens[1:4]])))
-    return out
-
-
-def kabsch(src, dst):
-    src, dst = np.asarray(src, float), np.asarray(dst, float)
-    cs, cd = src.mean(0), dst.mean(0)
-    U, _, Vt = np.linalg.svd((src - cs).T @ (dst - cd))
-    D = np.diag([1.0, 1.0, np.sign(np.linalg.det(Vt.T @ U.T))])
-    R = Vt.T @ D @ U.T
-    return R, cd - R @ cs
-
-
 def expected(truth_lines, map_is_odom=True):
     """[(stamp_ns, label, status, position, error, error_2d)] in stamp order."""
-    gt = points(GT)
-    surveyed = dict(points(FIDUCIALS))
-    labels = {label for label, _ in gt}
-    seen, out = [], []
-    for e in sorted(truth_lines, key=lambda e: (e['stamp_ns'], e['line'])):
-        p_map = None
-        if map_is_odom and e['T_odom_base'] is not None:
-            T = np.array(e['T_odom_base'])
-            p_map = T[:3, :3] @ e['point_report'] + T[:3, 3]
-        if e['label'].startswith('fiducial_'):
-            if p_map is not None:
-                seen.append((e['stamp_ns'], e['label'], p_map))
-            continue
-        if e['label'] not in labels:
-            out.append((e['stamp_ns'], e['label'], 'unknown_label', None, None, None))
-            continue
-        if p_map is None:
-            out.append((e['stamp_ns'], e['label'], 'no_transform', None, None, None))
-            continue
-        latest = {label: p for stamp, label, p in seen if stamp <= e['stamp_ns']}
-        if len(latest) < 3:
-            out.append((e['stamp_ns'], e['label'], 'unaligned', None, None, None))
-            continue
-        names = sorted(latest)
-        R, t = kabsch([latest[n] for n in names], [surveyed[n] for n in names])
-        p = R @ p_map + t
-        same = [q for label, q in gt if label == e['label']]
-        err = min(np.linalg.norm(q - p) for q in same)
-        err2 = min(np.linalg.norm((q - p)[:2]) for q in same)
-        out.append((e['stamp_ns'], e['label'], 'scored' if err <= THRESHOLD else 'missed',
-                    p, err, err2))
-    return out
+    return expected_reports(truth_lines, points(GT), dict(points(FIDUCIALS)),
+                            odom_point if map_is_odom else (lambda e: None), THRESHOLD)
 
 
 def config(tmp_path, artifacts=MAIN, name='run', **kw):

@@ -16,6 +16,7 @@ import sys
 
 import numpy as np
 import pytest
+from reference import kabsch, read_points
 
 from subt_scoring import formats
 from subt_scoring.sim import course, runs
@@ -49,24 +50,6 @@ def course_run(name):
     if name not in _RUNS:
         _RUNS[name] = runs.CourseRun(name)
     return _RUNS[name]
-
-
-def read_points(path):
-    out = []
-    for line in open(path):
-        tokens = line.split('#')[0].split()
-        if tokens:
-            out.append((tokens[0], np.array([float(v) for v in tokens[1:4]])))
-    return out
-
-
-def kabsch(src, dst):
-    src, dst = np.asarray(src), np.asarray(dst)
-    ms, md = src.mean(0), dst.mean(0)
-    U, _, Vt = np.linalg.svd((src - ms).T @ (dst - md))
-    D = np.diag([1.0, 1.0, np.sign(np.linalg.det(Vt.T @ U.T))])
-    R = Vt.T @ D @ U.T
-    return R, md - R @ ms
 
 
 def rows(truth, slam):
