@@ -52,6 +52,16 @@ add_custom_command(
   WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
   COMMENT "Generating the sample run bag")
 add_custom_target(sample_run ALL DEPENDS ${SAMPLE_BAG} ${PROJECT_NAME}_generate_messages_py)
+# Fault variants of the sample run for the faults_*.test rostests (artifacts/faults/, git-ignored).
+set(FAULT_BAG ${PROJECT_SOURCE_DIR}/artifacts/faults/sample_sr_tf.bag)
+add_custom_command(
+  OUTPUT ${FAULT_BAG}
+  COMMAND ${PYTHON_EXECUTABLE} ${PROJECT_SOURCE_DIR}/test/make_fault_bags.py
+          --out-dir ${PROJECT_SOURCE_DIR}/artifacts/faults
+  DEPENDS ${SAMPLE_BAG} ${PROJECT_SOURCE_DIR}/test/make_fault_bags.py
+  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+  COMMENT "Generating the sample run's fault variants")
+add_custom_target(fault_bags ALL DEPENDS ${FAULT_BAG})
 
 install(TARGETS frame_aligner RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(TARGETS _umeyama LIBRARY DESTINATION ${CATKIN_PACKAGE_PYTHON_DESTINATION})
@@ -79,6 +89,11 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/rostest/sample_run_kill.test DEPENDENCIES frame_aligner sample_run)
   add_rostest(test/rostest/sample_run_rate50.test DEPENDENCIES frame_aligner sample_run)
   add_rostest(test/rostest/online_offline_agree.test DEPENDENCIES frame_aligner sample_run)
+  catkin_install_python(PROGRAMS test/rostest/check_faults.py
+    DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+  foreach(FAULT tf outlier collinear loop)
+    add_rostest(test/rostest/faults_${FAULT}.test DEPENDENCIES frame_aligner sample_run fault_bags)
+  endforeach()
   # sr_B_loop with its SLAM-like estimate: its bag is generated (when testing) for this test
   set(SR_B_LOOP_BAG ${PROJECT_SOURCE_DIR}/artifacts/sr_B_loop.bag)
   add_custom_command(
