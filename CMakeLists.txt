@@ -14,7 +14,8 @@ find_package(pybind11 REQUIRED)
 
 catkin_python_setup()
 
-add_message_files(FILES FiducialAlignment.msg AlignmentHistory.msg)
+add_message_files(FILES FiducialAlignment.msg AlignmentHistory.msg ArtifactReport.msg)
+add_service_files(FILES ReportArtifact.srv)
 generate_messages(DEPENDENCIES std_msgs geometry_msgs)
 
 catkin_package(
@@ -37,7 +38,7 @@ set_target_properties(_umeyama PROPERTIES
 
 catkin_install_python(PROGRAMS
   scripts/scoring_node scripts/tf_filter scripts/make_sample_run scripts/subt_score
-  scripts/slam_replay scripts/coding_node scripts/make_camera_bag
+  scripts/slam_replay scripts/coding_node scripts/make_camera_bag scripts/report_client
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 # The sample run's bag is generated, never committed: build it next to its
@@ -89,6 +90,9 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/rostest/sample_run_kill.test DEPENDENCIES frame_aligner sample_run)
   add_rostest(test/rostest/sample_run_rate50.test DEPENDENCIES frame_aligner sample_run)
   add_rostest(test/rostest/online_offline_agree.test DEPENDENCIES frame_aligner sample_run)
+  catkin_install_python(PROGRAMS test/rostest/check_live_reports.py
+    DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+  add_rostest(test/rostest/live_reports.test DEPENDENCIES frame_aligner sample_run)
   catkin_install_python(PROGRAMS test/rostest/check_faults.py
     DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
   foreach(FAULT tf outlier collinear loop)

@@ -25,6 +25,10 @@
   <arg name="thresholds" default=""/>
   <!-- report budget (40 in the Tunnel Circuit rules); 0: none -->
   <arg name="report_limit" default="0"/>
+  <!-- live reports (scoring_node's ~report_artifact service and ~reports topic): their
+       own rules, the Tunnel Circuit's by default (unique mode, a budget of 40; 0: none) -->
+  <arg name="live_mode" default="unique"/>
+  <arg name="live_report_limit" default="40"/>
   <arg name="initialize_flat" default="false"/>
   <!-- exact 4-DoF (x, y, z, yaw) fit instead of the full rigid one -->
   <arg name="yaw_only" default="false"/>
@@ -86,6 +90,8 @@
     <rosparam param="thresholds" subst_value="true">[$(arg thresholds)]</rosparam>
     <param name="report_limit" value="$(arg report_limit)"/>
     <param name="use_optical_frame_report" value="$(arg use_optical_frame_report)"/>
+    <param name="live_mode" value="$(arg live_mode)"/>
+    <param name="live_report_limit" value="$(arg live_report_limit)"/>
     <param name="alignment_topic" value="/frame_aligner/alignment_history"/>
     <param name="player_node" value="/player"/>
     <param name="unpause_player" value="true"/>
