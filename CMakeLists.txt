@@ -93,6 +93,9 @@ if(CATKIN_ENABLE_TESTING)
   catkin_install_python(PROGRAMS test/rostest/check_live_reports.py
     DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
   add_rostest(test/rostest/live_reports.test DEPENDENCIES frame_aligner sample_run)
+  catkin_install_python(PROGRAMS test/rostest/check_report_client.py
+    DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+  add_rostest(test/rostest/live_report_client.test DEPENDENCIES frame_aligner sample_run)
   catkin_install_python(PROGRAMS test/rostest/check_faults.py
     DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
   foreach(FAULT tf outlier collinear loop)
