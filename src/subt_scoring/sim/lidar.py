@@ -1,0 +1,110 @@
+"""A simulated Ouster-like spinning LiDAR, ray-cast against `sim.tunnel` geometry.
+
+OS1-16-like: 16 beams evenly over +-16.6 deg elevation, 512 columns over 360 deg of
+azimuth, 10 Hz, ranges 0.5-60 m, range noise N(0, 1.5 cm), 3 % random dropouts (and no
+return past 50 m). Every scan is cast from one pose (the TRUE pose at its stamp: no
+motion distortion, so the SLAM need not deskew). Points are in the sensor frame
+`chinook/ouster` (x forward, y left, z up), mounted on `chinook/base` at MOUNT_XYZ with
+no rotation. The cloud is unorganised (height 1): dropped returns are left out.
+Noise and dropouts are seeded per scan (seed, scan index), so a run is deterministic.
+"""
+
+import math
+
+import numpy as np
+
+FRAME = 'chinook/ouster'
+TOPIC = '/chinook/ouster/points'
+BEAMS = 16
+COLUMNS = 512
+RATE_HZ = 10.0
+ELEVATION_DEG = 16.6
+MIN_RANGE = 0.5
+MAX_RANGE = 60.0
+RANGE_NOISE = 0.015
+DROPOUT = 0.03
+#: T_base_ouster: on the chassis, 0.55 m above the base (floor-level) frame
+MOUNT_XYZ = (0.05, 0.0, 0.55)
+
+
+def mount_transform():
+    T = np.eye(4)
+    T[:3, 3] = MOUNT_XYZ
+    return T
+
+
+def beam_directions(beams=BEAMS, columns=COLUMNS, elevation_deg=ELEVATION_DEG):
+    """Unit directions in the sensor frame, (beams * columns) x 3, beam-major."""
+    el = np.radians(np.linspace(-elevation_deg, elevation_deg, beams))
+    az = np.arange(columns) * (2.0 * math.pi / columns)
+    E, A = np.meshgrid(el, az, indexing='ij')
+    return np.stack([np.cos(E) * np.cos(A), np.cos(E) * np.sin(A), np.sin(E)],
+                    axis=-1).reshape(-1, 3)
+
+
+class Lidar:
+    def __init__(self, tunnel, seed=1, beams=BEAMS, columns=COLUMNS, noise=RANGE_NOISE,
+                 dropout=DROPOUT, max_range=MAX_RANGE, min_range=MIN_RANGE):
+        self.tunnel = tunnel
+        self.seed = seed
+        self.beams, self.columns = beams, columns
+        self.noise, self.dropout = noise, dropout
+        self.max_range, self.min_range = max_range, min_range
+        self.dirs = beam_directions(beams, columns)
+        self.rings = np.repeat(np.arange(beams, dtype=np.uint16), columns)
+
+    def scan(self, T_world_sensor, index=0, noiseless=False):
+        """(points N x 3 float32 in the sensor frame, ring per point, true ranges) of one
+        scan from the world pose of the sensor."""
+        R, o = T_world_sensor[:3, :3], T_world_sensor[:3, 3]
+        r = self.tunnel.cast(o, self.dirs @ R.T, self.max_range)
+        keep = np.isfinite(r) & (r >= self.min_range)
+        if not noiseless:
+            rng = np.random.RandomState((self.seed * 1000003 + index) % (2 ** 32))
+            r = r + self.noise * rng.standard_normal(len(r))
+            keep &= rng.uniform(size=len(r)) >= self.dropout
+        pts = (self.dirs[keep] * r[keep, None]).astype(np.float32)
+        return pts, self.rings[keep], r[keep]
+
+    def as_dict(self):
+        return {'model': 'Ouster OS1-16-like', 'beams': self.beams, 'columns': self.columns,
+                'elevation_deg': [-ELEVATION_DEG, ELEVATION_DEG], 'rate_hz': RATE_HZ,
+                'min_range_m': self.min_range, 'max_range_m': self.max_range,
+                'range_noise_m': self.noise, 'dropout': self.dropout, 'frame': FRAME,
+                'topic': TOPIC, 'mount_xyz': list(MOUNT_XYZ),
+                'cast_from': 'the true pose at the stamp (no motion distortion)'}
+
+
+def point_cloud2(points, rings, stamp, frame=FRAME):
+    """sensor_msgs/PointCloud2 with float32 x y z intensity (point step 16); intensity
+    carries the beam (ring) index times 10 (there is no reflectivity model)."""
+    from sensor_msgs.msg import PointCloud2, PointField
+    n = len(points)
+    a = np.empty((n, 4), dtype='<f4')
+    a[:, :3] = points
+    a[:, 3] = rings.astype(np.float32) * 10.0
+    msg = PointCloud2()
+    msg.header.stamp = stamp
+    msg.header.frame_id = frame
+    msg.height, msg.width = 1, n
+    msg.fields = [PointField('x', 0, PointField.FLOAT32, 1),
+                  PointField('y', 4, PointField.FLOAT32, 1),
+                  PointField('z', 8, PointField.FLOAT32, 1),
+                  PointField('intensity', 12, PointField.FLOAT32, 1)]
+    msg.is_bigendian = False
+    msg.point_step = 16
+    msg.row_step = 16 * n
+    msg.is_dense = True
+    msg.data = a.tobytes()
+    return msg
+
+
+def xyz_from_cloud(msg):
+    """N x 3 float64 points of a PointCloud2 with float32 x, y, z fields."""
+    off = {f.name: f.offset for f in msg.fields}
+    n = msg.width * msg.height
+    raw = np.frombuffer(msg.data, dtype=np.uint8).reshape(n, msg.point_step)
+    out = np.empty((n, 3))
+    for i, name in enumerate('xyz'):
+        out[:, i] = raw[:, off[name]:off[name] + 4].copy().view('<f4')[:, 0]
+    return out[np.all(np.isfinite(out), axis=1)]
