@@ -39,6 +39,7 @@ set_target_properties(_umeyama PROPERTIES
 catkin_install_python(PROGRAMS
   scripts/scoring_node scripts/tf_filter scripts/make_sample_run scripts/subt_score
   scripts/slam_replay scripts/coding_node scripts/make_camera_bag scripts/report_client
+  scripts/make_lidar_run scripts/kiss_icp_node
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 # The sample run's bag is generated, never committed: build it next to its
@@ -116,6 +117,27 @@ if(CATKIN_ENABLE_TESTING)
   add_custom_target(sample_run_sr_B_loop ALL DEPENDS ${SR_B_LOOP_BAG})
   add_rostest(test/rostest/sample_run_slam.test
     DEPENDENCIES frame_aligner sample_run sample_run_sr_B_loop)
+  # sr_lidar (simulated Ouster) with KISS-ICP as the SLAM: its bag is generated (when
+  # testing) for this test, in about a minute
+  catkin_install_python(PROGRAMS test/rostest/check_sample_run_kiss_icp.py
+    DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+  set(SR_LIDAR_BAG ${PROJECT_SOURCE_DIR}/artifacts/sr_lidar.bag)
+  add_custom_command(
+    OUTPUT ${SR_LIDAR_BAG}
+    COMMAND ${PYTHON_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/make_lidar_run
+            --out-dir ${PROJECT_SOURCE_DIR}/artifacts --bag-only
+    DEPENDS ${PROJECT_SOURCE_DIR}/scripts/make_lidar_run
+            ${PROJECT_SOURCE_DIR}/src/subt_scoring/sim/lidar_run.py
+            ${PROJECT_SOURCE_DIR}/src/subt_scoring/sim/lidar.py
+            ${PROJECT_SOURCE_DIR}/src/subt_scoring/sim/tunnel.py
+            ${PROJECT_SOURCE_DIR}/src/subt_scoring/sim/run.py
+            ${PROJECT_SOURCE_DIR}/src/subt_scoring/sim/runs.py
+            ${PROJECT_SOURCE_DIR}/src/subt_scoring/sim/course.py
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+    COMMENT "Generating the sr_lidar bag (simulated Ouster)")
+  add_custom_target(sample_run_sr_lidar ALL DEPENDS ${SR_LIDAR_BAG})
+  add_rostest(test/rostest/sample_run_kiss_icp.test
+    DEPENDENCIES frame_aligner sample_run_sr_lidar)
   # the coding page in headless Chromium: the sample run with its rendered camera bag
   catkin_install_python(PROGRAMS test/rostest/check_coding_browser.py
     DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})

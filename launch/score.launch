@@ -39,7 +39,8 @@
   <!-- false keeps scoring_node up after the Table I (rostests read its state) -->
   <arg name="exit_when_done" default="true"/>
   <!-- none: your SLAM supplies map -> <robot>/odom; replay: slam_replay puts the bag's
-       /sim_slam/map_odom on /tf (the course-realistic sample runs' SLAM-like estimate) -->
+       /sim_slam/map_odom on /tf (the course-realistic sample runs' SLAM-like estimate);
+       kiss_icp: kiss_icp_node runs KISS-ICP on /<robot>/ouster/points (make_lidar_run) -->
   <arg name="slam" default="none"/>
   <!-- the launch ends when scoring_node ends (false: a test may kill it and look) -->
   <arg name="scoring_required" default="true"/>
@@ -62,6 +63,12 @@
         args="0 0 0 0 0 0 1 $(arg map_frame) $(arg robot)/odom"/>
 
   <node if="$(eval slam == 'replay')" pkg="subt_scoring" type="slam_replay" name="slam_replay"/>
+  <node if="$(eval slam == 'kiss_icp')" pkg="subt_scoring" type="kiss_icp_node" name="kiss_icp_node"
+        output="screen">
+    <param name="robot" value="$(arg robot)"/>
+    <param name="map_frame" value="$(arg map_frame)"/>
+    <param name="cloud_topic" value="/$(arg robot)/ouster/points"/>
+  </node>
 
   <node pkg="subt_scoring" type="frame_aligner" name="frame_aligner" output="screen">
     <param name="fiducials" value="$(arg fiducials)"/>
@@ -99,8 +106,9 @@
     <!-- draws the course's drifts (approximate, src/subt_scoring/sim/course.py) in rviz -->
     <!-- (only sr and ex have one: the Urban courses alpha and beta are drawn without) -->
     <param name="course" value="$(eval course if course in ('sr', 'ex') else '')"/>
-    <rosparam unless="$(eval slam == 'replay')" param="wait_for_subscribers">[/tf_bag, /tf_static_bag]</rosparam>
+    <rosparam if="$(eval slam not in ('replay', 'kiss_icp'))" param="wait_for_subscribers">[/tf_bag, /tf_static_bag]</rosparam>
     <rosparam if="$(eval slam == 'replay')" param="wait_for_subscribers">[/tf_bag, /tf_static_bag, /sim_slam/map_odom]</rosparam>
+    <rosparam if="$(eval slam == 'kiss_icp')" param="wait_for_subscribers" subst_value="true">[/tf_bag, /tf_static_bag, /$(arg robot)/ouster/points]</rosparam>
   </node>
 
   <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz"

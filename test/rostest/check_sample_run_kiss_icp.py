@@ -1,0 +1,122 @@
+#!/usr/bin/env python3
+"""rostest checker: the LiDAR run sr_lidar played with slam:=kiss_icp (KISS-ICP, a real
+third-party LiDAR odometry, as the SLAM under test).
+
+KISS-ICP's estimate cannot be predicted exactly, so this checks what a user relies on:
+every coded report gets a status and is placed (scored or missed: TF had the KISS-ICP
+correction at its stamp, the map was aligned), and the KISS-ICP row scores at least as
+many reports as the Odometry row, with a smaller RMSE. The Odometry row is computed here
+from the generator's truth file only (the odometry T_odom_base written into the bag at
+each coded stamp, the coded base-frame points, this file's own Kabsch on the fiducials
+stamped at or before each report, the closest surveyed artifact of the label); the run
+is built so that wheel odometry misses some reports. No scoring code of the package is
+imported.
+"""
+
+import json
+import math
+import os
+import sys
+import time
+import unittest
+
+import numpy as np
+import rosgraph
+import rospy
+import rostest
+from std_msgs.msg import Bool
+
+PKG = 'subt_scoring'
+THRESHOLD = 5.0
+
+
+def read_points(path):
+    out = []
+    for line in open(path):
+        tokens = line.split('#')[0].split()
+        if tokens:
+            out.append((tokens[0], np.array([float(v) for v in tokens[1:4]])))
+    return out
+
+
+def kabsch(src, dst):
+    """R, t minimising sum |R src + t - dst|^2 (proper rotation)."""
+    src, dst = np.asarray(src), np.asarray(dst)
+    ms, md = src.mean(0), dst.mean(0)
+    U, _, Vt = np.linalg.svd((src - ms).T.dot(dst - md))
+    D = np.diag([1.0, 1.0, np.sign(np.linalg.det(Vt.T.dot(U.T)))])
+    R = Vt.T.dot(D).dot(U.T)
+    return R, md - R.dot(ms)
+
+
+def odometry_row(truth_lines, gt, surveyed):
+    """(score, reports, RMSE) of the Odometry row (map = odom)."""
+    lines = sorted(truth_lines, key=lambda e: (e['stamp_ns'], e['line']))
+    observed, errors = [], []
+    for e in lines:
+        T = np.array(e['T_odom_base'])
+        p_map = T[:3, :3].dot(e['point_report']) + T[:3, 3]
+        if e['label'].startswith('fiducial_'):
+            observed.append((e['stamp_ns'], e['label'], p_map))
+            continue
+        latest = {l: p for s, l, p in observed if s <= e['stamp_ns']}
+        labels = sorted(latest)
+        R, t = kabsch([latest[l] for l in labels], [surveyed[l] for l in labels])
+        p = R.dot(p_map) + t
+        errors.append(min(np.linalg.norm(q - p) for label, q in gt if label == e['label']))
+    errors = np.array(errors)
+    return int(np.sum(errors <= THRESHOLD)), len(errors), math.sqrt(np.mean(errors ** 2))
+
+
+class KissIcpRunCheck(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        rospy.init_node('check_sample_run_kiss_icp', anonymous=True)
+        cls.done = None
+
+        def on_done(msg):
+            cls.done = msg.data
+        rospy.Subscriber('/scoring_node/done', Bool, on_done)
+        deadline = time.time() + float(rospy.get_param('~timeout', 120.0))
+        while cls.done is None and time.time() < deadline and not rospy.is_shutdown():
+            time.sleep(0.1)
+        cls.truth = json.load(open(rospy.get_param('~truth')))
+        cls.lines = cls.truth['reports'][os.path.basename(rospy.get_param('~artifacts'))]
+        cls.odometry = odometry_row(cls.lines, read_points(rospy.get_param('~ground_truth')),
+                                    dict(read_points(rospy.get_param('~fiducials'))))
+        cls.results_path = rospy.get_param('~results')
+        rospy.loginfo('Odometry row (from the truth): %d/%d, RMSE %.3f', *cls.odometry)
+
+    def results(self):
+        self.assertTrue(self.done, 'scoring_node never said it was done')
+        with open(self.results_path) as f:
+            return json.load(f)
+
+    def test_every_report_is_placed(self):
+        res = self.results()
+        n = sum(1 for e in self.lines if not e['label'].startswith('fiducial_'))
+        self.assertEqual(res['reports'], n)
+        self.assertEqual(len(res['reports_detail']), n)
+        for d in res['reports_detail']:
+            self.assertIn(d['status'], ('scored', 'missed'), '%s at %.3f: %s (%s)'
+                          % (d['label'], d['time'], d['status'], d.get('reason')))
+            self.assertIsNotNone(d['position'])
+        self.assertEqual(len(res['alignment']['fiducials']), 4)
+
+    def test_kiss_icp_at_least_as_good_as_odometry(self):
+        res = self.results()
+        odo_score, odo_reports, odo_rmse = self.odometry
+        rospy.loginfo('KISS-ICP row: %d/%d, RMSE %.3f', res['score'], res['reports'], res['rmse'])
+        self.assertLess(odo_score, odo_reports, 'the run is built so that odometry misses')
+        self.assertGreaterEqual(res['score'], odo_score)
+        self.assertLess(res['rmse'], odo_rmse)
+
+    def test_nodes_stay_up(self):
+        self.results()
+        master = rosgraph.Master('/check_sample_run_kiss_icp')
+        for node in ('/frame_aligner', '/scoring_node', '/tf_filter', '/kiss_icp_node'):
+            master.lookupNode(node)  # raises if the node died
+
+
+if __name__ == '__main__':
+    rostest.rosrun(PKG, 'sample_run_kiss_icp_check', KissIcpRunCheck, sys.argv)
