@@ -2,11 +2,12 @@
 
 OS1-16-like: 16 beams evenly over +-16.6 deg elevation, 512 columns over 360 deg of
 azimuth, 10 Hz, ranges 0.5-60 m, range noise N(0, 1.5 cm), 3 % random dropouts (and no
-return past 50 m). Every scan is cast from one pose (the TRUE pose at its stamp: no
-motion distortion, so the SLAM need not deskew). Points are in the sensor frame
-`chinook/ouster` (x forward, y left, z up), mounted on `chinook/base` at MOUNT_XYZ with
-no rotation. The cloud is unorganised (height 1): dropped returns are left out.
-Noise and dropouts are seeded per scan (seed, scan index), so a run is deterministic.
+return past 60 m or from a ray grazing a bump, see sim.tunnel). Every scan is cast from
+one pose (the TRUE pose at its stamp: no motion distortion, so the SLAM need not
+deskew). Points are in the sensor frame `chinook/ouster` (x forward, y left, z up),
+mounted on `chinook/base` at MOUNT_XYZ with no rotation. The cloud is unorganised
+(height 1): dropped returns are left out. Noise and dropouts are seeded per scan
+(seed, scan index), so a run is deterministic.
 """
 
 import math

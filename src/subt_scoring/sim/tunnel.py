@@ -13,13 +13,19 @@ Geometry (documented choice): drift WIDTH 4.0 m wall to wall (each drift jittere
 routes must stay in; the NIOSH entries are narrower between their ribs in most places,
 and 4 m keeps the walls at 1.5-2.5 m from a robot on the centre-line, as in the bags.
 
-Roughness: every wall, floor and ceiling is displaced along its normal (into the rock)
-by one deterministic noise field h(x, y, z) of WORLD coordinates (a sum of 24 plane waves
-with seeded directions, wavelengths 0.5-8 m, amplitudes in proportion to them (so a
-slope RMS of about 0.27) and phases; RMS 15 cm), so every pose
-sees the same surface. Structure (so a straight drift is not degenerate along its
-axis): timber sets every 12-18 m along each segment (two 0.25 m posts against the walls
-and a cap beam under the ceiling, solid boxes), plus the niches.
+Roughness: every wall, floor and ceiling is displaced into the rock (walls along their
+normal, floor and ceiling vertically) by one deterministic noise field h(x, y, z) of
+WORLD coordinates: a sum of 24 plane waves with seeded directions, wavelengths 0.3-8 m,
+amplitudes in proportion to wavelength^0.75 and phases; RMS 15 cm, slope RMS about 0.4.
+The caster solves for the rough surface exactly (Newton's method from the smooth hit),
+so every pose sees the same surface; one limit: a ray grazing the surface more shallowly
+than its local slope may pass a bump protruding before its smooth hit (the root found
+is the one near the smooth surface), and a ray that does not converge gives no return.
+The fine waves matter: with wavelengths from 0.5 m and amplitudes in proportion (slope
+RMS 0.27), KISS-ICP lost 8 m over the sr_lidar run. Structure (so a straight drift is
+not degenerate along its axis): timber sets every 12-18 m along each segment (two
+0.25 m posts against the walls and a cap beam under the ceiling, solid boxes, smooth),
+plus the niches.
 
 `Tunnel.cast(origins, directions, max_range)` returns the range of each ray (inf when
 nothing is hit within max_range), vectorised over the rays and over the pieces of
