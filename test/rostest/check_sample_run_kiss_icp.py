@@ -24,6 +24,7 @@ import numpy as np
 import rosgraph
 import rospy
 import rostest
+from nav_msgs.msg import Path
 from std_msgs.msg import Bool
 
 PKG = 'subt_scoring'
@@ -73,10 +74,15 @@ class KissIcpRunCheck(unittest.TestCase):
     def setUpClass(cls):
         rospy.init_node('check_sample_run_kiss_icp', anonymous=True)
         cls.done = None
+        cls.path = None
 
         def on_done(msg):
             cls.done = msg.data
+
+        def on_path(msg):
+            cls.path = msg
         rospy.Subscriber('/scoring_node/done', Bool, on_done)
+        rospy.Subscriber('/kiss_icp_node/path', Path, on_path)
         deadline = time.time() + float(rospy.get_param('~timeout', 120.0))
         while cls.done is None and time.time() < deadline and not rospy.is_shutdown():
             time.sleep(0.1)
@@ -110,6 +116,19 @@ class KissIcpRunCheck(unittest.TestCase):
         self.assertLess(odo_score, odo_reports, 'the run is built so that odometry misses')
         self.assertGreaterEqual(res['score'], odo_score)
         self.assertLess(res['rmse'], odo_rmse)
+
+    def test_path_has_every_cloud(self):
+        self.results()
+        clouds = self.truth['bag']['clouds']
+        deadline = time.time() + 10.0     # the node flushes its path a second after the last cloud
+        while time.time() < deadline and (self.path is None or len(self.path.poses) < clouds):
+            time.sleep(0.2)
+        self.assertIsNotNone(self.path, 'no path from kiss_icp_node')
+        self.assertEqual(self.path.header.frame_id, 'map')
+        self.assertGreaterEqual(len(self.path.poses), 0.98 * clouds)
+        stamps = [p.header.stamp.to_nsec() for p in self.path.poses]
+        self.assertEqual(stamps, sorted(set(stamps)))
+        self.assertEqual(stamps[0], self.truth['bag']['first_stamp_ns'])
 
     def test_nodes_stay_up(self):
         self.results()
