@@ -87,13 +87,19 @@ fuzz: build
 	$(ROSENV) SUBT_FUZZ_EXAMPLES=10000 $(PY) -m pytest -q test/unit/test_fuzz_formats.py
 
 # The demo: the course-realistic SR run (10 minutes of bag) played twice through
-# roslaunch, odometry only and with the run's SLAM-like estimate (slam_replay),
-# then Table I with both rows. RVIZ=1 plays the SLAM run at 1x with rviz open.
+# roslaunch, odometry only and with the run's SLAM-like estimate (slam_replay), and
+# the LiDAR run with KISS-ICP as the SLAM (and its odometry row, offline); then
+# Table I with every row. RVIZ=1 plays the SLAM run at 1x with rviz open.
 DEMO_RUN ?= sr_B_loop
 DEMO_BAG := $(ROOT)/artifacts/$(DEMO_RUN).bag
 
 $(DEMO_BAG): | build
 	$(ROSENV) $(PY) scripts/make_sample_run --run $(DEMO_RUN) --out-dir artifacts --bag-only
+
+# The LiDAR run, for the KISS-ICP row (a real third-party SLAM through the same pipeline).
+LIDAR_BAG := $(ROOT)/artifacts/sr_lidar.bag
+$(LIDAR_BAG): | build
+	$(ROSENV) $(PY) scripts/make_lidar_run --out-dir artifacts --bag-only
 
 ifeq ($(RVIZ),1)
 demo: build $(DEMO_BAG)
@@ -101,7 +107,7 @@ demo: build $(DEMO_BAG)
 	$(ROSENV) roslaunch subt_scoring score.launch bag:=$(DEMO_BAG) slam:=replay rate:=1 rviz:=true \
 	  algorithm:=SLAM-like results:=$(RESULTS)/$(DEMO_RUN)_slam.json
 else
-demo: build $(DEMO_BAG)
+demo: build $(DEMO_BAG) $(LIDAR_BAG)
 	mkdir -p $(RESULTS)
 	$(ROSENV) roslaunch subt_scoring score.launch bag:=$(DEMO_BAG) odom_only:=true rate:=$(RATE) \
 	  algorithm:=Odometry results:=$(RESULTS)/$(DEMO_RUN)_odometry.json > $(RESULTS)/demo_odometry.log 2>&1 \
@@ -116,9 +122,16 @@ demo: build $(DEMO_BAG)
 	  $(RESULTS)/$(DEMO_RUN)_$$a.json --ground-truth ground_truth/gt_sr_B.txt \
 	  --fiducials ground_truth/fiducials_sr.txt -o $(RESULTS)/$(DEMO_RUN)_$$a.png \
 	  $$([ $$a = odometry ] && echo --trajectory $(RESULTS)/$(DEMO_RUN)_odometry.tum) > /dev/null; done
-	@echo; echo "Table I, $(DEMO_RUN) (results, plots and logs in $(RESULTS)/):"; echo
+	$(ROSENV) roslaunch subt_scoring score.launch bag:=$(LIDAR_BAG) slam:=kiss_icp rate:=3 \
+	  algorithm:=KISS-ICP results:=$(RESULTS)/sr_lidar_kiss_icp.json > $(RESULTS)/demo_kiss_icp.log 2>&1 \
+	  || { tail -n 40 $(RESULTS)/demo_kiss_icp.log; exit 1; }
+	$(ROSENV) rosrun subt_scoring subt_score score --bag $(LIDAR_BAG) --odom-only \
+	  --ground-truth ground_truth/gt_sr_B.txt --fiducials ground_truth/fiducials_sr.txt \
+	  --artifacts artifacts/sr_lidar.bag.artifacts --json $(RESULTS)/sr_lidar_odometry.json > /dev/null
+	@echo; echo "Table I (results, plots and logs in $(RESULTS)/):"; echo
 	@$(ROSENV) rosrun subt_scoring subt_score table $(RESULTS)/$(DEMO_RUN)_odometry.json=Odometry \
-	  $(RESULTS)/$(DEMO_RUN)_slam.json=SLAM-like
+	  $(RESULTS)/$(DEMO_RUN)_slam.json=SLAM-like $(RESULTS)/sr_lidar_odometry.json=Odometry \
+	  $(RESULTS)/sr_lidar_kiss_icp.json=KISS-ICP
 endif
 
 clean:
