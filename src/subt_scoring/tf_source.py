@@ -331,7 +331,7 @@ def read_bags(bags: Sequence[str] = (), slam_bags: Sequence[str] = (),
 
 TUM_COLUMNS = 't x y z qx qy qz qw'
 _TUM_EXPECTED = '8 columns %r' % TUM_COLUMNS
-_FLOAT = re.compile(r'^[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?$')
+_FLOAT = re.compile(r'^[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?$', re.ASCII)
 
 
 def _slerp(q0, q1, r):
@@ -472,8 +472,10 @@ def read_tum(path, frame, parent_frame='map') -> TumTrajectory:
                                   detail='%s %r is not a finite number' % (name, token))
             values.append(float(token))
         q = np.array(values[3:])
+        scale = float(np.max(np.abs(q)))
+        q = q / scale if scale > 0 else q  # |q|^2 of huge components would overflow
         norm = float(np.linalg.norm(q))
-        if norm < 1e-9:
+        if scale < 1e-9 or norm < 1e-9:
             raise FormatError(path, number, _TUM_EXPECTED, raw,
                               detail='the quaternion is zero')
         if stamps and stamp <= stamps[-1]:

@@ -8,6 +8,8 @@ raises the package's FormatError naming the line; never another exception.
 import math
 import os
 
+import numpy as np
+
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -131,3 +133,33 @@ def test_arbitrary_bytes(raw, tmp_path_factory):
             reader(str(path))
         except FormatError as e:
             assert str(path) in str(e)
+
+
+tum_times = st.one_of(st.integers(0, 2 ** 40).map(lambda s: '%d.%06d' % (s, s % 1000000)),
+                      st.integers(0, 10 ** 6).map(str), numbers)
+
+
+@SETTINGS
+@given(text=document([tum_times] + [numbers] * 7))
+def test_tum_trajectories(text, tmp_path_factory):
+    """TUM lines `t x y z qx qy qz qw`: parsed to what they say (unit quaternions,
+    increasing stamps) or refused with the package's error naming the line."""
+    from subt_scoring.errors import SubtScoringError
+    from subt_scoring.tf_source import read_tum
+    path = tmp_path_factory.mktemp('fuzz') / 'traj.tum'
+    path.write_bytes(text.encode('utf-8', 'surrogatepass'))
+    try:
+        traj = read_tum(str(path), 'chinook/base')
+    except FormatError as e:
+        assert str(path) in str(e)
+        return
+    except SubtScoringError as e:  # not a FormatError: only file-level problems
+        assert str(path) in str(e)
+        return
+    records = [l.split('#', 1)[0].split() for l in text.splitlines()]
+    records = [r for r in records if r]
+    assert len(traj.stamps_ns) == len(records)
+    assert all(b > a for a, b in zip(traj.stamps_ns, traj.stamps_ns[1:]))
+    for tokens, p, q in zip(records, traj.positions, traj.quaternions):
+        assert list(p) == [float(t) for t in tokens[1:4]]
+        assert abs(float(np.linalg.norm(q)) - 1.0) < 1e-9
