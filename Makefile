@@ -25,6 +25,11 @@ APT_PACKAGES := ros-core-dev python3-rospy python3-tf2-ros python3-rosbag python
 # Everything ROS runs with: the workspace overlay on top of Debian's ROS.
 ROSENV := source $(WS)/devel/setup.bash &&
 CATKIN_ARGS := -DPYTHON_EXECUTABLE=$(PY) -DCMAKE_BUILD_TYPE=Release -DCATKIN_ENABLE_TESTING=ON
+# catkin_make runs in an environment without a sourced workspace: building from a shell
+# that sourced .ws/devel/setup.bash would otherwise cache the workspace as its own
+# underlay and leave the package unfindable.
+CATKIN := env -u CMAKE_PREFIX_PATH -u ROS_PACKAGE_PATH -u PYTHONPATH -u LD_LIBRARY_PATH \
+  -u PKG_CONFIG_PATH -u ROSLISP_PACKAGE_DIRECTORIES -u ROS_ROOT -u ROS_ETC_DIR catkin_make
 
 .PHONY: setup system venv link build demo test unit fuzz clean help
 
@@ -62,7 +67,7 @@ link:
 	@find $(WS)/src/subt_scoring -maxdepth 1 -xtype l -delete
 
 build: setup link
-	cd $(WS) && catkin_make $(CATKIN_ARGS) > $(WS)/build.log 2>&1 \
+	cd $(WS) && $(CATKIN) $(CATKIN_ARGS) > $(WS)/build.log 2>&1 \
 	  || { tail -n 60 $(WS)/build.log; echo "build failed: see $(WS)/build.log"; exit 1; }
 	@echo "built: source $(WS)/devel/setup.bash"
 
@@ -70,7 +75,7 @@ build: setup link
 # run_tests exits 0 even when tests fail, so catkin_test_results is the verdict.
 test: build
 	@rm -f $(WS)/.pytest_failed
-	cd $(WS) && catkin_make run_tests $(CATKIN_ARGS) > $(WS)/run_tests.log 2>&1 \
+	cd $(WS) && $(CATKIN) run_tests $(CATKIN_ARGS) > $(WS)/run_tests.log 2>&1 \
 	  || { tail -n 80 $(WS)/run_tests.log; exit 1; }
 	$(ROSENV) $(PY) -m pytest -q test/unit \
 	  --junitxml=$(WS)/build/test_results/subt_scoring/pytest-unit.xml || touch $(WS)/.pytest_failed
