@@ -11,6 +11,7 @@ no scoring code of the package is imported.
 
 import json
 import math
+import os
 import sys
 import time
 import unittest
@@ -26,26 +27,11 @@ from subt_scoring.msg import ArtifactReport
 from subt_scoring.srv import ReportArtifact
 
 PKG = 'subt_scoring'
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.realpath(__file__))))
+from reference import kabsch, read_points  # noqa: E402  (the tests' own computations)
 LIMIT = 4
 TOL = 0.01
-
-
-def read_points(path):
-    out = []
-    for line in open(path):
-        tokens = line.split('#')[0].split()
-        if tokens:
-            out.append((tokens[0], np.array([float(v) for v in tokens[1:4]])))
-    return out
-
-
-def kabsch(src, dst):
-    src, dst = np.asarray(src), np.asarray(dst)
-    ms, md = src.mean(0), dst.mean(0)
-    U, _, Vt = np.linalg.svd((src - ms).T.dot(dst - md))
-    D = np.diag([1.0, 1.0, np.sign(np.linalg.det(Vt.T.dot(U.T)))])
-    R = Vt.T.dot(D).dot(U.T)
-    return R, md - R.dot(ms)
 
 
 def point(frame, stamp_ns, xyz):
