@@ -36,6 +36,18 @@ pybind11_add_module(_umeyama src/umeyama_py.cpp)
 set_target_properties(_umeyama PROPERTIES
   LIBRARY_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_PYTHON_DESTINATION})
 
+# Offline scoring's TF buffer, read straight from bags in C++ (subt_scoring._bag_tf).
+# bag_reader: a bounds-checked reader of bag files (rosbag's trusts a damaged bag's offsets)
+find_package(BZip2 REQUIRED)
+find_library(ROSLZ4_LIBRARY roslz4)
+add_library(subt_bag_reader STATIC src/bag_reader.cpp)
+set_target_properties(subt_bag_reader PROPERTIES POSITION_INDEPENDENT_CODE ON)
+target_link_libraries(subt_bag_reader ${BZIP2_LIBRARIES} ${ROSLZ4_LIBRARY})
+pybind11_add_module(_bag_tf src/bag_tf_py.cpp)
+target_link_libraries(_bag_tf PRIVATE subt_bag_reader ${catkin_LIBRARIES})
+set_target_properties(_bag_tf PROPERTIES
+  LIBRARY_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_PYTHON_DESTINATION})
+
 catkin_install_python(PROGRAMS
   scripts/scoring_node scripts/tf_filter scripts/make_sample_run scripts/subt_score
   scripts/slam_replay scripts/coding_node scripts/make_camera_bag scripts/report_client
@@ -66,7 +78,7 @@ add_custom_command(
 add_custom_target(fault_bags ALL DEPENDS ${FAULT_BAG})
 
 install(TARGETS frame_aligner RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
-install(TARGETS _umeyama LIBRARY DESTINATION ${CATKIN_PACKAGE_PYTHON_DESTINATION})
+install(TARGETS _umeyama _bag_tf LIBRARY DESTINATION ${CATKIN_PACKAGE_PYTHON_DESTINATION})
 install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
 install(DIRECTORY launch config ground_truth artifacts
   DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION} PATTERN "*.bag" EXCLUDE)

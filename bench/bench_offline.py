@@ -202,7 +202,7 @@ def main():
             '%s %.3f s' % kv for kv in run.seconds.items()))
         print('  bare read of /tf (%d messages):      %.3f s (best of %d)' % (n_tf, t_bare,
                                                                                args.repeat))
-        print('  raw-record read (rosbag\'s floor):     %.3f s (best of %d, = %.0fx real time)'
+        print('  rosbag Python raw-record read:       %.3f s (best of %d, = %.0fx real time)'
               % (t_raw, args.repeat, args.duration / t_raw))
         print('  offline scoring, in process:         %.3f s (best of %d)' % (t_score, args.repeat))
         print('  subt_score score, whole process:     %.3f s (exit %d)' % (t_cli, proc.returncode))

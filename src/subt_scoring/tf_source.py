@@ -1,22 +1,16 @@
 """TF for offline scoring: a tf2 buffer filled from bags, or a TUM trajectory file.
 
-Bags are read with the rosbag Python API, `/tf` and `/tf_static` only, straight
-into a tf2 buffer (no playback, no master). The buffer is a `tf2_ros.Buffer`,
-i.e. a `tf2_py.BufferCore` plus the Python convenience layer the scoring node uses,
-so a lookup here runs the same tf2 code, with the same time conversions, as the
-node's `TfLookup` during playback.
+Bags are read `/tf` and `/tf_static` only, straight into a tf2 buffer (no playback,
+no master), by the C++ module `subt_scoring._bag_tf` (rosbag's C++ reader and a
+`tf2::BufferCore`): a long run is read in seconds. Its lookups are tf2's own, with
+the stamps passed through double seconds as tf2_py passes them, so a lookup here
+gives the numbers and the wording of the node's `TfLookup` during playback.
 
 From a recorded run's bags (`strip=True`) every transform whose parent or child is
 in the strip list is dropped, exactly as the `tf_filter` node does it
 (`ros_conversions.strip_frames`); a recorded SLAM output is taken as it is.
-
-Speed: the records are read raw and the TFMessage bytes decoded here into one
-reused `TransformStamped` that tf2 copies from (tf2 reads nothing but its fields),
-which is several times cheaper than building a message object per transform.
-The decoding follows the ROS 1 serialization of tf2_msgs/TFMessage (little
-endian): uint32 count, then per transform: header (uint32 seq, uint32 secs,
-uint32 nsecs, string frame_id), string child_frame_id, 7 float64 (translation
-x y z, rotation x y z w); a string is a uint32 length and that many bytes.
+Bags are opened with the rosbag Python API first, for its checks and counts
+(unindexed, not a bag, no TF): these give the clear errors.
 
 A TUM trajectory (`t x y z qx qy qz qw` a line) gives the pose of one frame in the
 map frame; poses between two lines are interpolated (position linearly, rotation
@@ -28,33 +22,24 @@ import logging
 import math
 import os
 import re
-import struct
 from dataclasses import dataclass
 from typing import Callable, List, Optional, Sequence, Tuple
 
 import numpy as np
 import rosbag
-import rospy
-import tf2_py
-import tf2_ros
-from geometry_msgs.msg import TransformStamped
 from tf2_msgs.msg import TFMessage
 
+from . import _bag_tf
 from .errors import FormatError, SubtScoringError
 from .formats import format_stamp, parse_stamp_ns
 from .geometry import matrix_to_quaternion, transform_matrix
-from .ros_conversions import TfLookup, strip_frames
+
 
 log = logging.getLogger(__name__)
 
 TF_TOPIC = '/tf'
 TF_STATIC_TOPIC = '/tf_static'
 TF_TYPE = TFMessage._type
-TF_MD5 = TFMessage._md5sum  # tf/tfMessage has the same layout and checksum
-
-_U32 = struct.Struct('<I')
-_HEADER = struct.Struct('<III')
-_POSE = struct.Struct('<7d')
 
 Progress = Callable[[int, int, str], None]  # (messages read, messages in all, bag path)
 
@@ -70,13 +55,18 @@ def _time_ns(t):
 class BagTf:
     """A tf2 buffer holding the TF of one or more bags, and the run's time span.
 
+    The buffer is the C++ `subt_scoring._bag_tf.BagTf`: a `tf2::BufferCore` the bags'
+    records are read into by rosbag's C++ API, looked up with tf2's own
+    canTransform/lookupTransform and the stamp conversions of tf2_py, so that a lookup
+    here gives the scoring node's numbers and wording.
+
     `first_ns`/`last_ns`: the record times (ROS time, ns) of the first and last
     /tf or /tf_static message of the run's bags (those added with `timing=True`),
     which is the span the scoring node sees as playback's clock.
     """
 
     def __init__(self, cache_time_s):
-        self.buffer = tf2_ros.Buffer(cache_time=rospy.Duration(float(cache_time_s)), debug=False)
+        self.core = _bag_tf.BagTf(float(cache_time_s))
         self.first_ns: Optional[int] = None
         self.last_ns: Optional[int] = None
         self.messages = 0
@@ -88,114 +78,28 @@ class BagTf:
 
     def add_identity(self, parent, child):
         """A static identity parent -> child (odometry only: map -> <robot>/odom)."""
-        t = TransformStamped()
-        t.header.frame_id, t.child_frame_id = parent, child
-        t.transform.rotation.w = 1.0
-        self.buffer.set_transform_static(t, 'odom_only')
+        self.core.add_static_identity(parent, child, 'odom_only')
 
     def add_bag(self, bag: 'OpenBag', strip_frames_list: Sequence[str] = (), timing=True,
                 progress: Optional[Progress] = None, done=0, total=0):
-        """Read the bag's /tf and /tf_static into the buffer; returns messages read."""
-        strip_list = list(strip_frames_list)
-        kept_pairs = {}
+        """Read the bag's /tf and /tf_static into the buffer; returns messages read.
 
-        def keep(parent, child):
-            # tf_filter's own rule (strip_frames), decided once per frame pair
-            if (parent, child) not in kept_pairs:
-                t = TransformStamped()
-                t.header.frame_id, t.child_frame_id = parent, child
-                kept_pairs[parent, child] = bool(strip_frames(TFMessage(transforms=[t]),
-                                                              strip_list))
-            return kept_pairs[parent, child]
-
-        # A one-transform message (the usual kind) is laid out as count, seq, secs, nsecs,
-        # the two frame strings, the pose: its frame bytes identify its frames, so they
-        # are decoded once per layout.
-        layouts = {}
-
-        def layout(region):
-            (n1,) = _U32.unpack_from(region, 0)
-            (n2,) = _U32.unpack_from(region, 4 + n1)
-            if 8 + n1 + n2 != len(region):
-                raise ValueError('frame ids of %d and %d bytes in %d' % (n1, n2, len(region)))
-            parent = region[4:4 + n1].decode('utf-8')
-            child = region[8 + n1:].decode('utf-8')
-            return parent, child, keep(parent, child)
-
-        ts = TransformStamped()
-        header, tr, rot = ts.header, ts.transform.translation, ts.transform.rotation
-        stamp = header.stamp
-        set_dynamic, set_static = self.buffer.set_transform, self.buffer.set_transform_static
-        authority = os.path.basename(bag.path)
-        unpack_u32, unpack_header, unpack_pose = (_U32.unpack_from, _HEADER.unpack_from,
-                                                  _POSE.unpack_from)
-        one = _U32.pack(1)
-        count = transforms = stripped = 0
-        first = last = None
-        next_progress = 4096
+        A transform is dropped when its parent or child is in `strip_frames_list`
+        (leading slashes ignored), the rule of the tf_filter node.
+        """
         try:
-            for topic, raw, t in bag.bag.read_messages(topics=[TF_TOPIC, TF_STATIC_TOPIC],
-                                                       raw=True):
-                if raw[2] != TF_MD5:
-                    raise FormatError(bag.path, 0, '%s messages on %s' % (TF_TYPE, topic),
-                                      detail='got %s' % raw[0])
-                data = raw[1]
-                setter = set_dynamic if topic == TF_TOPIC else set_static
-                if first is None:
-                    first = t
-                last = t
-                count += 1
-                if count == next_progress:
-                    next_progress += 4096
-                    if progress is not None:
-                        progress(done + count, total, bag.path)
-                try:
-                    if data[:4] == one and len(data) >= 80:
-                        region = data[16:-56]
-                        entry = layouts.get(region)
-                        if entry is None:
-                            entry = layouts[region] = layout(region)
-                        if not entry[2]:
-                            stripped += 1
-                            continue
-                        _seq, stamp.secs, stamp.nsecs = unpack_header(data, 4)
-                        tr.x, tr.y, tr.z, rot.x, rot.y, rot.z, rot.w = unpack_pose(data, len(data) - 56)
-                        header.frame_id, ts.child_frame_id = entry[0], entry[1]
-                        setter(ts, authority)
-                        transforms += 1
-                        continue
-                    (n,) = unpack_u32(data, 0)
-                    offset = 4
-                    for _ in range(n):
-                        _seq, secs, nsecs = unpack_header(data, offset)
-                        (n1,) = unpack_u32(data, offset + 12)
-                        (n2,) = unpack_u32(data, offset + 16 + n1)
-                        parent, child, kept = layout(data[offset + 12:offset + 20 + n1 + n2])
-                        offset += 20 + n1 + n2
-                        pose = unpack_pose(data, offset)
-                        offset += 56
-                        if not kept:
-                            stripped += 1
-                            continue
-                        tr.x, tr.y, tr.z, rot.x, rot.y, rot.z, rot.w = pose
-                        stamp.secs, stamp.nsecs = secs, nsecs
-                        header.frame_id, ts.child_frame_id = parent, child
-                        setter(ts, authority)
-                        transforms += 1
-                    if offset != len(data):
-                        raise ValueError('%d bytes left over' % (len(data) - offset))
-                except (struct.error, ValueError, UnicodeDecodeError) as e:
-                    raise FormatError(bag.path, 0, 'a serialized %s' % TF_TYPE,
-                                      detail='the %s message at t=%s is not one (%s)'
-                                      % (topic, format_stamp(_time_ns(t)), e)) from None
-        except rosbag.ROSBagException as e:
-            raise FormatError(bag.path, 0, 'a readable ROS bag', detail=str(e)) from None
+            stats = self.core.add_bag(bag.path, [f.lstrip('/') for f in strip_frames_list],
+                                      progress, done, total)
+        except _bag_tf.BagTfError as e:
+            expected, _, found = str(e).partition('\n')
+            raise FormatError(bag.path, 0, expected, detail=found) from None
+        count = stats['messages']
         self.messages += count
-        self.transforms += transforms
-        self.stripped += stripped
+        self.transforms += stats['transforms']
+        self.stripped += stats['stripped']
         self.bags.append(bag.path)
-        if timing and first is not None:
-            f, l = _time_ns(first), _time_ns(last)
+        if timing and count:
+            f, l = stats['first_ns'], stats['last_ns']
             self.first_ns = f if self.first_ns is None else min(self.first_ns, f)
             self.last_ns = l if self.last_ns is None else max(self.last_ns, l)
         return count
@@ -204,65 +108,76 @@ class BagTf:
 
     def has_frame(self, frame):
         """True when some transform read names `frame` (as parent or child)."""
-        return bool(self.buffer._frameExists(frame))
+        return bool(self.core.has_frame(frame))
 
     def lookup(self, target_frame):
         """`lookup(frame, stamp_ns) -> (T_target_frame 4x4 or None, error)`, as the node's."""
-        return TfLookup(self.buffer, target_frame)
+        core = self.core
+
+        def lookup(frame, stamp_ns):
+            pose, reason = core.lookup(target_frame, frame, stamp_ns)
+            if pose is None:
+                return None, reason
+            return transform_matrix(pose[:3], pose[3:]), ''
+        return lookup
 
     def position_lookup(self, target_frame, frame):
         """`lookup(stamp_ns) -> (T_target_frame, error)` for many samples (the run length).
 
         The same tf2 lookup as `lookup`, without its separate can-transform check
-        (which only words the error) and with a cheaper matrix conversion.
+        (which only words the error) and with the matrix made in C++.
         """
-        core = self.buffer.lookup_transform_core
-        query = rospy.Time(0, 0)  # reused: tf2 reads it through to_sec() at once
-
-        def lookup(stamp_ns):
-            query.secs, query.nsecs = divmod(stamp_ns, 1000000000)
-            try:
-                msg = core(target_frame, frame, query)
-            except tf2_py.TransformException as e:
-                return None, str(e)
-            return _matrix(msg.transform), ''
-        return lookup
-
-
-def _matrix(t):
-    """4x4 of a geometry_msgs/Transform (normalising its quaternion), in plain floats."""
-    p, q = t.translation, t.rotation
-    x, y, z, w = q.x, q.y, q.z, q.w
-    n = x * x + y * y + z * z + w * w
-    s = 2.0 / n if n > 0 else 0.0
-    xx, yy, zz = x * x * s, y * y * s, z * z * s
-    xy, xz, yz = x * y * s, x * z * s, y * z * s
-    wx, wy, wz = w * x * s, w * y * s, w * z * s
-    return np.array([[1.0 - yy - zz, xy - wz, xz + wy, p.x],
-                     [xy + wz, 1.0 - xx - zz, yz - wx, p.y],
-                     [xz - wy, yz + wx, 1.0 - xx - yy, p.z],
-                     [0.0, 0.0, 0.0, 1.0]])
+        matrix = self.core.matrix
+        return lambda stamp_ns: matrix(target_frame, frame, stamp_ns)
 
 
 @dataclass
 class OpenBag:
+    """A bag checked for TF (from its index), ready to be read."""
     path: str
-    bag: rosbag.Bag
     tf_messages: int
     static_messages: int
     start_s: float
     end_s: float
 
 
-def open_bag(path, need_tf=True) -> OpenBag:
-    """Open a bag for reading; a file that is not a bag, or has no TF, is a FormatError."""
+def _check_path(path):
     path = os.fspath(path)
     if not os.path.exists(path):
         raise no_such_file(path)
     if os.path.isdir(path):
         raise SubtScoringError('%s: is a directory, not a bag' % path)
     try:
-        bag = rosbag.Bag(path, 'r')
+        with open(path, 'rb'):
+            pass
+    except OSError as e:
+        raise SubtScoringError('%s: %s' % (path, e.strerror or e)) from None
+    return path
+
+
+def open_bag(path, need_tf=True) -> OpenBag:
+    """Check a bag: one that is not a bag, is not indexed or has no TF is a FormatError."""
+    path = _check_path(path)
+    try:
+        info = _bag_tf.bag_info(path)
+    except _bag_tf.BagTfError as e:
+        expected, _, found = str(e).partition('\n')
+        raise FormatError(path, 0, expected, detail=found) from None
+    n_tf, n_static = info['tf_messages'], info['static_messages']
+    if n_tf + n_static == 0:
+        raise FormatError(path, 0, 'a bag with %s messages' % TF_TOPIC,
+                          detail='it has none (topics: %s)' % (', '.join(info['topics']) or 'none'))
+    if need_tf and n_tf == 0:
+        raise FormatError(path, 0, 'a bag with %s messages' % TF_TOPIC,
+                          detail='it has only %s' % TF_STATIC_TOPIC)
+    return OpenBag(path, n_tf, n_static, info['start_ns'] / 1e9, info['end_ns'] / 1e9)
+
+
+def _python_bag(path) -> rosbag.Bag:
+    """A bag opened with the rosbag Python API (for messages other than TF)."""
+    path = _check_path(path)
+    try:
+        return rosbag.Bag(path, 'r')
     except rosbag.ROSBagUnindexedException:
         raise FormatError(path, 0, 'an indexed ROS bag',
                           detail='it is not indexed (rosbag reindex it first)') from None
@@ -272,21 +187,6 @@ def open_bag(path, need_tf=True) -> OpenBag:
         raise SubtScoringError('%s: %s' % (path, e.strerror or e)) from None
     except Exception as e:  # rosbag lets struct/value errors of a garbled header through
         raise FormatError(path, 0, 'a ROS bag', detail='%s: %s' % (type(e).__name__, e)) from None
-    try:
-        n_tf = bag.get_message_count(topic_filters=[TF_TOPIC])
-        n_static = bag.get_message_count(topic_filters=[TF_STATIC_TOPIC])
-        if n_tf + n_static == 0:
-            raise FormatError(path, 0, 'a bag with %s messages' % TF_TOPIC,
-                              detail='it has none (topics: %s)'
-                              % (', '.join(sorted(bag.get_type_and_topic_info().topics))
-                                 or 'none'))
-        if need_tf and n_tf == 0:
-            raise FormatError(path, 0, 'a bag with %s messages' % TF_TOPIC,
-                              detail='it has only %s' % TF_STATIC_TOPIC)
-        return OpenBag(path, bag, n_tf, n_static, bag.get_start_time(), bag.get_end_time())
-    except BaseException:
-        bag.close()
-        raise
 
 
 def read_bags(bags: Sequence[str] = (), slam_bags: Sequence[str] = (),
@@ -301,25 +201,19 @@ def read_bags(bags: Sequence[str] = (), slam_bags: Sequence[str] = (),
     """
     if not bags and not slam_bags:
         raise SubtScoringError('no bag to read TF from')
-    opened = []
-    try:
-        for path in bags:
-            opened.append((open_bag(path, need_tf=True), True))
-        for path in slam_bags:
-            opened.append((open_bag(path, need_tf=False), False))
-        start = min(b.start_s for b, _ in opened)
-        end = max(b.end_s for b, _ in opened)
-        tf = BagTf(max(float(min_cache_time_s), end - start + 60.0))
-        total = sum(b.tf_messages + b.static_messages for b, _ in opened)
-        done = 0
-        for b, is_run in opened:
-            done += tf.add_bag(b, strip if is_run else (), timing=is_run or not bags,
-                               progress=progress, done=done, total=total)
-        if progress is not None:
-            progress(total, total, '')
-    finally:
-        for b, _ in opened:
-            b.bag.close()
+    opened = [(open_bag(path, need_tf=True), True) for path in bags]
+    opened += [(open_bag(path, need_tf=False), False) for path in slam_bags]
+    start = min(b.start_s for b, _ in opened)
+    end = max(b.end_s for b, _ in opened)
+    # (a damaged index can claim any span: tf2's cache time must fit its 32-bit seconds)
+    tf = BagTf(min(max(float(min_cache_time_s), end - start + 60.0), 1e9))
+    total = sum(b.tf_messages + b.static_messages for b, _ in opened)
+    done = 0
+    for b, is_run in opened:
+        done += tf.add_bag(b, strip if is_run else (), timing=is_run or not bags,
+                           progress=progress, done=done, total=total)
+    if progress is not None:
+        progress(total, total, '')
     if identity is not None:
         tf.add_identity(*identity)
     log.info('read %d TF messages (%d transforms kept, %d stripped) from %s',
@@ -412,15 +306,15 @@ def read_path(bags: Sequence[str], topic: str, frame: str) -> TumTrajectory:
     """
     last, where = None, None
     for path in bags:
-        bag = open_bag(path, need_tf=False)
+        bag = _python_bag(path)
         try:
-            for _, msg, _ in bag.bag.read_messages(topics=[topic]):
+            for _, msg, _ in bag.read_messages(topics=[topic]):
                 if getattr(msg, '_type', '') != 'nav_msgs/Path':
                     raise FormatError(path, 0, 'nav_msgs/Path on %s' % topic,
                                       detail='it carries %s' % getattr(msg, '_type', '?'))
                 last, where = msg, path
         finally:
-            bag.bag.close()
+            bag.close()
     if last is None or not last.poses:
         raise SubtScoringError('%s: no nav_msgs/Path with poses on %s'
                                % (', '.join(bags) or 'no bag', topic))

@@ -1,11 +1,15 @@
 """TF from bags and TUM files (subt_scoring.tf_source), without a master.
 
-Bags are written here with rosbag; the raw decoder is checked against rosbag's own
-message deserialization on the sample run.
+Bags are written here with rosbag; the C++ reader (subt_scoring._bag_tf) is checked
+against rosbag's own message deserialization into the scoring node's tf2_ros buffer
+on the sample run, against rosbag's compressed chunks, and against damaged bags.
 """
 
 import math
 import os
+import subprocess
+import sys
+import textwrap
 
 import numpy as np
 import pytest
@@ -108,8 +112,9 @@ def test_position_lookup_matches_the_node_lookup(run_bag):
     assert T is None and 'extrapolation' in error
 
 
-def test_raw_decoder_equals_rosbag_deserialization():
-    """The sample bag through rosbag's messages + strip_frames, into a plain buffer."""
+def test_reader_equals_the_node_buffer():
+    """The sample bag through rosbag's messages + strip_frames into a tf2_ros buffer, as
+    the scoring node fills it during playback: the same lookups, bit for bit."""
     import tf2_ros
     from subt_scoring.ros_conversions import TfLookup, strip_frames
     if not os.path.exists(SAMPLE_BAG):
@@ -145,6 +150,77 @@ def _real(t):
         for axis in dst.__slots__:
             setattr(dst, axis, getattr(src, axis))
     return out
+
+
+@pytest.mark.parametrize('compression', ['bz2', 'lz4'])
+def test_compressed_chunks_read_as_plain_ones(tmp_path, run_bag, compression):
+    packed = str(tmp_path / ('run_%s.bag' % compression))
+    with rosbag.Bag(run_bag) as src, rosbag.Bag(packed, 'w', compression=compression,
+                                                chunk_threshold=512) as dst:
+        for topic, msg, t in src.read_messages(raw=True):
+            dst.write(topic, msg, t, raw=True)
+    with rosbag.Bag(packed) as b:
+        assert b.get_compression_info().compression == compression
+        assert len(b._chunks) > 3  # several chunks
+    plain, other = read_bags([run_bag]), read_bags([packed])
+    assert (other.messages, other.transforms, other.stripped) == (plain.messages, plain.transforms,
+                                                                  plain.stripped)
+    a, b = plain.lookup('chinook/odom'), other.lookup('chinook/odom')
+    for k in range(0, 21):
+        assert np.array_equal(a('cam', T0 + k * S // 10)[0], b('cam', T0 + k * S // 10)[0])
+
+
+# Run in a child process, so that a crash fails the test instead of ending pytest.
+_DAMAGE_SCRIPT = textwrap.dedent('''
+    import random, sys
+    from subt_scoring.errors import FormatError
+    from subt_scoring.tf_source import read_bags
+    path, out, seed, count = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4])
+    data = open(path, 'rb').read()
+    rng = random.Random(seed)
+    outcomes = {'read': 0, 'refused': 0}
+    for i in range(count):
+        b = bytearray(data)
+        kind = i % 3
+        if kind == 0:
+            b = b[:rng.randrange(len(b))]
+        elif kind == 1:
+            for _ in range(rng.choice([1, 4, 32])):
+                b[rng.randrange(len(b))] = rng.randrange(256)
+        else:
+            p = rng.randrange(len(b) - 8)
+            b[p:p + 8] = bytes(rng.randrange(256) for _ in range(8))
+        with open(out, 'wb') as f:
+            f.write(b)
+        try:
+            read_bags([out])
+            outcomes['read'] += 1
+        except FormatError as e:
+            assert str(e).startswith(out + ': expected '), str(e)
+            outcomes['refused'] += 1
+    print(outcomes['read'], outcomes['refused'])
+''')
+
+
+@pytest.mark.parametrize('compression', ['none', 'bz2'])
+def test_damaged_bags_are_refused_not_crashed_on(tmp_path, run_bag, compression):
+    """Truncated bags and bags with bytes overwritten anywhere (header, chunk records,
+    message lengths, index offsets): each is read or refused with a FormatError, in a
+    child process that must not crash (rosbag's C++ reader segfaults on some)."""
+    source = run_bag
+    if compression != 'none':
+        source = str(tmp_path / 'packed.bag')
+        with rosbag.Bag(run_bag) as src, rosbag.Bag(source, 'w', compression=compression,
+                                                    chunk_threshold=512) as dst:
+            for topic, msg, t in src.read_messages(raw=True):
+                dst.write(topic, msg, t, raw=True)
+    count = max(30, int(os.environ.get('SUBT_FUZZ_EXAMPLES', '300')))
+    proc = subprocess.run([sys.executable, '-c', _DAMAGE_SCRIPT, source,
+                           str(tmp_path / 'damaged.bag'), '7', str(count)],
+                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    read, refused = (int(v) for v in proc.stdout.split())
+    assert read + refused == count and refused > count // 3
 
 
 def test_not_a_bag(tmp_path):
