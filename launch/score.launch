@@ -25,6 +25,8 @@
   <arg name="thresholds" default=""/>
   <!-- report budget (40 in the Tunnel Circuit rules); 0: none -->
   <arg name="report_limit" default="0"/>
+  <!-- s: a report whose TF samples either side are further apart is not placed (0: off) -->
+  <arg name="max_tf_gap" default="2.0"/>
   <!-- live reports (scoring_node's ~report_artifact service and ~reports topic): their
        own rules, the Tunnel Circuit's by default (unique mode, a budget of 40; 0: none) -->
   <arg name="live_mode" default="unique"/>
@@ -96,6 +98,7 @@
     <param name="threshold" value="$(arg threshold)"/>
     <rosparam param="thresholds" subst_value="true">[$(arg thresholds)]</rosparam>
     <param name="report_limit" value="$(arg report_limit)"/>
+    <param name="max_tf_gap" value="$(arg max_tf_gap)"/>
     <param name="use_optical_frame_report" value="$(arg use_optical_frame_report)"/>
     <param name="live_mode" value="$(arg live_mode)"/>
     <param name="live_report_limit" value="$(arg live_report_limit)"/>

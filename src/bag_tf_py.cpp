@@ -13,6 +13,7 @@
 //         messages, transforms, stripped, first_ns, last_ns (record times; -1 if none)
 //     .add_static_identity(parent, child, authority)
 //     .has_frame(frame) -> bool
+//     .edges() -> [(parent, child, is_static, numpy int64 stamps_ns)], for TF-gap checks
 //     .lookup(target, source, stamp_ns) -> ((x, y, z, qx, qy, qz, qw), "") or (None, reason)
 //     .matrix(target, source, stamp_ns) -> (numpy (4, 4), "") or (None, reason)
 //   BagTfError (subclass of ValueError): a record that is not a TFMessage, a bag rosbag
@@ -37,6 +38,7 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <map>
 #include <unordered_map>
 #include <memory>
 #include <set>
@@ -251,6 +253,10 @@ public:
       ts.transform.rotation.z = e.v[5];
       ts.transform.rotation.w = e.v[6];
       core_.setTransform(ts, authority, e.is_static);
+      auto& edge = edges_[{lstripSlash(ts.header.frame_id), lstripSlash(ts.child_frame_id)}];
+      edge.is_static = edge.is_static || e.is_static;
+      if (!e.is_static)
+        edge.stamps.push_back(static_cast<std::int64_t>(e.sec) * 1000000000 + e.nsec);
     }
     py::dict out;
     out["messages"] = messages;
@@ -258,6 +264,22 @@ public:
     out["stripped"] = stripped;
     out["first_ns"] = first_ns;
     out["last_ns"] = last_ns;
+    return out;
+  }
+
+  // [(parent, child, is_static, numpy int64 stamps (ns, sorted))] of every transform read
+  py::list edges() const
+  {
+    py::list out;
+    for (const auto& kv : edges_)
+    {
+      std::vector<std::int64_t> stamps(kv.second.stamps);
+      std::sort(stamps.begin(), stamps.end());
+      py::array_t<std::int64_t> a(static_cast<py::ssize_t>(stamps.size()));
+      std::copy(stamps.begin(), stamps.end(), a.mutable_data());
+      out.append(py::make_tuple(printable(kv.first.first), printable(kv.first.second),
+                                kv.second.is_static, a));
+    }
     return out;
   }
 
@@ -329,7 +351,13 @@ public:
   }
 
 private:
+  struct Edge
+  {
+    bool is_static = false;
+    std::vector<std::int64_t> stamps;
+  };
   tf2::BufferCore core_;
+  std::map<std::pair<std::string, std::string>, Edge> edges_;
 };
 
 }  // namespace
@@ -350,6 +378,7 @@ PYBIND11_MODULE(_bag_tf, m)
       .def("add_static_identity", &BagTf::addStaticIdentity, py::arg("parent"), py::arg("child"),
            py::arg("authority"))
       .def("has_frame", &BagTf::hasFrame, py::arg("frame"))
+      .def("edges", &BagTf::edges, "[(parent, child, is_static, stamps_ns)] of the transforms read")
       .def("lookup", &BagTf::lookup, py::arg("target"), py::arg("source"), py::arg("stamp_ns"))
       .def("matrix", &BagTf::matrix, py::arg("target"), py::arg("source"), py::arg("stamp_ns"));
 }

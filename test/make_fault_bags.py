@@ -14,8 +14,9 @@ into OUT_DIR (default artifacts/faults/, git-ignored):
 - `fiducials_collinear.txt`: (g) the surveyed fiducials with the three gate tags
   moved onto the line through tag 7 (x axis), so every fit is collinear;
 - `faults.truth.json` (`faults_tf.truth.json` for the TF bag): the sample run's truth with a `reports` entry per variant
-  (what the generator's truth says TF gives at each line: the gap report gets the
-  pose tf2 interpolates between the samples around the gap, the renamed frame none)
+  (what the generator's truth says TF gives at each line: the gap report none, as the
+  gap is wider than the default max_tf_gap (the pose tf2 would interpolate is kept as
+  `T_odom_base_interpolated`), the renamed frame none)
   and the fault bag's duration; the rostest checkers compute their expectations
   from it as check_sample_run does from the sample truth.
 """
@@ -171,9 +172,10 @@ def main():
             e['T_odom_base'] = None
             e['fault'] = 'report_frame %s never appears' % RENAMED_FRAME
         if e['stamp_ns'] == GAP_AROUND:
-            e['T_odom_base'] = T_gap.tolist()
-            e['fault'] = 'odometry gap %s..%s: tf2 interpolates' % (stamp_text(before_gap),
-                                                                   stamp_text(after_gap))
+            e['T_odom_base'] = None
+            e['T_odom_base_interpolated'] = T_gap.tolist()
+            e['fault'] = ('odometry gap %s..%s, wider than max_tf_gap: not interpolated'
+                          % (stamp_text(before_gap), stamp_text(after_gap)))
     first = next(e for e in lines if e['label'] == DUPLICATE_LABEL)
     T_first = np.array(first['T_odom_base'])
     p_map = T_first[:3, :3].dot(first['point_report']) + T_first[:3, 3] + DUPLICATE_OFFSET

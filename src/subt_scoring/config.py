@@ -35,6 +35,8 @@ class ScoringConfig:
     tf_timeout: float = 5.0           # ROS s past a stamp before giving up on TF
     tf_wall_timeout: float = 2.0      # and wall s since it fell due
     tf_cache_time: float = 7200.0     # s of TF history kept (lookups are at report stamps)
+    max_tf_gap: float = 2.0           # s: a report whose TF samples around it are further
+                                      # apart is not interpolated across (0: no check)
     problems: List[str] = field(default_factory=list, repr=False)
 
     def derived_rmse_file(self):
@@ -70,6 +72,8 @@ class ScoringConfig:
         for name in ('tf_timeout', 'tf_wall_timeout', 'length_sample_period', 'tf_cache_time'):
             if not getattr(self, name) > 0:
                 problems.append('%s: must be > 0, got %r' % (name, getattr(self, name)))
+        if not (isinstance(self.max_tf_gap, (int, float)) and self.max_tf_gap >= 0):
+            problems.append('max_tf_gap: must be >= 0 s (0: no check), got %r' % (self.max_tf_gap,))
         if self.map_frame == self.darpa_frame:
             problems.append('map_frame and darpa_frame are both %r' % self.map_frame)
         if problems:

@@ -44,6 +44,7 @@ from .results import (TimeseriesWriter, build_results, format_table, run_name, t
                       write_json_atomic)
 from .scoring import GroundTruth, Scorer
 from .session import Decision, RunMeter, ScoringSession, report_point
+from .tf_gaps import gap_checked
 from .tf_source import Progress, format_tum_line, read_bags, read_path, read_tum
 
 log = logging.getLogger(__name__)
@@ -273,8 +274,11 @@ def score(cfg: ScoringConfig, tf: TfOptions, aligner: Optional[AlignerOptions] =
                              cfg.tf_timeout, cfg.tf_wall_timeout)
     session.set_alignment_steps(steps, len(steps))
     end_ns = max([source.last_ns] + [r.stamp_ns for r in reports])
-    decisions = session.advance(end_ns + int(cfg.tf_timeout * 1e9) + 1, time.time(), map_lookup,
-                                final=True)
+    # reports are not placed across TF gaps (tf_gaps.py); the aligner's fiducials, as
+    # frame_aligner places them, are
+    report_lookup = gap_checked(map_lookup, source.gaps(), cfg.map_frame, cfg.max_tf_gap)
+    decisions = session.advance(end_ns + int(cfg.tf_timeout * 1e9) + 1, time.time(),
+                                report_lookup, final=True)
     # The node writes a time-series row as each report is decided, with the statistics
     # and the relative metric up to it; the same rows here, decided all at once.
     timeseries = []

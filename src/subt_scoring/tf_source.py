@@ -33,6 +33,7 @@ from . import _bag_tf
 from .errors import FormatError, SubtScoringError
 from .formats import format_stamp, parse_stamp_ns
 from .geometry import matrix_to_quaternion, transform_matrix
+from .tf_gaps import TfGaps
 
 
 log = logging.getLogger(__name__)
@@ -67,6 +68,7 @@ class BagTf:
 
     def __init__(self, cache_time_s):
         self.core = _bag_tf.BagTf(float(cache_time_s))
+        self._identity = None
         self.first_ns: Optional[int] = None
         self.last_ns: Optional[int] = None
         self.messages = 0
@@ -79,6 +81,7 @@ class BagTf:
     def add_identity(self, parent, child):
         """A static identity parent -> child (odometry only: map -> <robot>/odom)."""
         self.core.add_static_identity(parent, child, 'odom_only')
+        self._identity = (parent, child)
 
     def add_bag(self, bag: 'OpenBag', strip_frames_list: Sequence[str] = (), timing=True,
                 progress: Optional[Progress] = None, done=0, total=0):
@@ -109,6 +112,15 @@ class BagTf:
     def has_frame(self, frame):
         """True when some transform read names `frame` (as parent or child)."""
         return bool(self.core.has_frame(frame))
+
+    def gaps(self) -> TfGaps:
+        """Where the TF read has samples (for refusing lookups across gaps)."""
+        gaps = TfGaps()
+        for parent, child, static, stamps in self.core.edges():
+            gaps.add_many(parent, child, stamps.tolist(), static)
+        if self._identity is not None:
+            gaps.add(*self._identity, 0, static=True)
+        return gaps
 
     def lookup(self, target_frame):
         """`lookup(frame, stamp_ns) -> (T_target_frame 4x4 or None, error)`, as the node's."""
@@ -282,6 +294,12 @@ class TumTrajectory:
         p = self.positions[i - 1] + r * (self.positions[i] - self.positions[i - 1])
         q = _slerp(self.quaternions[i - 1], self.quaternions[i], r)
         return transform_matrix(p, q), ''
+
+    def gaps(self) -> TfGaps:
+        """The trajectory's lines as the samples of one transform."""
+        gaps = TfGaps()
+        gaps.add_many(self.parent_frame, self.frame, self.stamps_ns)
+        return gaps
 
     def lookup(self, target_frame):
         """`lookup(frame, stamp_ns)` like `BagTf.lookup`: only this trajectory's frame."""

@@ -3,7 +3,7 @@
 
 `~scenario` picks the checks; the expectations come from the fault truth file
 (artifacts/faults/faults.truth.json: the generator's truth with each variant's lines,
-the TF-gap report at the pose tf2 interpolates across the gap, the renamed frame
+the TF-gap report not placed (wider than max_tf_gap), the renamed frame
 with no pose) through check_sample_run's own Kabsch and nearest-artifact search:
 
 - `tf`: TF gap + late TF bag, renamed report frame + duplicate fiducial sighting;
@@ -61,11 +61,15 @@ class FaultRunCheck(SampleRunCheck):
 
 
 class TfFaultsCheck(FaultRunCheck):
-    def test_gap_report_is_placed_by_interpolation(self):
+    def test_gap_report_is_not_interpolated_across_the_gap(self):
         faults = self.truth['faults']
         d = next(d for d in self.results()['reports_detail']
                  if round(d['time'] * 1e9) == faults['gap_report_ns'])
-        self.assertIsNotNone(d['position'], 'tf2 interpolates across the gap: %s' % d['reason'])
+        self.assertEqual(d['status'], 'no_transform')
+        self.assertIsNone(d['position'])
+        before, after = self.truth['bag']['gap']
+        self.assertIn('TF gap: chinook/base in chinook/odom', d['reason'])
+        self.assertIn('%.2f s apart' % ((after - before) / 1e9), d['reason'])
 
     def test_renamed_frame_is_no_transform_with_its_reason(self):
         faults = self.truth['faults']

@@ -372,3 +372,46 @@ def test_posterior_options_contradicting(tmp_path):
     with pytest.raises(ConfigError, match='choose one'):
         offline.score(config(tmp_path), TfOptions(bags=[BAG], odom_only=True, posterior='x.tum',
                                                    posterior_topic='/p'))
+
+
+FAULT_DIR = os.path.join(ARTIFACTS, 'faults')
+
+
+@pytest.mark.skipif(not os.path.exists(os.path.join(FAULT_DIR, 'sample_sr_tf.bag')),
+                    reason='the fault bags are built by catkin_make')
+def test_a_report_in_a_tf_gap_is_not_interpolated_unless_asked(tmp_path):
+    """The fault bag's 6 s odometry hole around the drill report: no_transform by default
+    (max_tf_gap 2 s), and with max_tf_gap 0 the pose tf2 interpolates, as the generator's
+    truth computes it (linear position, slerp rotation between the samples either side)."""
+    with open(os.path.join(FAULT_DIR, 'faults_tf.truth.json')) as f:
+        truth = json.load(f)
+    bag = os.path.join(FAULT_DIR, 'sample_sr_tf.bag')
+    art = os.path.join(FAULT_DIR, 'sample_sr_tf.bag.artifacts')
+    gap_ns = truth['faults']['gap_report_ns']
+    before, after = truth['bag']['gap']
+    tf = TfOptions(bags=[bag], odom_only=True)
+
+    default = offline.score(config(tmp_path, art, 'default'), tf)
+    d = next(d for d in default.results['reports_detail'] if round(d['time'] * 1e9) == gap_ns)
+    assert d['status'] == 'no_transform' and d['position'] is None
+    assert 'TF gap: chinook/base in chinook/odom' in d['reason']
+    assert '%.2f s apart' % ((after - before) / 1e9) in d['reason']
+
+    lines = truth['reports']['sample_sr_tf.bag.artifacts']
+    interpolated = [dict(e, T_odom_base=e.get('T_odom_base_interpolated', e['T_odom_base']))
+                    for e in lines]
+    exp = next(e for e in expected(interpolated) if e[0] == gap_ns)
+    off = offline.score(config(tmp_path, art, 'off', max_tf_gap=0.0), tf)
+    d = next(d for d in off.results['reports_detail'] if round(d['time'] * 1e9) == gap_ns)
+    assert d['status'] == exp[2], d['reason']
+    assert np.linalg.norm(np.array(d['position']) - exp[3]) < 1e-4
+    # every other report is decided the same either way
+    rest = [(x['time'], x['status']) for x in default.results['reports_detail']
+            if round(x['time'] * 1e9) != gap_ns]
+    assert rest == [(x['time'], x['status']) for x in off.results['reports_detail']
+                    if round(x['time'] * 1e9) != gap_ns]
+
+
+def test_max_tf_gap_must_not_be_negative(tmp_path):
+    with pytest.raises(offline.ConfigError, match='max_tf_gap: must be >= 0 s'):
+        config(tmp_path, max_tf_gap=-1.0).validate()
