@@ -216,10 +216,15 @@ def _format_float(value):
     return '%.6f' % value
 
 
+def _lines_text(lines, header=()):
+    """`# header` comment lines, then the lines, each ending in a newline."""
+    text = ''.join(('# %s\n' % h if h else '#\n') for h in header)
+    return text + ''.join(line + '\n' for line in lines)
+
+
 def _write_lines(path, lines, header=()):
     """Write text lines atomically (see atomic.write_text_atomic)."""
-    text = ''.join(('# %s\n' % h if h else '#\n') for h in header)
-    write_text_atomic(path, text + ''.join(line + '\n' for line in lines))
+    write_text_atomic(path, _lines_text(lines, header))
 
 
 def format_surveyed_point(point: SurveyedPoint):
@@ -280,9 +285,15 @@ def format_coded_report(r: CodedReport):
                     [r.report_frame] + [_format_float(c) for c in r.point_report])
 
 
+def coded_artifacts_text(reports: Sequence[CodedReport], header=()):
+    """A coded-artifacts file's text: reports in the given order (the original puts
+    fiducial lines first)."""
+    return _lines_text([format_coded_report(r) for r in reports], header)
+
+
 def write_coded_artifacts(path, reports: Sequence[CodedReport], header=()):
     """Write reports in the given order (the original puts fiducial lines first)."""
-    _write_lines(path, [format_coded_report(r) for r in reports], header)
+    write_text_atomic(path, coded_artifacts_text(reports, header))
 
 
 def read_object_classes(path) -> List[ObjectClass]:

@@ -1,5 +1,7 @@
 """Simulated runs for tests and the demo (no rospy; rosbag and message classes only).
 
+Every run writes its bag and text files through `subt_scoring.sim.bagwriting`.
+
 `subt_scoring.sim.run` writes the deterministic sample run: a SubT-Tunnel-like bag
 (`chinook`, SR course, configuration B) with drifting wheel odometry in TF, its coded
 artifacts file, a faults variant and a truth file to compute expected scores from.

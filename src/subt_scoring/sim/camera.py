@@ -48,6 +48,7 @@ import os
 
 import numpy as np
 
+from . import bagwriting
 from . import run as sample_run
 
 WIDTH, HEIGHT = sample_run.WIDTH, sample_run.HEIGHT
@@ -505,8 +506,6 @@ def quantise_depth(depth):
 def write_camera_bag(out_dir, name='sample_sr', seed=1):
     """Write out_dir/<name>_camera.bag (bz2-compressed); returns (path, windows)."""
     import cv2
-    import genpy
-    import rosbag
     from sensor_msgs.msg import CameraInfo, CompressedImage, Image
 
     if name != 'sample_sr':
@@ -514,7 +513,6 @@ def write_camera_bag(out_dir, name='sample_sr', seed=1):
     run = sample_run.SampleRun(name=name, seed=seed)
     os.makedirs(out_dir, exist_ok=True)
     path = os.path.join(out_dir, name + '_camera.bag')
-    tmp = path[:-len('.bag')] + '.tmp.bag'
     fields = camera_info_fields()
 
     def info(stamp):
@@ -525,9 +523,9 @@ def write_camera_bag(out_dir, name='sample_sr', seed=1):
         m.D, m.K, m.R, m.P = fields['D'], fields['K'], fields['R'], fields['P']
         return m
 
-    with rosbag.Bag(tmp, 'w', compression='bz2') as bag:
+    with bagwriting.writing_bag(path, compression='bz2') as bag:
         for win, k, stamp_ns, img, depth in render_windows(run):
-            stamp = genpy.Time(stamp_ns // 1000000000, stamp_ns % 1000000000)
+            stamp = bagwriting.gtime(stamp_ns)
             ok, buf = cv2.imencode('.jpg', img, [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY])
             assert ok
             c = CompressedImage()
@@ -544,5 +542,4 @@ def write_camera_bag(out_dir, name='sample_sr', seed=1):
                 m.data = np.ascontiguousarray(quantise_depth(depth), dtype='<f4').tobytes()
                 bag.write(DEPTH_TOPIC, m, stamp)
                 bag.write(DEPTH_INFO_TOPIC, info(stamp), stamp)
-    os.replace(tmp, path)
     return path, windows(run)

@@ -18,13 +18,12 @@ the LiDAR and tunnel parameters) are committed.
 """
 
 import multiprocessing
-import os
 import time
 
 import numpy as np
 
 from .. import formats
-from . import course
+from . import bagwriting, course
 from . import lidar as lidar_mod
 from . import run as base
 from . import runs
@@ -172,66 +171,28 @@ class LidarRun(runs.CourseRun):
                 yield item
 
     def write_bag(self, path, workers=2):
-        import genpy
-        import rosbag
-        from geometry_msgs.msg import TransformStamped
-        from tf2_msgs.msg import TFMessage
-
-        def gtime(ns):
-            return genpy.Time(ns // 1000000000, ns % 1000000000)
-
-        def tstamped(stamp_ns, parent, child, tq):
-            ts = TransformStamped()
-            ts.header.stamp = gtime(stamp_ns)
-            ts.header.frame_id = parent
-            ts.child_frame_id = child
-            tr = ts.transform.translation
-            tr.x, tr.y, tr.z = tq[:3]
-            r = ts.transform.rotation
-            r.x, r.y, r.z, r.w = tq[3:]
-            return ts
-
-        tmp = path[:-len('.bag')] + '.tmp.bag' if path.endswith('.bag') else path + '.tmp.bag'
-        static_header = {'callerid': '/sim', 'topic': '/tf_static', 'latching': '1',
-                         'type': TFMessage._type, 'md5sum': TFMessage._md5sum,
-                         'message_definition': TFMessage._full_text}
         map_tq = base.tq_from_matrix(base.recording_map_odom())
         scans = self.scans(workers)
-        with rosbag.Bag(tmp, 'w') as bag:
-            bag.write('/tf_static', TFMessage(transforms=[
-                tstamped(self.first_ns, base.BASE_FRAME, base.CAMERA_FRAME,
-                         base.tq_from_matrix(base.camera_transform())),
-                tstamped(self.first_ns, base.BASE_FRAME, lidar_mod.FRAME,
-                         base.tq_from_matrix(lidar_mod.mount_transform()))]),
-                gtime(self.first_ns), connection_header=static_header)
+        with bagwriting.writing_bag(path) as bag:
+            bagwriting.write_tf_static(bag, self.first_ns, [
+                (base.BASE_FRAME, base.CAMERA_FRAME, base.tq_from_matrix(base.camera_transform())),
+                (base.BASE_FRAME, lidar_mod.FRAME, base.tq_from_matrix(lidar_mod.mount_transform()))])
             for k in range(self.n):
                 stamp = self._stamp(k)
-                t = gtime(stamp)
-                bag.write('/tf', TFMessage(transforms=[tstamped(
-                    stamp, base.ODOM_FRAME, base.BASE_FRAME, self.odom_tq[k])]), t)
+                t = bagwriting.gtime(stamp)
+                bag.write('/tf', bagwriting.tf_message(stamp, base.ODOM_FRAME, base.BASE_FRAME,
+                                                       self.odom_tq[k]), t)
                 if k % base.MAP_EVERY == 0:
-                    bag.write('/tf', TFMessage(transforms=[tstamped(
-                        stamp, base.MAP_FRAME, base.ODOM_FRAME, map_tq)]), t)
+                    bag.write('/tf', bagwriting.tf_message(stamp, base.MAP_FRAME, base.ODOM_FRAME,
+                                                           map_tq), t)
                 if k % CLOUD_EVERY == 0:
                     kk, pts, rings = next(scans)
                     assert kk == k
                     bag.write(lidar_mod.TOPIC, lidar_mod.point_cloud2(pts, rings, t), t)
-        os.replace(tmp, path)
 
     def write(self, out_dir, bag_only=False, workers=2):
-        os.makedirs(out_dir, exist_ok=True)
-        paths = {'bag': os.path.join(out_dir, self.name + '.bag')}
-        if not bag_only:
-            art = self.name + '.bag.artifacts'
-            paths['artifacts'] = os.path.join(out_dir, art)
-            paths['truth'] = os.path.join(out_dir, self.name + '.truth.json')
-            self.write_artifacts(paths['artifacts'])
-            tmp = paths['truth'] + '.tmp.%d' % os.getpid()
-            with open(tmp, 'w', encoding='utf-8') as f:
-                f.write(base.dumps(self.truth(art)) + '\n')
-            os.replace(tmp, paths['truth'])
-        self.write_bag(paths['bag'], workers=workers)
-        return paths
+        """Write the bag (and unless bag_only the text files); returns the paths written."""
+        return bagwriting.write_run(self, out_dir, bag_only, workers=workers)
 
 
 def generate(out_dir, seed=1, bag_only=False, workers=2):

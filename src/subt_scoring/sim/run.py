@@ -24,12 +24,11 @@ only, so this runs without a ROS master.
 
 import json
 import math
-import os
 
 import numpy as np
 
 from .. import formats
-from ..atomic import write_text_atomic
+from . import bagwriting
 
 ROUTE_VERSION = 1
 GENERATOR = 'make_sample_run'
@@ -616,57 +615,32 @@ class SampleRun:
         }
 
     def write_bag(self, path):
-        import genpy
-        import rosbag
-        from geometry_msgs.msg import TransformStamped
-        from tf2_msgs.msg import TFMessage
-
-        def tfmsg(stamp_ns, parent, child, tq):
-            ts = TransformStamped()
-            ts.header.stamp = genpy.Time(stamp_ns // 1000000000, stamp_ns % 1000000000)
-            ts.header.frame_id = parent
-            ts.child_frame_id = child
-            ts.transform.translation.x, ts.transform.translation.y, \
-                ts.transform.translation.z = tq[:3]
-            r = ts.transform.rotation
-            r.x, r.y, r.z, r.w = tq[3:]
-            return TFMessage(transforms=[ts])
-
-        tmp = path[:-len('.bag')] + '.tmp.bag' if path.endswith('.bag') else path + '.tmp.bag'
-        static_header = {'callerid': '/sim', 'topic': '/tf_static', 'latching': '1',
-                         'type': TFMessage._type, 'md5sum': TFMessage._md5sum,
-                         'message_definition': TFMessage._full_text}
         map_tq = tq_from_matrix(recording_map_odom())
-        with rosbag.Bag(tmp, 'w') as bag:
-            t0 = genpy.Time(self.first_ns // 1000000000, self.first_ns % 1000000000)
-            bag.write('/tf_static', tfmsg(self.first_ns, BASE_FRAME, CAMERA_FRAME,
-                                          tq_from_matrix(camera_transform())),
-                      t0, connection_header=static_header)
+        with bagwriting.writing_bag(path) as bag:
+            bagwriting.write_tf_static(bag, self.first_ns, [
+                (BASE_FRAME, CAMERA_FRAME, tq_from_matrix(camera_transform()))])
             for k in range(self.n):
                 stamp = _stamp(k)
-                t = genpy.Time(stamp // 1000000000, stamp % 1000000000)
-                bag.write('/tf', tfmsg(stamp, ODOM_FRAME, BASE_FRAME, self.odom_tq[k]), t)
+                t = bagwriting.gtime(stamp)
+                bag.write('/tf', bagwriting.tf_message(stamp, ODOM_FRAME, BASE_FRAME,
+                                                       self.odom_tq[k]), t)
                 if k % MAP_EVERY == 0:
-                    bag.write('/tf', tfmsg(stamp, MAP_FRAME, ODOM_FRAME, map_tq), t)
-        os.replace(tmp, path)
+                    bag.write('/tf', bagwriting.tf_message(stamp, MAP_FRAME, ODOM_FRAME, map_tq), t)
+
+    def text_files(self):
+        """(key, file name, text) of the coded artifacts, the faults variant and the truth."""
+        art = self.name + '.bag.artifacts'
+        faults = self.name + '_faults.bag.artifacts'
+        return [('artifacts', art, formats.coded_artifacts_text(
+                    [r for _, r in self.lines(False)], self.artifacts_header(False))),
+                ('faults', faults, formats.coded_artifacts_text(
+                    [r for _, r in self.lines(True)], self.artifacts_header(True))),
+                ('truth', self.name + '.truth.json',
+                 dumps(self.truth([(art, False), (faults, True)])) + '\n')]
 
     def write(self, out_dir, bag_only=False):
         """Write the bag (and unless bag_only the text files); returns the paths written."""
-        os.makedirs(out_dir, exist_ok=True)
-        paths = {'bag': os.path.join(out_dir, self.name + '.bag')}
-        self.write_bag(paths['bag'])
-        if bag_only:
-            return paths
-        art = self.name + '.bag.artifacts'
-        faults = self.name + '_faults.bag.artifacts'
-        paths['artifacts'] = os.path.join(out_dir, art)
-        paths['faults'] = os.path.join(out_dir, faults)
-        paths['truth'] = os.path.join(out_dir, self.name + '.truth.json')
-        self.write_artifacts(paths['artifacts'])
-        self.write_artifacts(paths['faults'], faults=True)
-        doc = self.truth([(art, False), (faults, True)])
-        write_text_atomic(paths['truth'], dumps(doc) + '\n')
-        return paths
+        return bagwriting.write_run(self, out_dir, bag_only)
 
 
 def _mat(T):

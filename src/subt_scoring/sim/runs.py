@@ -32,8 +32,7 @@ import os
 import numpy as np
 
 from .. import formats
-from ..atomic import write_text_atomic
-from . import course
+from . import bagwriting, course
 from . import run as base
 
 GENERATOR = 'make_sample_run'
@@ -514,47 +513,25 @@ class CourseRun:
         }
 
     def write_bag(self, path):
-        import genpy
-        import rosbag
-        from geometry_msgs.msg import PoseStamped, TransformStamped
+        from geometry_msgs.msg import PoseStamped
         from nav_msgs.msg import Path
-        from tf2_msgs.msg import TFMessage
 
-        def gtime(ns):
-            return genpy.Time(ns // 1000000000, ns % 1000000000)
-
-        def tstamped(stamp_ns, parent, child, tq):
-            ts = TransformStamped()
-            ts.header.stamp = gtime(stamp_ns)
-            ts.header.frame_id = parent
-            ts.child_frame_id = child
-            tr = ts.transform.translation
-            tr.x, tr.y, tr.z = tq[:3]
-            r = ts.transform.rotation
-            r.x, r.y, r.z, r.w = tq[3:]
-            return ts
-
-        tmp = path[:-len('.bag')] + '.tmp.bag' if path.endswith('.bag') else path + '.tmp.bag'
-        static_header = {'callerid': '/sim', 'topic': '/tf_static', 'latching': '1',
-                         'type': TFMessage._type, 'md5sum': TFMessage._md5sum,
-                         'message_definition': TFMessage._full_text}
+        gtime = bagwriting.gtime
         map_tq = base.tq_from_matrix(base.recording_map_odom())
-        with rosbag.Bag(tmp, 'w') as bag:
-            bag.write('/tf_static', TFMessage(transforms=[tstamped(
-                self.first_ns, base.BASE_FRAME, base.CAMERA_FRAME,
-                base.tq_from_matrix(base.camera_transform()))]),
-                gtime(self.first_ns), connection_header=static_header)
+        with bagwriting.writing_bag(path) as bag:
+            bagwriting.write_tf_static(bag, self.first_ns, [
+                (base.BASE_FRAME, base.CAMERA_FRAME, base.tq_from_matrix(base.camera_transform()))])
             for k in range(self.n):
                 stamp = self._stamp(k)
                 t = gtime(stamp)
-                bag.write('/tf', TFMessage(transforms=[tstamped(
-                    stamp, base.ODOM_FRAME, base.BASE_FRAME, self.odom_tq[k])]), t)
+                bag.write('/tf', bagwriting.tf_message(stamp, base.ODOM_FRAME, base.BASE_FRAME,
+                                                       self.odom_tq[k]), t)
                 if k % base.MAP_EVERY == 0:
-                    bag.write('/tf', TFMessage(transforms=[tstamped(
-                        stamp, base.MAP_FRAME, base.ODOM_FRAME, map_tq)]), t)
+                    bag.write('/tf', bagwriting.tf_message(stamp, base.MAP_FRAME, base.ODOM_FRAME,
+                                                           map_tq), t)
                 if k % SLAM_EVERY == 0:
-                    bag.write(SLAM_TOPIC, tstamped(stamp, base.MAP_FRAME, base.ODOM_FRAME,
-                                                   self.slam_tq[k]), t)
+                    bag.write(SLAM_TOPIC, bagwriting.tstamped(stamp, base.MAP_FRAME,
+                                                              base.ODOM_FRAME, self.slam_tq[k]), t)
             msg = Path()
             msg.header.stamp = gtime(self.last_ns)
             msg.header.frame_id = base.MAP_FRAME
@@ -567,20 +544,17 @@ class CourseRun:
                 o.x, o.y, o.z, o.w = tq[3:]
                 msg.poses.append(ps)
             bag.write(PATH_TOPIC, msg, gtime(self.last_ns))
-        os.replace(tmp, path)
+
+    def text_files(self):
+        """(key, file name, text) of the coded artifacts and the truth."""
+        art = self.name + '.bag.artifacts'
+        return [('artifacts', art, formats.coded_artifacts_text(
+                    [r for _, r in self.lines()], self.artifacts_header())),
+                ('truth', self.name + '.truth.json', base.dumps(self.truth(art)) + '\n')]
 
     def write(self, out_dir, bag_only=False):
-        os.makedirs(out_dir, exist_ok=True)
-        paths = {'bag': os.path.join(out_dir, self.name + '.bag')}
-        self.write_bag(paths['bag'])
-        if bag_only:
-            return paths
-        art = self.name + '.bag.artifacts'
-        paths['artifacts'] = os.path.join(out_dir, art)
-        paths['truth'] = os.path.join(out_dir, self.name + '.truth.json')
-        self.write_artifacts(paths['artifacts'])
-        write_text_atomic(paths['truth'], base.dumps(self.truth(art)) + '\n')
-        return paths
+        """Write the bag (and unless bag_only the text files); returns the paths written."""
+        return bagwriting.write_run(self, out_dir, bag_only)
 
 
 def generate(out_dir, name, seed=1, bag_only=False):
