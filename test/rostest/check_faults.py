@@ -24,10 +24,10 @@ import rosgraph
 import rospy
 import rostest
 from rosgraph_msgs.msg import Log
-from std_msgs.msg import Bool
 
 sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
 from check_sample_run import SampleRunCheck, kabsch, read_points  # noqa: E402
+from checking import wait_for_scoring_done  # noqa: E402
 
 PKG = 'subt_scoring'
 
@@ -126,11 +126,7 @@ class CollinearCheck(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
         rospy.init_node('check_sample_run', anonymous=True)
-        cls.done = None
-        rospy.Subscriber('/scoring_node/done', Bool, lambda m: setattr(cls, 'done', m.data))
-        deadline = time.time() + 200.0
-        while cls.done is None and time.time() < deadline and not rospy.is_shutdown():
-            time.sleep(0.1)
+        cls.done = wait_for_scoring_done(200.0)
         with open(rospy.get_param('~results')) as f:
             cls.res = json.load(f)
 

@@ -20,7 +20,6 @@ import numpy as np
 import rospy
 import rostest
 from geometry_msgs.msg import PointStamped
-from std_msgs.msg import Bool
 from visualization_msgs.msg import MarkerArray
 
 from subt_scoring.msg import ArtifactReport
@@ -29,7 +28,9 @@ from subt_scoring.srv import ReportArtifact
 PKG = 'subt_scoring'
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.realpath(__file__))))
+sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
 from reference import kabsch, read_points  # noqa: E402  (the tests' own computations)
+from checking import ScoringDone  # noqa: E402
 LIMIT = 4
 TOL = 0.01
 
@@ -54,8 +55,7 @@ class LiveReportsCheck(unittest.TestCase):
         cls.fids = [(e['stamp_ns'], e['label'], cls.p_map(e)) for e in cls.lines
                     if e['label'].startswith('fiducial_')]
         cls.arts = [e for e in cls.lines if not e['label'].startswith('fiducial_')]
-        cls.done = None
-        rospy.Subscriber('/scoring_node/done', Bool, lambda m: setattr(cls, 'done', m.data))
+        scoring = ScoringDone()
         cls.markers = None
         rospy.Subscriber('/scoring_node/markers', MarkerArray,
                          lambda m: setattr(cls, 'markers', m))
@@ -70,13 +70,11 @@ class LiveReportsCheck(unittest.TestCase):
         t0 = time.time()
         while rospy.Time.now().to_nsec() < first['stamp_ns'] + 200000000 and time.time() < t0 + 120:
             time.sleep(0.02)
-        cls.during_playback = not cls.done
+        cls.during_playback = not scoring.done
         cls.ask(call, 'A', first['label'], point('chinook/base', first['stamp_ns'],
                                                   first['point_report']), 'chinook',
                 cls.p_map(first), first['stamp_ns'])
-        deadline = time.time() + 200
-        while cls.done is None and time.time() < deadline and not rospy.is_shutdown():
-            time.sleep(0.1)
+        cls.done = scoring.wait(200.0)
         # B: stamped between the second and the third fiducial sighting: unaligned
         third = sorted(s for s, _, _ in cls.fids)[2]
         cls.ask(call, 'B', first['label'], point('chinook/base', third - 300000000,

@@ -19,7 +19,9 @@ import unittest
 import rospkg
 import rospy
 import rostest
-from std_msgs.msg import Bool
+
+sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
+from checking import wait_for_scoring_done  # noqa: E402
 
 PKG = 'subt_scoring'
 COUNTS = ('score', 'reports', 'score_2d')
@@ -30,14 +32,7 @@ class OnlineOfflineCheck(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
         rospy.init_node('check_online_offline', anonymous=True)
-        cls.done = None
-
-        def on_done(msg):
-            cls.done = msg.data
-        rospy.Subscriber('/scoring_node/done', Bool, on_done)
-        deadline = time.time() + float(rospy.get_param('~timeout', 200.0))
-        while cls.done is None and time.time() < deadline and not rospy.is_shutdown():
-            time.sleep(0.1)
+        cls.done = wait_for_scoring_done(rospy.get_param('~timeout', 200.0))
         p = lambda name: rospy.get_param('~' + name)
         cls.pos_tol = float(rospy.get_param('~position_tolerance', 1e-6))
         cls.tol = float(rospy.get_param('~summary_tolerance', 1e-9))

@@ -4,6 +4,7 @@ report on ~reports; with the same rules (paper mode, no budget) each live report
 placed and decided exactly as its coded twin."""
 
 import json
+import os
 import sys
 import time
 import unittest
@@ -11,7 +12,9 @@ import unittest
 import numpy as np
 import rospy
 import rostest
-from std_msgs.msg import Bool
+
+sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
+from checking import wait_for_scoring_done  # noqa: E402
 
 PKG = 'subt_scoring'
 
@@ -19,13 +22,8 @@ PKG = 'subt_scoring'
 class ReportClientCheck(unittest.TestCase):
     def test_live_twins_of_the_coded_reports(self):
         rospy.init_node('check_report_client', anonymous=True)
-        done = []
-        rospy.Subscriber('/scoring_node/done', Bool, lambda m: done.append(m.data))
         path = rospy.get_param('~results')
-        deadline = time.time() + 200
-        while not done and time.time() < deadline:
-            time.sleep(0.1)
-        self.assertTrue(done, 'scoring_node never said it was done')
+        self.assertTrue(wait_for_scoring_done(200.0), 'scoring_node never said it was done')
         res = {}
         deadline = time.time() + 30
         while time.time() < deadline:

@@ -20,7 +20,9 @@ import unittest
 import numpy as np
 import rospy
 import rostest
-from std_msgs.msg import Bool
+
+sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
+from checking import wait_for_scoring_done  # noqa: E402
 
 
 def free_display():
@@ -66,14 +68,7 @@ class RvizCheck(unittest.TestCase):
         cls.procs.append(subprocess.Popen(['rviz', '-d', rospy.get_param('~rviz_config')],
                                           env=env, stdout=subprocess.DEVNULL,
                                           stderr=subprocess.DEVNULL))
-        cls.done = None
-
-        def on_done(msg):
-            cls.done = msg.data
-        rospy.Subscriber('/scoring_node/done', Bool, on_done)
-        deadline = time.time() + 200.0
-        while cls.done is None and time.time() < deadline and not rospy.is_shutdown():
-            time.sleep(0.1)
+        cls.done = wait_for_scoring_done(200.0)
         time.sleep(4.0)  # let rviz draw the last markers (llvmpipe is slow)
         cls.screenshot = rospy.get_param('~screenshot')
         os.makedirs(os.path.dirname(cls.screenshot), exist_ok=True)

@@ -11,19 +11,19 @@ import json
 import math
 import os
 import sys
-import time
 import unittest
 
 import numpy as np
 import rosgraph
 import rospy
 import rostest
-from std_msgs.msg import Bool
 
 PKG = 'subt_scoring'
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.realpath(__file__))))
+sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
 from reference import expected_reports as _expected, kabsch, odom_point, read_points, stats  # noqa: E402,F401
+from checking import wait_for_scoring_done  # noqa: E402
 
 
 def expected_reports(truth_lines, gt, surveyed, map_is_odom):
@@ -61,14 +61,7 @@ class SampleRunCheck(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
         rospy.init_node('check_sample_run', anonymous=True)
-        cls.done = None
-
-        def on_done(msg):
-            cls.done = msg.data
-        rospy.Subscriber('/scoring_node/done', Bool, on_done)
-        deadline = time.time() + float(rospy.get_param('~timeout', 200.0))
-        while cls.done is None and time.time() < deadline and not rospy.is_shutdown():
-            time.sleep(0.1)
+        cls.done = wait_for_scoring_done(rospy.get_param('~timeout', 200.0))
         cls.truth = json.load(open(rospy.get_param('~truth')))
         artifacts = rospy.get_param('~artifacts')
         cls.lines = cls.truth['reports'][os.path.basename(artifacts)]

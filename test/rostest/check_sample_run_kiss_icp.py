@@ -25,12 +25,13 @@ import rosgraph
 import rospy
 import rostest
 from nav_msgs.msg import Path
-from std_msgs.msg import Bool
 
 PKG = 'subt_scoring'
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.realpath(__file__))))
 from reference import kabsch, read_points  # noqa: E402  (the tests' own computations)
+sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
+from checking import wait_for_scoring_done  # noqa: E402
 THRESHOLD = 5.0
 
 
@@ -57,19 +58,12 @@ class KissIcpRunCheck(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
         rospy.init_node('check_sample_run_kiss_icp', anonymous=True)
-        cls.done = None
         cls.path = None
-
-        def on_done(msg):
-            cls.done = msg.data
 
         def on_path(msg):
             cls.path = msg
-        rospy.Subscriber('/scoring_node/done', Bool, on_done)
         rospy.Subscriber('/kiss_icp_node/path', Path, on_path)
-        deadline = time.time() + float(rospy.get_param('~timeout', 120.0))
-        while cls.done is None and time.time() < deadline and not rospy.is_shutdown():
-            time.sleep(0.1)
+        cls.done = wait_for_scoring_done(rospy.get_param('~timeout', 120.0))
         cls.truth = json.load(open(rospy.get_param('~truth')))
         cls.lines = cls.truth['reports'][os.path.basename(rospy.get_param('~artifacts'))]
         cls.odometry = odometry_row(cls.lines, read_points(rospy.get_param('~ground_truth')),

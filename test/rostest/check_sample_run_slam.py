@@ -17,20 +17,20 @@ import json
 import math
 import os
 import sys
-import time
 import unittest
 
 import numpy as np
 import rosgraph
 import rospy
 import rostest
-from std_msgs.msg import Bool
 
 PKG = 'subt_scoring'
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.realpath(__file__))))
 from reference import (THRESHOLD, expected_reports as _expected, kabsch, odom_point,  # noqa: E402
                        read_points, slam_point)
+sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
+from checking import wait_for_scoring_done  # noqa: E402
 
 
 def map_point(e, slam):
@@ -51,14 +51,7 @@ class SlamRunCheck(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
         rospy.init_node('check_sample_run_slam', anonymous=True)
-        cls.done = None
-
-        def on_done(msg):
-            cls.done = msg.data
-        rospy.Subscriber('/scoring_node/done', Bool, on_done)
-        deadline = time.time() + float(rospy.get_param('~timeout', 200.0))
-        while cls.done is None and time.time() < deadline and not rospy.is_shutdown():
-            time.sleep(0.1)
+        cls.done = wait_for_scoring_done(rospy.get_param('~timeout', 200.0))
         cls.truth = json.load(open(rospy.get_param('~truth')))
         cls.artifacts = rospy.get_param('~artifacts')
         cls.lines = cls.truth['reports'][os.path.basename(cls.artifacts)]
