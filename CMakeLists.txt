@@ -39,7 +39,7 @@ set_target_properties(_umeyama PROPERTIES
 catkin_install_python(PROGRAMS
   scripts/scoring_node scripts/tf_filter scripts/make_sample_run scripts/subt_score
   scripts/slam_replay scripts/coding_node scripts/make_camera_bag scripts/report_client
-  scripts/make_lidar_run scripts/kiss_icp_node
+  scripts/make_lidar_run scripts/kiss_icp_node scripts/make_team_run
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 # The sample run's bag is generated, never committed: build it next to its

@@ -6,6 +6,7 @@ problem at once.
 """
 
 import os
+import re
 from dataclasses import dataclass, field
 from typing import List
 
@@ -35,6 +36,12 @@ class ScoringConfig:
     tf_timeout: float = 5.0           # ROS s past a stamp before giving up on TF
     tf_wall_timeout: float = 2.0      # and wall s since it fell due
     tf_cache_time: float = 7200.0     # s of TF history kept (lookups are at report stamps)
+    # several robots in one run (see subt_scoring.team): two or more `NAME` or
+    # `NAME:ARTIFACTS` (a list or one whitespace-separated string); `NAME` alone takes its
+    # coded artifacts from `artifacts_pattern` with {robot} replaced by the name
+    robots: List[str] = field(default_factory=list)
+    artifacts_pattern: str = ''
+    team_mode: str = 'unique'         # the team row's mode (DARPA: each artifact once)
     problems: List[str] = field(default_factory=list, repr=False)
 
     def derived_rmse_file(self):
@@ -47,10 +54,28 @@ class ScoringConfig:
         """A Scorer with this configuration's threshold(s), mode and report budget."""
         return Scorer(ground_truth, self.threshold, self.mode, self.report_limit, self.thresholds)
 
+    @property
+    def is_team(self):
+        return bool(robot_names(self.robots))
+
+    def robot_artifacts(self):
+        """[(robot name, coded-artifacts path)] of a team run, in the given order."""
+        out = []
+        for spec in split_robots(self.robots):
+            name, sep, path = spec.partition(':')
+            if not sep:
+                path = self.artifacts_pattern.replace('{robot}', name) if self.artifacts_pattern else ''
+            out.append((name, path))
+        return out
+
     def validate(self):
         """Raise ConfigError listing every contradiction or missing input."""
         problems = []
-        for name in ('ground_truth', 'fiducials', 'artifacts'):
+        files = ('ground_truth', 'fiducials') if self.is_team else ('ground_truth', 'fiducials',
+                                                                     'artifacts')
+        if self.is_team:
+            problems += self._team_problems()
+        for name in files:
             path = getattr(self, name)
             if not path:
                 problems.append('%s: a file is required' % name)
@@ -75,3 +100,47 @@ class ScoringConfig:
         if problems:
             raise ConfigError('invalid scoring configuration: ' + '; '.join(problems))
         return self
+
+    def _team_problems(self):
+        problems = []
+        robots = self.robot_artifacts()
+        names = [n for n, _ in robots]
+        if len(robots) < 2:
+            problems.append('robots: a team needs two or more robots, got %r (one robot: '
+                            'give robot and artifacts instead)' % (self.robots,))
+        for name, path in robots:
+            if not _ROBOT_NAME.match(name):
+                problems.append('robots: %r is not a robot name (a frame prefix: letters, '
+                                'digits, _)' % name)
+            elif names.count(name) > 1:
+                problems.append('robots: %s is given more than once' % name)
+            elif not path:
+                problems.append('robots: %s has no coded-artifacts file (give %s:PATH or '
+                                'artifacts_pattern with {robot})' % (name, name))
+            elif not os.path.isfile(path):
+                problems.append('%s: no such file (the coded artifacts of robot %s)'
+                                % (path, name))
+        if self.team_mode not in MODES:
+            problems.append('team_mode: %r is not one of %s' % (self.team_mode, ', '.join(MODES)))
+        if self.artifacts:
+            problems.append('artifacts: a team run takes one coded-artifacts file per robot '
+                            '(robots NAME:PATH), not artifacts %r' % self.artifacts)
+        return sorted(set(problems), key=problems.index)
+
+
+_ROBOT_NAME = re.compile(r'^[A-Za-z_][A-Za-z0-9_]*$')
+
+
+def split_robots(robots):
+    """The robot specs of a `robots` parameter: a list, or one whitespace-separated string."""
+    if isinstance(robots, str):
+        return robots.split()
+    out = []
+    for item in robots or ():
+        out += str(item).split()
+    return out
+
+
+def robot_names(robots):
+    """The robot names of a `robots` parameter (`NAME` or `NAME:ARTIFACTS` each)."""
+    return [spec.partition(':')[0] for spec in split_robots(robots)]

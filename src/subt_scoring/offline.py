@@ -43,7 +43,9 @@ from .geometry import apply_transform
 from .results import (TimeseriesWriter, build_results, format_table, run_name, table_rows,
                       write_json_atomic)
 from .scoring import GroundTruth, Scorer
-from .session import Decision, RunMeter, ScoringSession, report_point
+from .session import Decision, report_point
+from .team import (RobotScoring, build_team_results, robot_config, team_score,
+                   team_timeseries_rows)
 from .tf_source import Progress, format_tum_line, read_bags, read_path, read_tum
 
 log = logging.getLogger(__name__)
@@ -234,18 +236,61 @@ class OfflineRun:
     timeseries: List[list] = field(default_factory=list)
     source: object = None
     seconds: Dict[str, float] = field(default_factory=dict)
+    # a team run: (RobotScoring, its time series) per robot, and the team's score
+    robots: List[tuple] = field(default_factory=list)
+    team: object = None
 
     def table(self, fmt='markdown'):
         return format_table(table_rows(self.results, self.cfg.algorithm), fmt)
+
+
+def _score_robot(cfg: ScoringConfig, tf: TfOptions, aligner: AlignerOptions, source,
+                 ground_truth: GroundTruth, surveyed, reports, name=''):
+    """One robot's pass over a loaded run, as its frame_aligner and its share of the
+    scoring node would make it: (RobotScoring, aligner steps, decisions, time series)."""
+    map_lookup = source.lookup(cfg.map_frame)
+    is_bag = not tf.trajectory
+    if is_bag and not source.has_frame(cfg.map_frame):
+        log.warning('no %s frame in the TF read (after stripping %s): nothing can be placed; '
+                    'give --odom-only or a --slam-bag with %s', cfg.map_frame,
+                    ', '.join(tf.strip_frames(cfg.map_frame)), cfg.map_frame)
+    steps = aligner_steps(reports, surveyed, map_lookup, cfg.map_frame, cfg.fiducials,
+                          aligner, cfg.use_optical_frame_report,
+                          horizon_ns=source.last_ns if is_bag else None,
+                          tf_timeout_ns=int(cfg.tf_timeout * 1e9) if is_bag else None)
+    robot = RobotScoring(name, cfg, ground_truth, reports)
+    robot.session.set_alignment_steps(steps, len(steps))
+    end_ns = max([source.last_ns] + [r.stamp_ns for r in reports])
+    decisions = robot.session.advance(end_ns + int(cfg.tf_timeout * 1e9) + 1, time.time(),
+                                      map_lookup, final=True)
+    # The node writes a time-series row as each report is decided, with the statistics
+    # and the relative metric up to it; the same rows here, decided all at once.
+    timeseries = []
+    for d in decisions:
+        if d.result is not None:
+            _log_decision(d)
+        elif d.reason:
+            log.info('fiducial %s not placed: %s', d.report.label, d.reason)
+        row = robot.record(d)
+        if row is not None:
+            timeseries.append(row)
+    length_frame = cfg.map_frame if tf.trajectory else cfg.length_frame
+    length_lookup = source.position_lookup(length_frame, cfg.report_frame)
+    robot.meter.advance(source.first_ns, length_lookup)
+    robot.meter.advance(source.last_ns, length_lookup)
+    return robot, steps, decisions, timeseries
 
 
 def score(cfg: ScoringConfig, tf: TfOptions, aligner: Optional[AlignerOptions] = None,
           progress: Optional[Progress] = None, source=None) -> OfflineRun:
     """Score a recorded run; raises the package's errors on bad input.
 
-    `source` (a BagTf or TumTrajectory already loaded) skips reading TF again.
+    `source` (a BagTf or TumTrajectory already loaded) skips reading TF again. A team
+    configuration (`cfg.robots`) is scored by `score_team`.
     """
     aligner = aligner or AlignerOptions()
+    if cfg.is_team:
+        return score_team(cfg, tf, aligner, progress, source)
     check_options(cfg, tf, aligner)
     t0 = time.perf_counter()
     ground_truth = GroundTruth(read_ground_truth(cfg.ground_truth))
@@ -257,52 +302,15 @@ def score(cfg: ScoringConfig, tf: TfOptions, aligner: Optional[AlignerOptions] =
     t2 = time.perf_counter()
     if source.first_ns is None:
         raise SubtScoringError('%s: no TF message read' % ', '.join(tf.bags or tf.slam_bags))
-    map_lookup = source.lookup(cfg.map_frame)
-    is_bag = not tf.trajectory
-    if is_bag and not source.has_frame(cfg.map_frame):
-        log.warning('no %s frame in the TF read (after stripping %s): nothing can be placed; '
-                    'give --odom-only or a --slam-bag with %s', cfg.map_frame,
-                    ', '.join(tf.strip_frames(cfg.map_frame)), cfg.map_frame)
-    steps = aligner_steps(reports, surveyed, map_lookup, cfg.map_frame, cfg.fiducials,
-                          aligner, cfg.use_optical_frame_report,
-                          horizon_ns=source.last_ns if is_bag else None,
-                          tf_timeout_ns=int(cfg.tf_timeout * 1e9) if is_bag else None)
-
-    scorer = cfg.scorer(ground_truth)
-    session = ScoringSession(scorer, reports, cfg.map_frame, cfg.use_optical_frame_report,
-                             cfg.tf_timeout, cfg.tf_wall_timeout)
-    session.set_alignment_steps(steps, len(steps))
-    end_ns = max([source.last_ns] + [r.stamp_ns for r in reports])
-    decisions = session.advance(end_ns + int(cfg.tf_timeout * 1e9) + 1, time.time(), map_lookup,
-                                final=True)
-    # The node writes a time-series row as each report is decided, with the statistics
-    # and the relative metric up to it; the same rows here, decided all at once.
-    timeseries = []
-    relative = None
-    for d in decisions:
-        if d.result is not None:
-            _log_decision(d)
-            if d.position_map is not None:
-                relative = session.relative(relative, upto=d.report)
-            if d.result.matched:
-                timeseries.append(scorer.timeseries_row(
-                    d.result, None if relative is None else relative.rmse))
-        elif d.reason:
-            log.info('fiducial %s not placed: %s', d.report.label, d.reason)
+    robot, steps, decisions, timeseries = _score_robot(cfg, tf, aligner, source, ground_truth,
+                                                       surveyed, reports)
     t3 = time.perf_counter()
 
-    meter = RunMeter(cfg.length_sample_period * 1e9, cfg.tf_timeout * 1e9)
-    length_frame = cfg.map_frame if tf.trajectory else cfg.length_frame
-    length_lookup = source.position_lookup(length_frame, cfg.report_frame)
-    meter.advance(source.first_ns, length_lookup)
-    meter.advance(source.last_ns, length_lookup)
-    t4 = time.perf_counter()
-
     run = cfg.run or run_name(cfg.artifacts)
-    alignment = session.latest_alignment()
+    alignment = robot.session.latest_alignment()
     posterior = load_posterior(cfg, tf)
     if posterior is None:
-        final = session.rescore(cfg.scorer(ground_truth), alignment)
+        final = robot.session.rescore(cfg.scorer(ground_truth), alignment)
     else:
         # the final timeline with the SLAM's final trajectory: fiducials and reports
         # placed with it, the alignment from all fiducials placed so
@@ -310,12 +318,85 @@ def score(cfg: ScoringConfig, tf: TfOptions, aligner: Optional[AlignerOptions] =
         post_steps = aligner_steps(reports, surveyed, post_lookup, cfg.map_frame, cfg.fiducials,
                                    aligner, cfg.use_optical_frame_report)
         alignment = next((s.alignment for s in reversed(post_steps) if s.alignment), None)
-        final = session.rescore(cfg.scorer(ground_truth), alignment, post_lookup)
-    relative_rmse = None if relative is None else relative.rmse
-    results = build_results(run, scorer, alignment, meter.duration_s, meter.length_m,
-                            relative_rmse, final=(final, alignment, relative_rmse))
-    return OfflineRun(cfg, results, steps, decisions, scorer, timeseries, source,
-                      {'inputs': t1 - t0, 'tf': t2 - t1, 'score': t3 - t2, 'length': t4 - t3})
+        final = robot.session.rescore(cfg.scorer(ground_truth), alignment, post_lookup)
+    relative_rmse = robot.relative_rmse
+    results = build_results(run, robot.scorer, alignment, robot.meter.duration_s,
+                            robot.meter.length_m, relative_rmse,
+                            final=(final, alignment, relative_rmse))
+    t4 = time.perf_counter()
+    return OfflineRun(cfg, results, steps, decisions, robot.scorer, timeseries, source,
+                      {'inputs': t1 - t0, 'tf': t2 - t1, 'score': t3 - t2, 'results': t4 - t3})
+
+
+def team_run_name(cfg: ScoringConfig):
+    """The team run's name: `cfg.run`, else the first robot's artifacts file name
+    without `.<robot>` (`sr_team` for `sr_team.chinook.artifacts`)."""
+    if cfg.run:
+        return cfg.run
+    name, path = cfg.robot_artifacts()[0]
+    run = run_name(path)
+    return run[:-len(name) - 1] if run.endswith('.' + name) else run
+
+
+def team_tf_problems(tf: TfOptions):
+    out = []
+    if tf.trajectory:
+        out.append('a team run reads its robots\' TF from bags, not from a --trajectory')
+    if tf.posterior or tf.posterior_topic:
+        out.append('--posterior/--posterior-topic give one robot\'s final trajectory: not '
+                   'for a team run')
+    return out
+
+
+def score_team(cfg: ScoringConfig, tf: TfOptions, aligner: Optional[AlignerOptions] = None,
+               progress: Optional[Progress] = None, source=None) -> OfflineRun:
+    """Score a team run (`cfg.robots`): every robot as `score` would score it alone on
+    its own frames (`team.robot_config`), then the team's row (`team.build_team_results`).
+
+    The bags' `map` and every `<robot>/map` are stripped, as the launch's tf_filter does;
+    `tf.odom_only` adds an identity `<robot>/map -> <robot>/odom` for every robot.
+    """
+    aligner = aligner or AlignerOptions()
+    names = [n for n, _ in cfg.robot_artifacts()]
+    strip = ['map'] + [n + '/map' for n in names]
+    tf = TfOptions(bags=tf.bags, slam_bags=tf.slam_bags, trajectory=tf.trajectory,
+                   robot=names[0] if names else tf.robot, odom_only=tf.odom_only, strip=strip,
+                   posterior=tf.posterior, posterior_topic=tf.posterior_topic)
+    problems = team_tf_problems(tf)
+    try:
+        check_options(cfg, tf, aligner)
+    except ConfigError as e:
+        problems.insert(0, str(e))
+    if problems:
+        raise ConfigError('; '.join(problems))
+    t0 = time.perf_counter()
+    ground_truth = GroundTruth(read_ground_truth(cfg.ground_truth))
+    surveyed = {p.label: p.position for p in read_fiducials(cfg.fiducials)}
+    robot_cfgs = [robot_config(cfg, name, path) for name, path in cfg.robot_artifacts()]
+    reports = [read_coded_artifacts(c.artifacts) for c in robot_cfgs]
+    t1 = time.perf_counter()
+    if source is None:
+        source = read_bags(tf.bags, tf.slam_bags, strip, None, cfg.tf_cache_time, progress)
+        if tf.odom_only:
+            for name in names:
+                source.add_identity(name + '/map', name + '/odom')
+    t2 = time.perf_counter()
+    if source.first_ns is None:
+        raise SubtScoringError('%s: no TF message read' % ', '.join(tf.bags or tf.slam_bags))
+    passes = [_score_robot(c, tf, aligner, source, ground_truth, surveyed, r, name)
+              for c, r, name in zip(robot_cfgs, reports, names)]
+    t3 = time.perf_counter()
+    robots = [p[0] for p in passes]
+    results = build_team_results(team_run_name(cfg), robots, cfg.threshold, cfg.team_mode,
+                                 cfg.report_limit, cfg.thresholds)
+    team = team_score([(r.name, r.scorer.results) for r in robots], ground_truth,
+                      cfg.threshold, cfg.team_mode, cfg.report_limit, cfg.thresholds)
+    t4 = time.perf_counter()
+    return OfflineRun(cfg, results, [s for p in passes for s in p[1]],
+                      [d for p in passes for d in p[2]], team.scorer,
+                      team_timeseries_rows(team), source,
+                      {'inputs': t1 - t0, 'tf': t2 - t1, 'score': t3 - t2, 'results': t4 - t3},
+                      robots=[(r, p[3]) for r, p in zip(robots, passes)], team=team)
 
 
 def _log_decision(d: Decision):
@@ -327,15 +408,18 @@ def _log_decision(d: Decision):
         log.info('%s at t=%s: %s: %s', r.label, format_stamp(r.stamp_ns), r.status, r.reason)
 
 
-def csv_text(scorer: Scorer):
-    """The per-report detail as CSV, in the results' order (by stamp)."""
+def csv_text(scorer: Scorer, robots: Optional[Sequence[str]] = None):
+    """The per-report detail as CSV, in the results' order (by stamp); with `robots`
+    (a team: the robot of each of the scorer's results) a `robot` column first."""
     out = io.StringIO()
     w = csv.writer(out, lineterminator='\n')
-    w.writerow(CSV_COLUMNS)
+    w.writerow((('robot',) if robots is not None else ()) + CSV_COLUMNS)
     number = lambda v: '' if v is None else repr(float(v))
-    for r in sorted(scorer.results, key=lambda r: r.stamp_ns):
+    who = robots if robots is not None else [None] * len(scorer.results)
+    for robot, r in sorted(zip(who, scorer.results), key=lambda e: e[1].stamp_ns):
         p = r.position if r.position is not None else (None, None, None)
-        w.writerow([r.label, format_stamp(r.stamp_ns), r.status, 'true' if r.scored else 'false',
+        w.writerow(([robot] if robots is not None else []) +
+                   [r.label, format_stamp(r.stamp_ns), r.status, 'true' if r.scored else 'false',
                     number(p[0]), number(p[1]), number(p[2]),
                     '' if r.gt_index is None else r.gt_index,
                     number(r.error), number(r.error_2d), r.reason or ''])
@@ -354,13 +438,17 @@ def write_outputs(run: OfflineRun, csv_path=None):
     _writing(run.cfg.results, write_json_atomic, run.cfg.results, run.results)
     rmse_file = run.cfg.derived_rmse_file()
 
-    def timeseries():
-        writer = TimeseriesWriter(rmse_file)
-        for row in run.timeseries:
+    def timeseries(path, rows):
+        writer = TimeseriesWriter(path)
+        for row in rows:
             writer.append(row)
-    _writing(rmse_file, timeseries)
+    _writing(rmse_file, timeseries, rmse_file, run.timeseries)
+    for robot, rows in run.robots:  # a team: each robot's own time series too
+        path = robot.cfg.derived_rmse_file()
+        _writing(path, timeseries, path, rows)
     if csv_path:
-        _writing(csv_path, write_text_atomic, csv_path, csv_text(run.scorer))
+        _writing(csv_path, write_text_atomic, csv_path,
+                 csv_text(run.scorer, run.team.robots if run.team is not None else None))
 
 
 # ---------------------------------------------------------------------- export-tum

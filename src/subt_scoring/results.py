@@ -111,32 +111,70 @@ class TimeseriesWriter:
 
 
 TABLE_COLUMNS = ('Run', 'Length', 'Algorithm', 'Score', 'RMSE', 'Min err', 'Max err')
+#: With several robots in the table: a Robot column after Run (`team` for the team's row).
+TEAM_TABLE_COLUMNS = ('Run', 'Robot', 'Length', 'Algorithm', 'Score', 'RMSE', 'Min err',
+                      'Max err')
 
 
 def _metres(value):
     return '-' if value is None else '%.2f' % value
 
 
-def table_rows(results: dict, algorithm: str) -> List[List[str]]:
-    """Table I rows for one results dictionary: the 3-D row and its `.2D` row."""
+def _rows(results: dict, algorithm: str, run: str):
     length = '%.0f' % results['length_m']
     n = results['reports']
     return [
-        [results['run'], length, algorithm, '%d/%d' % (results['score'], n),
+        [run, length, algorithm, '%d/%d' % (results['score'], n),
          _metres(results['rmse']), _metres(results['min_error']), _metres(results['max_error'])],
-        [results['run'], length, algorithm + '.2D', '%d/%d' % (results['score_2d'], n),
+        [run, length, algorithm + '.2D', '%d/%d' % (results['score_2d'], n),
          _metres(results['rmse_2d']), _metres(results['min_error_2d']),
          _metres(results['max_error_2d'])],
     ]
 
 
-def format_table(rows: Sequence[Sequence[str]], fmt='markdown'):
-    """Table I as Markdown (aligned columns), CSV or LaTeX (tabular body)."""
-    header = list(TABLE_COLUMNS)
+def is_team(results: dict):
+    """True for the results of several robots (see subt_scoring.team)."""
+    return isinstance(results.get('robots'), dict) and 'team' in results
+
+
+def table_rows(results: dict, algorithm: str, robot_column=None) -> List[List[str]]:
+    """Table I rows for one results dictionary: the 3-D row and its `.2D` row; for a
+    team, those of every robot and then the team's.
+
+    `robot_column` (default: for a team) adds the Robot column after Run (`-` for a
+    single robot's results, `team` for the team's rows); format them with
+    `format_table(rows, fmt, TEAM_TABLE_COLUMNS)`.
+    """
+    team = is_team(results)
+    if robot_column is None:
+        robot_column = team
+    if not team:
+        rows = _rows(results, algorithm, results['run'])
+        return [r[:1] + ['-'] + r[1:] for r in rows] if robot_column else rows
+    rows = []
+    for name, block in results['robots'].items():
+        rows += [r[:1] + [name] + r[1:] for r in _rows(block, algorithm, results['run'])]
+    rows += [r[:1] + ['team'] + r[1:] for r in _rows(results, algorithm, results['run'])]
+    if not robot_column:
+        rows = [[r[0] + ' (%s)' % r[1]] + r[2:] for r in rows]
+    return rows
+
+
+def format_table(rows: Sequence[Sequence[str]], fmt='markdown', columns=None):
+    """Table I as Markdown (aligned columns), CSV or LaTeX (tabular body).
+
+    `columns` defaults to TABLE_COLUMNS, or TEAM_TABLE_COLUMNS for rows with a Robot
+    column."""
+    if columns is None:
+        columns = TEAM_TABLE_COLUMNS if rows and len(rows[0]) == len(TEAM_TABLE_COLUMNS) \
+            else TABLE_COLUMNS
+    header = list(columns)
     if fmt == 'csv':
         return '\n'.join(','.join(r) for r in [header] + [list(r) for r in rows])
     if fmt == 'latex':
-        lines = [r'\begin{tabular}{lllrrrr}', r'\hline', ' & '.join(header) + r' \\', r'\hline']
+        spec = 'l' * (len(header) - 4) + 'rrrr'
+        lines = [r'\begin{tabular}{%s}' % spec, r'\hline', ' & '.join(header) + r' \\',
+                 r'\hline']
         lines += [' & '.join(c.replace('_', r'\_') for c in r) + r' \\' for r in rows]
         return '\n'.join(lines + [r'\hline', r'\end{tabular}'])
     if fmt != 'markdown':
