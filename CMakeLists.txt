@@ -138,6 +138,24 @@ if(CATKIN_ENABLE_TESTING)
   add_custom_target(sample_run_sr_lidar ALL DEPENDS ${SR_LIDAR_BAG})
   add_rostest(test/rostest/sample_run_kiss_icp.test
     DEPENDENCIES frame_aligner sample_run_sr_lidar)
+  # sr_team: two robots (chinook, husky) in one run, each with its own map, aligner and
+  # coded artifacts: its bag is generated (when testing) for this test, in a few seconds
+  catkin_install_python(PROGRAMS test/rostest/check_team_run.py
+    DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+  set(SR_TEAM_BAG ${PROJECT_SOURCE_DIR}/artifacts/sr_team.bag)
+  add_custom_command(
+    OUTPUT ${SR_TEAM_BAG}
+    COMMAND ${PYTHON_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/make_team_run
+            --out-dir ${PROJECT_SOURCE_DIR}/artifacts --bag-only
+    DEPENDS ${PROJECT_SOURCE_DIR}/scripts/make_team_run
+            ${PROJECT_SOURCE_DIR}/src/subt_scoring/sim/team_run.py
+            ${PROJECT_SOURCE_DIR}/src/subt_scoring/sim/bagwriting.py
+            ${PROJECT_SOURCE_DIR}/src/subt_scoring/sim/run.py
+            ${PROJECT_SOURCE_DIR}/src/subt_scoring/sim/runs.py
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+    COMMENT "Generating the two-robot sr_team bag")
+  add_custom_target(sample_run_sr_team ALL DEPENDS ${SR_TEAM_BAG})
+  add_rostest(test/rostest/team_run.test DEPENDENCIES frame_aligner sample_run_sr_team)
   # the coding page in headless Chromium: the sample run with its rendered camera bag
   catkin_install_python(PROGRAMS test/rostest/check_coding_browser.py
     DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})

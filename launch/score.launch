@@ -6,13 +6,22 @@
        odom_only:=true stands an identity in for it (the paper's "Odometry" row). -->
   <arg name="bag"/>
   <arg name="rate" default="1.0"/>
-  <arg name="robot" default="chinook"/>
+  <!-- several robots in one run: their names, e.g. "chinook husky" (each NAME takes its
+       coded artifacts from artifacts/<bag name>.NAME.artifacts, or give NAME:PATH); each
+       robot has its own NAME/map, frame_aligner (/NAME/frame_aligner) and coded reports;
+       one name is the same as robot:=NAME -->
+  <arg name="robots" default=""/>
+  <arg name="robot" default="$(eval robots.split()[0].split(':')[0] if robots.split() else 'chinook')"/>
+  <!-- the team row's mode (several robots): unique counts an artifact found by two robots once -->
+  <arg name="team_mode" default="unique"/>
   <!-- Tunnel Circuit: sr | ex with config A | B; Urban Circuit: alpha | beta with config 1 | 2 -->
   <arg name="course" default="sr"/>
   <arg name="config" default="B"/>
   <arg name="ground_truth" default="$(find subt_scoring)/ground_truth/gt_$(arg course)_$(arg config).txt"/>
   <arg name="fiducials" default="$(find subt_scoring)/ground_truth/fiducials_$(arg course).txt"/>
-  <arg name="artifacts" default="$(eval find('subt_scoring') + '/artifacts/' + bag.split('/')[-1] + '.artifacts')"/>
+  <arg name="artifacts" default="$(eval robots.split()[0].split(':', 1)[1] if len(robots.split()) == 1 and ':' in robots else find('subt_scoring') + '/artifacts/' + bag.split('/')[-1] + '.artifacts')"/>
+  <!-- several robots: the coded artifacts of a robot given without :PATH ({robot}: its name) -->
+  <arg name="robot_artifacts" default="$(eval find('subt_scoring') + '/artifacts/' + bag.split('/')[-1].rsplit('.bag', 1)[0] + '.{robot}.artifacts')"/>
   <arg name="results" default="$(eval env('PWD') + '/results/' + bag.split('/')[-1].rsplit('.bag', 1)[0] + '.json')"/>
   <arg name="rmse_file" default=""/>
   <arg name="map_frame" default="map"/>
@@ -54,13 +63,32 @@
   <node pkg="rosbag" type="play" name="player" required="false"
         args="--clock --pause -r $(arg rate) $(arg play_args) $(arg bag) /tf:=/tf_bag /tf_static:=/tf_static_bag"/>
 
-  <node pkg="subt_scoring" type="tf_filter" name="tf_filter">
+  <node unless="$(eval len(robots.split()) > 1)" pkg="subt_scoring" type="tf_filter" name="tf_filter">
     <param name="robot" value="$(arg robot)"/>
     <rosparam param="frames" subst_value="true">[$(arg map_frame), $(arg robot)/map]</rosparam>
   </node>
 
-  <node if="$(arg odom_only)" pkg="tf2_ros" type="static_transform_publisher" name="odom_only_map"
+  <node if="$(eval str(odom_only).lower() == 'true' and len(robots.split()) &lt; 2)" pkg="tf2_ros"
+        type="static_transform_publisher" name="odom_only_map"
         args="0 0 0 0 0 0 1 $(arg map_frame) $(arg robot)/odom"/>
+
+  <!-- several robots: every robot's map and the plain map are stripped; per robot its
+       aligner (and with odom_only its identity map), launch/include/team_robot.launch -->
+  <group if="$(eval len(robots.split()) > 1)">
+    <node pkg="subt_scoring" type="tf_filter" name="tf_filter">
+      <param name="robots" value="$(arg robots)"/>
+    </node>
+    <include file="$(find subt_scoring)/launch/include/team_robot.launch">
+      <arg name="robots" value="$(arg robots)"/>
+      <arg name="artifacts_pattern" value="$(arg robot_artifacts)"/>
+      <arg name="fiducials" value="$(arg fiducials)"/>
+      <arg name="odom_only" value="$(arg odom_only)"/>
+      <arg name="initialize_flat" value="$(arg initialize_flat)"/>
+      <arg name="yaw_only" value="$(arg yaw_only)"/>
+      <arg name="reject_outliers" value="$(arg reject_outliers)"/>
+      <arg name="use_optical_frame_report" value="$(arg use_optical_frame_report)"/>
+    </include>
+  </group>
 
   <node if="$(eval slam == 'replay')" pkg="subt_scoring" type="slam_replay" name="slam_replay"/>
   <node if="$(eval slam == 'kiss_icp')" pkg="subt_scoring" type="kiss_icp_node" name="kiss_icp_node"
@@ -70,7 +98,8 @@
     <param name="cloud_topic" value="/$(arg robot)/ouster/points"/>
   </node>
 
-  <node pkg="subt_scoring" type="frame_aligner" name="frame_aligner" output="screen">
+  <node unless="$(eval len(robots.split()) > 1)" pkg="subt_scoring" type="frame_aligner"
+        name="frame_aligner" output="screen">
     <param name="fiducials" value="$(arg fiducials)"/>
     <param name="artifacts" value="$(arg artifacts)"/>
     <param name="map_frame" value="$(arg map_frame)"/>
@@ -85,7 +114,10 @@
         required="$(arg scoring_required)">
     <param name="ground_truth" value="$(arg ground_truth)"/>
     <param name="fiducials" value="$(arg fiducials)"/>
-    <param name="artifacts" value="$(arg artifacts)"/>
+    <param unless="$(eval len(robots.split()) > 1)" name="artifacts" value="$(arg artifacts)"/>
+    <param if="$(eval len(robots.split()) > 1)" name="robots" value="$(arg robots)"/>
+    <param name="artifacts_pattern" value="$(arg robot_artifacts)"/>
+    <param name="team_mode" value="$(arg team_mode)"/>
     <param name="results" value="$(arg results)"/>
     <param name="rmse_file" value="$(arg rmse_file)"/>
     <param name="algorithm" value="$(arg algorithm)"/>

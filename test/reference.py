@@ -90,3 +90,30 @@ def stats(values):
         return None, None, None
     v = np.array(values)
     return math.sqrt(np.mean(v * v)), v.min(), v.max()
+
+
+def nearest_index(gt, label, p):
+    """Index (in the ground-truth file) of the closest surveyed `label` artifact to p."""
+    return min((j for j, (l, _) in enumerate(gt) if l == label),
+               key=lambda j: np.linalg.norm(gt[j][1] - p))
+
+
+def team_expected(per_robot, gt, report_limit=0, threshold=THRESHOLD):
+    """The team's verdicts, DARPA's way: [(robot, stamp_ns, label, scored, position, error)].
+
+    `per_robot`: [(robot, expected_reports(...))] in the robots' order. Every robot's
+    reports in stamp order (equal stamps: the robots' order); a report scores when it is
+    within the threshold, its surveyed artifact was not found before (by any robot), and
+    fewer than `report_limit` reports (any status) came before it.
+    """
+    merged = sorted((e[0], i, robot, e) for i, (robot, expected) in enumerate(per_robot)
+                    for e in expected)
+    found, out = set(), []
+    for n, (_, _, robot, (stamp, label, status, p, err, err2)) in enumerate(merged):
+        gi = None if p is None else nearest_index(gt, label, p)
+        scored = (err is not None and err <= threshold and gi not in found
+                  and not (report_limit and n >= report_limit))
+        if scored:
+            found.add(gi)
+        out.append((robot, stamp, label, scored, p, err))
+    return out

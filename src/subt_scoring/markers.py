@@ -43,31 +43,41 @@ def _lifted(p, dz):
 
 
 def scoring_markers(ground_truth, surveyed_fiducials, results: Sequence[ReportResult],
-                    fiducials_map=None, T_darpa_map: Optional[np.ndarray] = None):
-    """All markers for the current state. `fiducials_map`: label -> observed map point."""
+                    fiducials_map=None, T_darpa_map: Optional[np.ndarray] = None, robot='',
+                    surveyed=True):
+    """All markers for the current state. `fiducials_map`: label -> observed map point.
+
+    With several robots, each robot's markers are drawn with `robot` (their namespaces
+    `<robot>/reports`, ..., so rviz can show or hide each robot's, and the error text
+    `<robot>: 1.23 m`), and the surveyed ones once (`surveyed=False` for the others).
+    """
     out = []
-    for i, p in enumerate(ground_truth.points):
-        out.append(MarkerSpec('surveyed_artifacts', i, 'sphere', tuple(p.position),
-                              (2.0, 2.0, 2.0), BLUE))
-        out.append(MarkerSpec('surveyed_labels', i, 'text', _lifted(p.position, 2.0),
-                              (2.0, 2.0, 2.0), BLUE, text=p.label))
-    for i, p in enumerate(surveyed_fiducials):
-        out.append(MarkerSpec('surveyed_fiducials', i, 'cube', tuple(p.position),
-                              (1.0, 1.0, 1.0), MAGENTA))
+    ns = (robot + '/') if robot else ''
+    if surveyed:
+        for i, p in enumerate(ground_truth.points):
+            out.append(MarkerSpec('surveyed_artifacts', i, 'sphere', tuple(p.position),
+                                  (2.0, 2.0, 2.0), BLUE))
+            out.append(MarkerSpec('surveyed_labels', i, 'text', _lifted(p.position, 2.0),
+                                  (2.0, 2.0, 2.0), BLUE, text=p.label))
+        for i, p in enumerate(surveyed_fiducials):
+            out.append(MarkerSpec('surveyed_fiducials', i, 'cube', tuple(p.position),
+                                  (1.0, 1.0, 1.0), MAGENTA))
     if fiducials_map and T_darpa_map is not None:
         for i, label in enumerate(sorted(fiducials_map)):
             q = apply_transform(T_darpa_map, fiducials_map[label])
-            out.append(MarkerSpec('observed_fiducials', i, 'sphere', tuple(q),
+            out.append(MarkerSpec(ns + 'observed_fiducials', i, 'sphere', tuple(q),
                                   (1.0, 1.0, 1.0), YELLOW))
     placed = [r for r in results if r.position is not None]
     for i, r in enumerate(placed):
         colour = GREEN if r.scored else RED
-        out.append(MarkerSpec('reports', i, 'sphere', tuple(r.position), (1.6, 1.6, 1.6), colour))
+        out.append(MarkerSpec(ns + 'reports', i, 'sphere', tuple(r.position), (1.6, 1.6, 1.6),
+                              colour))
         gt = ground_truth.points[r.gt_index].position
-        out.append(MarkerSpec('report_lines', i, 'lines', scale=(0.4, 0.0, 0.0), rgba=colour,
-                              points=[tuple(r.position), tuple(gt)]))
-        out.append(MarkerSpec('report_errors', i, 'text', _lifted(r.position, -2.0),
-                              (2.0, 2.0, 2.0), colour, text='%.2f m' % r.error))
+        out.append(MarkerSpec(ns + 'report_lines', i, 'lines', scale=(0.4, 0.0, 0.0),
+                              rgba=colour, points=[tuple(r.position), tuple(gt)]))
+        out.append(MarkerSpec(ns + 'report_errors', i, 'text', _lifted(r.position, -2.0),
+                              (2.0, 2.0, 2.0), colour,
+                              text=('%s: ' % robot if robot else '') + '%.2f m' % r.error))
     return out
 
 

@@ -44,7 +44,7 @@ from .results import (TimeseriesWriter, build_results, format_table, run_name, t
                       write_json_atomic)
 from .scoring import GroundTruth, Scorer
 from .session import Decision, report_point
-from .team import (RobotScoring, build_team_results, robot_config, team_score,
+from .team import (RobotScoring, build_team_results, robot_config, team_run_name, team_score,
                    team_timeseries_rows)
 from .tf_source import Progress, format_tum_line, read_bags, read_path, read_tum
 
@@ -326,16 +326,6 @@ def score(cfg: ScoringConfig, tf: TfOptions, aligner: Optional[AlignerOptions] =
     t4 = time.perf_counter()
     return OfflineRun(cfg, results, steps, decisions, robot.scorer, timeseries, source,
                       {'inputs': t1 - t0, 'tf': t2 - t1, 'score': t3 - t2, 'results': t4 - t3})
-
-
-def team_run_name(cfg: ScoringConfig):
-    """The team run's name: `cfg.run`, else the first robot's artifacts file name
-    without `.<robot>` (`sr_team` for `sr_team.chinook.artifacts`)."""
-    if cfg.run:
-        return cfg.run
-    name, path = cfg.robot_artifacts()[0]
-    run = run_name(path)
-    return run[:-len(name) - 1] if run.endswith('.' + name) else run
 
 
 def team_tf_problems(tf: TfOptions):

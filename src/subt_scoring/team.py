@@ -27,7 +27,7 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 from .config import ScoringConfig
 from .formats import CodedReport
-from .results import SUMMARY_KEYS, alignment_json, build_results
+from .results import SUMMARY_KEYS, alignment_json, build_results, run_name
 from .scoring import UNKNOWN_LABEL, GroundTruth, ReportResult, Scorer
 from .session import Decision, RunMeter, ScoringSession
 
@@ -102,6 +102,10 @@ class TeamScore:
             d['robot'] = robot
             out.append(d)
         return out
+
+    def results_of(self, robot):
+        """The team's verdicts on one robot's reports, in the team's order."""
+        return [r for name, r in zip(self.robots, self.scorer.results) if name == robot]
 
     def contributions(self, names: Sequence[str]):
         """{robot: how many of the team's scored reports it made}, for every robot."""
@@ -208,6 +212,16 @@ def team_timeseries_rows(team: TeamScore):
         if r.matched:
             rows.append(team.scorer.timeseries_row(r, None))
     return rows
+
+
+def team_run_name(cfg: ScoringConfig):
+    """The team run's name: `cfg.run`, else the first robot's artifacts file name
+    without `.<robot>` (`sr_team` for `sr_team.chinook.artifacts`)."""
+    if cfg.run:
+        return cfg.run
+    name, path = cfg.robot_artifacts()[0]
+    run = run_name(path)
+    return run[:-len(name) - 1] if run.endswith('.' + name) else run
 
 
 def robot_config(cfg: ScoringConfig, name, artifacts) -> ScoringConfig:

@@ -16,7 +16,7 @@ import sys
 
 import numpy as np
 import pytest
-from reference import expected_reports, odom_point, read_points, stats
+from reference import expected_reports, odom_point, read_points, stats, team_expected
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 ARTIFACTS = os.path.join(REPO, 'artifacts')
@@ -131,23 +131,11 @@ def test_odometry_drifts_independently(truth):
 # ---------------------------------------------------------------- offline scoring
 
 def team_expectations(truth, report_limit=0):
-    """Per robot the reference's expected reports (map = odom); the team's verdicts:
-    all robots' reports in stamp order, each surveyed artifact once, a team budget."""
+    """Per robot the reference's expected reports (map = odom), and the team's verdicts."""
     gt = read_points(GT)
     surveyed = dict(read_points(FIDUCIALS))
     per_robot = {r: expected_reports(lines(truth, r), gt, surveyed, odom_point) for r in ROBOTS}
-    team, found = [], set()
-    merged = sorted((e[0], i, robot, e) for i, robot in enumerate(ROBOTS)
-                    for e in per_robot[robot])
-    for n, (_, _, robot, (stamp, label, status, p, err, err2)) in enumerate(merged):
-        gi = None if p is None else min(
-            (j for j, (l, q) in enumerate(gt) if l == label),
-            key=lambda j: np.linalg.norm(gt[j][1] - p))
-        scored = status == 'scored' and gi not in found and not (report_limit and n >= report_limit)
-        if scored:
-            found.add(gi)
-        team.append((robot, stamp, label, scored, p, err))
-    return per_robot, team
+    return per_robot, team_expected([(r, per_robot[r]) for r in ROBOTS], gt, report_limit)
 
 
 @pytest.fixture(scope='module')
