@@ -226,3 +226,22 @@ def test_team_options_that_contradict(generated, tmp_path):
         r = subprocess.run(base + extra, capture_output=True, text=True)
         assert r.returncode == 1 and says in r.stderr, r.stderr
         assert len(r.stderr.strip().splitlines()) == 1
+
+
+def test_one_robot_given_as_name_and_file_is_a_single_robots_run(generated, offline, tmp_path):
+    """--robot chinook:FILE alone scores chinook as a single robot (map frame `map`, the
+    single-robot JSON), with the same reports as chinook's row of the team."""
+    team, _, _ = offline
+    out = str(tmp_path / 'chinook.json')
+    a = os.path.join(generated, 'sr_team.chinook.artifacts')
+    subprocess.run([sys.executable, CLI, 'score', '--bag', os.path.join(generated, 'sr_team.bag'),
+                    '--odom-only', '--ground-truth', GT, '--fiducials', FIDUCIALS, '--json', out,
+                    '--robot', 'chinook:' + a], check=True, capture_output=True, timeout=120)
+    single = json.load(open(out))
+    assert 'robots' not in single and 'team' not in single
+    assert 'robot' not in single['reports_detail'][0]
+    block = team['robots']['chinook']
+    for key in ('score', 'reports', 'rmse', 'max_error', 'length_m'):
+        assert single[key] == pytest.approx(block[key], abs=1e-9), key
+    for x, y in zip(single['reports_detail'], block['reports_detail']):
+        assert np.linalg.norm(np.array(x['position']) - y['position']) < 1e-9
