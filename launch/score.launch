@@ -90,8 +90,11 @@
     </include>
   </group>
 
-  <node if="$(eval slam == 'replay')" pkg="subt_scoring" type="slam_replay" name="slam_replay"/>
-  <node if="$(eval slam == 'kiss_icp')" pkg="subt_scoring" type="kiss_icp_node" name="kiss_icp_node"
+  <!-- (single-robot adapters: with several robots, start one SLAM per robot yourself) -->
+  <node if="$(eval slam == 'replay' and len(robots.split()) &lt; 2)" pkg="subt_scoring"
+        type="slam_replay" name="slam_replay"/>
+  <node if="$(eval slam == 'kiss_icp' and len(robots.split()) &lt; 2)" pkg="subt_scoring"
+        type="kiss_icp_node" name="kiss_icp_node"
         output="screen">
     <param name="robot" value="$(arg robot)"/>
     <param name="map_frame" value="$(arg map_frame)"/>
@@ -138,9 +141,9 @@
     <!-- draws the course's drifts (approximate, src/subt_scoring/sim/course.py) in rviz -->
     <!-- (only sr and ex have one: the Urban courses alpha and beta are drawn without) -->
     <param name="course" value="$(eval course if course in ('sr', 'ex') else '')"/>
-    <rosparam if="$(eval slam not in ('replay', 'kiss_icp'))" param="wait_for_subscribers">[/tf_bag, /tf_static_bag]</rosparam>
-    <rosparam if="$(eval slam == 'replay')" param="wait_for_subscribers">[/tf_bag, /tf_static_bag, /sim_slam/map_odom]</rosparam>
-    <rosparam if="$(eval slam == 'kiss_icp')" param="wait_for_subscribers" subst_value="true">[/tf_bag, /tf_static_bag, /$(arg robot)/ouster/points]</rosparam>
+    <rosparam if="$(eval slam not in ('replay', 'kiss_icp') or len(robots.split()) > 1)" param="wait_for_subscribers">[/tf_bag, /tf_static_bag]</rosparam>
+    <rosparam if="$(eval slam == 'replay' and len(robots.split()) &lt; 2)" param="wait_for_subscribers">[/tf_bag, /tf_static_bag, /sim_slam/map_odom]</rosparam>
+    <rosparam if="$(eval slam == 'kiss_icp' and len(robots.split()) &lt; 2)" param="wait_for_subscribers" subst_value="true">[/tf_bag, /tf_static_bag, /$(arg robot)/ouster/points]</rosparam>
   </node>
 
   <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz"
