@@ -51,7 +51,7 @@ set_target_properties(_bag_tf PROPERTIES
 catkin_install_python(PROGRAMS
   scripts/scoring_node scripts/tf_filter scripts/make_sample_run scripts/subt_score
   scripts/slam_replay scripts/coding_node scripts/make_camera_bag scripts/report_client
-  scripts/make_lidar_run scripts/kiss_icp_node
+  scripts/make_lidar_run scripts/kiss_icp_node scripts/make_team_run
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 # The sample run's bag is generated, never committed: build it next to its
@@ -150,6 +150,24 @@ if(CATKIN_ENABLE_TESTING)
   add_custom_target(sample_run_sr_lidar ALL DEPENDS ${SR_LIDAR_BAG})
   add_rostest(test/rostest/sample_run_kiss_icp.test
     DEPENDENCIES frame_aligner sample_run_sr_lidar)
+  # sr_team: two robots (chinook, husky) in one run, each with its own map, aligner and
+  # coded artifacts: its bag is generated (when testing) for this test, in a few seconds
+  catkin_install_python(PROGRAMS test/rostest/check_team_run.py
+    DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+  set(SR_TEAM_BAG ${PROJECT_SOURCE_DIR}/artifacts/sr_team.bag)
+  add_custom_command(
+    OUTPUT ${SR_TEAM_BAG}
+    COMMAND ${PYTHON_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/make_team_run
+            --out-dir ${PROJECT_SOURCE_DIR}/artifacts --bag-only
+    DEPENDS ${PROJECT_SOURCE_DIR}/scripts/make_team_run
+            ${PROJECT_SOURCE_DIR}/src/subt_scoring/sim/team_run.py
+            ${PROJECT_SOURCE_DIR}/src/subt_scoring/sim/bagwriting.py
+            ${PROJECT_SOURCE_DIR}/src/subt_scoring/sim/run.py
+            ${PROJECT_SOURCE_DIR}/src/subt_scoring/sim/runs.py
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+    COMMENT "Generating the two-robot sr_team bag")
+  add_custom_target(sample_run_sr_team ALL DEPENDS ${SR_TEAM_BAG})
+  add_rostest(test/rostest/team_run.test DEPENDENCIES frame_aligner sample_run_sr_team)
   # the coding page in headless Chromium: the sample run with its rendered camera bag
   catkin_install_python(PROGRAMS test/rostest/check_coding_browser.py
     DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
