@@ -561,25 +561,9 @@ class SampleRun:
             out = []
             for number, (e, r) in enumerate(self.lines(faults), start=1):
                 in_bag = e['k'] is not None
-                out.append({
-                    'line': number,
-                    'label': r.label,
-                    'kind': e['kind'],
-                    'fault': e['fault'],
-                    'time': formats.format_stamp(r.stamp_ns),
-                    'stamp_ns': r.stamp_ns,
-                    'sample_index': e['k'],
-                    'in_bag': in_bag,
-                    'u': r.u, 'v': r.v,
-                    'point_image': [float(c) for c in formats.format_coded_report(r).split()[5:8]],
-                    'point_report': [float(c) for c in formats.format_coded_report(r).split()[9:12]],
-                    'fiducial_id': e['fiducial_id'],
-                    'gt_index': e['gt_index'],
-                    'true_position_darpa': [float(c) for c in e['true_position']],
-                    'T_darpa_base': _mat(self._entry_pose(e)),
-                    'T_odom_base': _mat(self.odom[e['k']]) if in_bag else None,
-                    'odom_base_tq': self.odom_tq[e['k']] if in_bag else None,
-                })
+                out.append(truth_entry(number, e, r, self._entry_pose(e),
+                                       self.odom[e['k']] if in_bag else None,
+                                       self.odom_tq[e['k']] if in_bag else None))
             entries[filename] = out
         return {
             'generator': GENERATOR,
@@ -645,6 +629,25 @@ class SampleRun:
 
 def _mat(T):
     return [[float(v) for v in row] for row in np.asarray(T)]
+
+
+def truth_entry(number, e, r, T_darpa_base, T_odom_base, odom_tq):
+    """The truth record of coded line `number` (entry `e`, report `r`) of any generated
+    run: its true darpa position and pose, and the odometry pose as written in the bag
+    (`T_odom_base`/`odom_tq` None for a line whose stamp is not in the bag)."""
+    text = formats.format_coded_report(r).split()
+    return {
+        'line': number, 'label': r.label, 'kind': e['kind'], 'fault': e.get('fault'),
+        'time': formats.format_stamp(r.stamp_ns), 'stamp_ns': r.stamp_ns,
+        'sample_index': e['k'], 'in_bag': e['k'] is not None, 'u': r.u, 'v': r.v,
+        'point_image': [float(c) for c in text[5:8]],
+        'point_report': [float(c) for c in text[9:12]],
+        'fiducial_id': e['fiducial_id'], 'gt_index': e['gt_index'],
+        'true_position_darpa': [float(c) for c in e['true_position']],
+        'T_darpa_base': _mat(T_darpa_base),
+        'T_odom_base': _mat(T_odom_base) if T_odom_base is not None else None,
+        'odom_base_tq': odom_tq,
+    }
 
 
 def dumps(obj, indent=0):

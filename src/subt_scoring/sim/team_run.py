@@ -143,20 +143,9 @@ class TeamRobot(runs.CourseRun):
     def truth_lines(self):
         out = []
         for number, (e, r) in enumerate(self.lines(), start=1):
-            text = formats.format_coded_report(r).split()
             k = e['k']
-            out.append({
-                'line': number, 'label': r.label, 'kind': e['kind'], 'fault': None,
-                'time': formats.format_stamp(r.stamp_ns), 'stamp_ns': r.stamp_ns,
-                'sample_index': k, 'in_bag': True, 'u': r.u, 'v': r.v,
-                'point_image': [float(c) for c in text[5:8]],
-                'point_report': [float(c) for c in text[9:12]],
-                'fiducial_id': e['fiducial_id'], 'gt_index': e['gt_index'],
-                'true_position_darpa': [float(c) for c in e['true_position']],
-                'T_darpa_base': base._mat(self.poses[k]),
-                'T_odom_base': base._mat(self.odom[k]),
-                'odom_base_tq': self.odom_tq[k],
-            })
+            out.append(base.truth_entry(number, e, r, self.poses[k], self.odom[k],
+                                        self.odom_tq[k]))
         return out
 
     def truth_settings(self):
