@@ -56,13 +56,13 @@ venv: $(VENV)/.installed
 setup: system venv
 
 # .ws/src/subt_scoring holds one link per top-level entry of the checkout, except
-# .ws, .venv, .git and results: a single link to the checkout would put .ws inside the
+# .ws, .venv, .venv-evo, .git and results: a single link to the checkout would put .ws inside the
 # package, and rosrun's `find -L` would then find every executable twice.
 link:
 	@mkdir -p $(WS)/src
 	@[ ! -L $(WS)/src/subt_scoring ] || rm $(WS)/src/subt_scoring
 	@mkdir -p $(WS)/src/subt_scoring
-	@for f in $$(ls -A $(ROOT)); do case $$f in .ws|.venv|.git|results) ;; \
+	@for f in $$(ls -A $(ROOT)); do case $$f in .ws|.venv|.venv-evo|.git|results) ;; \
 	  *) ln -sfn ../../../$$f $(WS)/src/subt_scoring/$$f ;; esac; done
 	@find $(WS)/src/subt_scoring -maxdepth 1 -xtype l -delete
 
@@ -142,8 +142,23 @@ endif
 clean:
 	rm -rf $(WS) $(RESULTS)
 
+# evo in its own venv for bench_evo.py (pinned in requirements-evo.txt). A failed
+# install (no package registry) is not a failed bench: the reason is kept in
+# .venv-evo/unavailable, bench_evo.py prints it, and the next `make bench` tries again.
+EVO_VENV := $(ROOT)/.venv-evo
+.PHONY: evo-venv
+evo-venv: | system
+	@if [ ! -e $(EVO_VENV)/.installed ] || [ requirements-evo.txt -nt $(EVO_VENV)/.installed ]; then \
+	  rm -rf $(EVO_VENV); /usr/bin/python3 -m venv --system-site-packages $(EVO_VENV); \
+	  if $(EVO_VENV)/bin/python3 -m pip install -q --disable-pip-version-check \
+	      -r requirements-evo.txt > $(EVO_VENV)/install.log 2>&1; then touch $(EVO_VENV)/.installed; \
+	  else echo "pip install -r requirements-evo.txt failed: $$(grep -E 'ERROR|error' \
+	      $(EVO_VENV)/install.log | tail -n 1)" > $(EVO_VENV)/unavailable; \
+	    cat $(EVO_VENV)/unavailable; fi; \
+	fi
+
 # Benchmarks: every plain script under bench/, run with the workspace sourced; each
 # prints its measurements side by side. Non-zero when one of them fails.
 .PHONY: bench
-bench: build
+bench: build evo-venv
 	@rc=0; for f in bench/*.py; do echo "== $$f"; $(ROSENV) $(PY) $$f || rc=1; done; exit $$rc
