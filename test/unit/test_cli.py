@@ -189,3 +189,23 @@ def test_plot_draws_a_scored_run_and_refuses_a_non_results_file(tmp_path):
     assert p.returncode == 0, p.stderr
     assert png.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n' and png.stat().st_size > 20000
     one_line_error(cli('plot', GT, '--ground-truth', GT, '-o', png), 'not a results JSON file')
+
+
+@pytest.mark.parametrize('args, fragment', [
+    ([], 'the following arguments are required: command'),
+    (['score'], 'score: the following arguments are required: --fiducials, --artifacts'),
+    (['score', '--bag', BAG, '--threshold', 'x'], "argument --threshold: invalid float value: 'x'"),
+    (['export-tum', '--rate'], 'argument --rate: expected one argument'),
+    (['table'], 'table: the following arguments are required'),
+    (['frobnicate'], "invalid choice: 'frobnicate'"),
+    (['score', '--bogus'] + inputs(), 'unrecognized arguments: --bogus'),
+])
+def test_usage_errors_are_one_line_and_exit_1(args, fragment):
+    """argparse itself prints its usage and exits 2; the CLI's contract is one line, 1."""
+    line = one_line_error(cli(*args), fragment)
+    assert line.endswith('--help)'), line
+
+
+def test_help_still_exits_0():
+    p = cli('score', '--help')
+    assert p.returncode == 0 and p.stdout.startswith('usage: subt_score score')
