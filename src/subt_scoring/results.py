@@ -17,6 +17,7 @@ from typing import List, Optional, Sequence
 
 from .alignment import Alignment
 from .atomic import write_text_atomic
+from .errors import SubtScoringError
 from .formats import format_timeseries_row, timeseries_header
 from .scoring import Scorer
 
@@ -90,8 +91,83 @@ def write_json_atomic(path, data):
 
 
 def read_results(path):
-    with open(path, 'r', encoding='utf-8') as f:
-        return json.load(f)
+    """A results JSON file, checked to hold what Table I and the plot read.
+
+    Raises SubtScoringError naming the file and the first key that is missing or of
+    the wrong type (a hand-edited or foreign file must not end in a KeyError).
+    """
+    try:
+        with open(path, 'r', encoding='utf-8') as f:
+            data = json.load(f)
+    except (OSError, ValueError) as e:  # UnicodeDecodeError and JSONDecodeError too
+        raise SubtScoringError('%s: not a results JSON file (%s)' % (
+            path, e.strerror if isinstance(e, OSError) and e.strerror else e)) from None
+    problem = results_problem(data)
+    if problem:
+        raise SubtScoringError('%s: not a results JSON file (%s)' % (path, problem))
+    return data
+
+
+def _is_int(v):
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _is_number(v):
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _detail_problem(detail, where):
+    if not isinstance(detail, list):
+        return '%s is not a list' % where
+    for i, d in enumerate(detail):
+        at = '%s[%d]' % (where, i)
+        if not isinstance(d, dict):
+            return '%s is not an object' % at
+        checks = (('label', lambda v: isinstance(v, str), 'a string'),
+                  ('time', _is_number, 'a number'),
+                  ('position', lambda v: v is None or (isinstance(v, list) and len(v) == 3
+                                                       and all(map(_is_number, v))),
+                   'null or 3 numbers'),
+                  ('gt_index', lambda v: v is None or (_is_int(v) and v >= 0),
+                   'null or an integer >= 0'),
+                  ('error', lambda v: v is None or _is_number(v), 'null or a number'),
+                  ('scored', lambda v: isinstance(v, bool), 'true or false'))
+        for key, ok, expected in checks:
+            if key not in d:
+                return '%s has no %r' % (at, key)
+            if not ok(d[key]):
+                return '%s.%s is %s, expected %s' % (at, key, json.dumps(d[key]), expected)
+    return None
+
+
+def results_problem(data) -> Optional[str]:
+    """What keeps `data` from being a results dictionary Table I and the plot can read,
+    or None."""
+    if not isinstance(data, dict):
+        return 'expected an object, got %s' % type(data).__name__
+    checks = [('run', lambda v: isinstance(v, str), 'a string'),
+              ('length_m', _is_number, 'a number'),
+              ('reports', lambda v: _is_int(v) and v >= 0, 'an integer >= 0')]
+    checks += [(k, lambda v: _is_int(v) and v >= 0, 'an integer >= 0')
+               for k in ('score', 'score_2d')]
+    checks += [(k, lambda v: v is None or _is_number(v), 'null or a number')
+               for k in SUMMARY_KEYS if k not in ('score', 'reports', 'score_2d')]
+    for key, ok, expected in checks:
+        if key not in data:
+            return 'no %r' % key
+        if not ok(data[key]):
+            return '%r is %s, expected %s' % (key, json.dumps(data[key]), expected)
+    if 'threshold' in data and not _is_number(data['threshold']):
+        return "'threshold' is %s, expected a number" % json.dumps(data['threshold'])
+    problem = _detail_problem(data.get('reports_detail'), 'reports_detail')
+    if problem:
+        return problem
+    final = data.get('final')
+    if final is not None:
+        if not isinstance(final, dict):
+            return "'final' is %s, expected an object" % json.dumps(final)
+        problem = _detail_problem(final.get('reports_detail', []), 'final.reports_detail')
+    return problem
 
 
 class TimeseriesWriter:

@@ -209,3 +209,40 @@ def test_usage_errors_are_one_line_and_exit_1(args, fragment):
 def test_help_still_exits_0():
     p = cli('score', '--help')
     assert p.returncode == 0 and p.stdout.startswith('usage: subt_score score')
+
+
+@pytest.fixture(scope='module')
+def scored_results(tmp_path_factory):
+    out = tmp_path_factory.mktemp('scored') / 'r.json'
+    p = cli('score', '--bag', BAG, '--odom-only', *inputs(), '--json', out)
+    assert p.returncode == 0, p.stderr
+    return json.loads(out.read_text())
+
+
+@pytest.mark.parametrize('edit, fragment', [
+    (lambda r: {}, "no 'run'"),
+    (lambda r: [r], 'expected an object, got list'),
+    (lambda r: dict(r, length_m=None), "'length_m' is null, expected a number"),
+    (lambda r: {k: v for k, v in r.items() if k != 'max_error_2d'}, "no 'max_error_2d'"),
+    (lambda r: dict(r, score='5'), "'score' is \"5\", expected an integer >= 0"),
+    (lambda r: dict(r, score=float('nan')), "'score' is NaN, expected an integer >= 0"),
+    (lambda r: dict(r, reports_detail={}), 'reports_detail is not a list'),
+    (lambda r: dict(r, reports_detail=[dict(r['reports_detail'][0], position=[1, 2])]),
+     'reports_detail[0].position is [1, 2], expected null or 3 numbers'),
+    (lambda r: dict(r, final=[]), "'final' is [], expected an object"),
+])
+def test_malformed_results_file(tmp_path, scored_results, edit, fragment):
+    """A results file with a key missing or of the wrong type was a KeyError or TypeError
+    traceback from `table` and `plot`; now one line naming the file and the key."""
+    path = tmp_path / 'edited.json'
+    path.write_text(json.dumps(edit(scored_results)))
+    for args in (['table', path], ['plot', path, '--ground-truth', GT, '-o', tmp_path / 'x.png']):
+        one_line_error(cli(*args), '%s: not a results JSON file (' % path, fragment)
+    assert not (tmp_path / 'x.png').exists()
+
+
+def test_table_reads_a_scored_file_unchanged(tmp_path, scored_results):
+    path = tmp_path / 'same.json'
+    path.write_text(json.dumps(scored_results))
+    p = cli('table', path)
+    assert p.returncode == 0 and '5/7' in p.stdout, p.stderr
