@@ -393,8 +393,10 @@ def export_tum(tf: TfOptions, fiducials, artifacts, out, frame='chinook/base', r
             problems.append('%s: no such file %s' % (name, path))
     if not out:
         problems.append('output: a TUM file path is required (-o)')
-    if not rate > 0:
-        problems.append('rate: must be > 0 Hz, got %r' % rate)
+    # a sample period of at least 1 ns and at most the span a ROS time can hold:
+    # inf gave a zero step, 1e-300 an infinite one
+    if not (rate > 0 and 1e9 / rate >= 1 and 1e9 / rate < 2 ** 63):
+        problems.append('rate: must be a number of Hz > 0 and <= 1e9, got %r' % rate)
     if problems:
         raise ConfigError('invalid export options: ' + '; '.join(problems))
     surveyed = {p.label: p.position for p in read_fiducials(fiducials)}

@@ -246,3 +246,21 @@ def test_table_reads_a_scored_file_unchanged(tmp_path, scored_results):
     path.write_text(json.dumps(scored_results))
     p = cli('table', path)
     assert p.returncode == 0 and '5/7' in p.stdout, p.stderr
+
+
+@pytest.mark.parametrize('rate', ['inf', '1e-300', '2e9', '0', '-1', 'nan'])
+def test_export_tum_refuses_a_rate_without_a_sample_period(tmp_path, rate):
+    """--rate inf gave a zero step (ValueError from range) and 1e-300 an infinite one
+    (OverflowError), both tracebacks."""
+    one_line_error(cli('export-tum', '--bag', BAG, '--odom-only', '--fiducials', FIDUCIALS,
+                       '--artifacts', MAIN, '-o', tmp_path / 'x.tum', '--rate', rate),
+                   'rate: must be a number of Hz > 0 and <= 1e9, got')
+    assert not (tmp_path / 'x.tum').exists()
+
+
+def test_export_tum_one_sample_at_a_very_low_rate(tmp_path):
+    out = tmp_path / 'slow.tum'
+    p = cli('export-tum', '--bag', BAG, '--odom-only', '--fiducials', FIDUCIALS,
+            '--artifacts', MAIN, '-o', out, '--rate', '1e-6')
+    assert p.returncode == 0, p.stderr
+    assert len([l for l in out.read_text().splitlines() if not l.startswith('#')]) == 1
