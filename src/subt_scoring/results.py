@@ -96,15 +96,16 @@ def read_results(path):
     Raises SubtScoringError naming the file and the first key that is missing or of
     the wrong type (a hand-edited or foreign file must not end in a KeyError).
     """
+    name = os.fspath(path) or "''"
     try:
         with open(path, 'r', encoding='utf-8') as f:
             data = json.load(f)
     except (OSError, ValueError) as e:  # UnicodeDecodeError and JSONDecodeError too
         raise SubtScoringError('%s: not a results JSON file (%s)' % (
-            path, e.strerror if isinstance(e, OSError) and e.strerror else e)) from None
+            name, e.strerror if isinstance(e, OSError) and e.strerror else e)) from None
     problem = results_problem(data)
     if problem:
-        raise SubtScoringError('%s: not a results JSON file (%s)' % (path, problem))
+        raise SubtScoringError('%s: not a results JSON file (%s)' % (name, problem))
     return data
 
 

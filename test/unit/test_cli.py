@@ -264,3 +264,8 @@ def test_export_tum_one_sample_at_a_very_low_rate(tmp_path):
             '--artifacts', MAIN, '-o', out, '--rate', '1e-6')
     assert p.returncode == 0, p.stderr
     assert len([l for l in out.read_text().splitlines() if not l.startswith('#')]) == 1
+
+
+def test_an_empty_results_path_is_named():
+    """`table ''` said `subt_score: : not a results JSON file`, naming nothing."""
+    one_line_error(cli('table', ''), "subt_score: '': not a results JSON file")
