@@ -269,3 +269,14 @@ def test_export_tum_one_sample_at_a_very_low_rate(tmp_path):
 def test_an_empty_results_path_is_named():
     """`table ''` said `subt_score: : not a results JSON file`, naming nothing."""
     one_line_error(cli('table', ''), "subt_score: '': not a results JSON file")
+
+
+@pytest.mark.parametrize('name', ['\r', 'a\nb', 'tab\there', '\x1b[31m'])
+def test_control_characters_in_a_name_stay_on_one_line(tmp_path, name):
+    """A path or frame with a CR or LF (legal on Linux) split the error line in two."""
+    line = one_line_error(cli('table', name), 'not a results JSON file')
+    assert repr(name)[1:-1] in line
+    line = one_line_error(cli('score', '--bag', BAG, '--odom-only', '--ground-truth', GT,
+                              '--fiducials', tmp_path / name, '--artifacts', MAIN,
+                              '--json', tmp_path / 'x.json'), 'no such file')
+    assert repr(name)[1:-1] in line
