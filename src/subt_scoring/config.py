@@ -13,6 +13,19 @@ from .errors import ConfigError
 from .scoring import MODES, Scorer
 
 
+def frame_problem(name, frame):
+    """Why `frame` cannot be a tf2 frame id, or None. tf2 refuses an empty id and one
+    starting with '/' only at lookup time, printing a line per lookup; whitespace and
+    control characters make ids no one can type back."""
+    if not isinstance(frame, str) or not frame:
+        return '%s: a frame id is required, got %r' % (name, frame)
+    if frame.startswith('/'):
+        return '%s: %r: tf2 frame ids cannot start with /' % (name, frame)
+    if any(c.isspace() or not c.isprintable() for c in frame):
+        return '%s: %r: a frame id has no whitespace or control characters' % (name, frame)
+    return None
+
+
 @dataclass
 class ScoringConfig:
     ground_truth: str = ''            # label x y z, darpa frame
@@ -70,6 +83,10 @@ class ScoringConfig:
         for name in ('tf_timeout', 'tf_wall_timeout', 'length_sample_period', 'tf_cache_time'):
             if not getattr(self, name) > 0:
                 problems.append('%s: must be > 0, got %r' % (name, getattr(self, name)))
+        for name in ('map_frame', 'darpa_frame', 'report_frame', 'length_frame'):
+            problem = frame_problem(name, getattr(self, name))
+            if problem:
+                problems.append(problem)
         if self.map_frame == self.darpa_frame:
             problems.append('map_frame and darpa_frame are both %r' % self.map_frame)
         if problems:

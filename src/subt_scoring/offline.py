@@ -35,7 +35,7 @@ import numpy as np
 
 from .alignment import AlignmentStep, align_fiducials
 from .atomic import write_text_atomic
-from .config import ScoringConfig
+from .config import ScoringConfig, frame_problem
 from .errors import AlignmentError, ConfigError, SubtScoringError
 from .formats import (CodedReport, fiducial_id, format_stamp, read_coded_artifacts,
                       read_fiducials, read_ground_truth)
@@ -92,7 +92,7 @@ class TfOptions:
                        'choose one')
         if self.posterior_topic and not (self.bags or self.slam_bags):
             out.append('--posterior-topic reads the bags: give --bag or --slam-bag')
-        if not self.robot or self.robot.startswith('/'):
+        if frame_problem('robot', self.robot):
             out.append('robot: %r is not a frame prefix' % self.robot)
         return out
 
@@ -391,6 +391,9 @@ def export_tum(tf: TfOptions, fiducials, artifacts, out, frame='chinook/base', r
             problems.append('%s: a file is required' % name)
         elif not os.path.isfile(path):
             problems.append('%s: no such file %s' % (name, path))
+    for name, value in (('map_frame', map_frame), ('frame', frame)):
+        if frame_problem(name, value):
+            problems.append(frame_problem(name, value))
     if not out:
         problems.append('output: a TUM file path is required (-o)')
     # a sample period of at least 1 ns and at most the span a ROS time can hold:

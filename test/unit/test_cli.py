@@ -280,3 +280,18 @@ def test_control_characters_in_a_name_stay_on_one_line(tmp_path, name):
                               '--fiducials', tmp_path / name, '--artifacts', MAIN,
                               '--json', tmp_path / 'x.json'), 'no such file')
     assert repr(name)[1:-1] in line
+
+
+@pytest.mark.parametrize('command, frame, fragment', [
+    ('score', '', "map_frame: a frame id is required, got ''"),
+    ('score', '/map', "map_frame: '/map': tf2 frame ids cannot start with /"),
+    ('export-tum', '', "map_frame: a frame id is required, got ''"),
+    ('export-tum', 'my map', "map_frame: 'my map': a frame id has no whitespace"),
+])
+def test_a_map_frame_tf2_cannot_take_is_refused(tmp_path, command, frame, fragment):
+    """--map-frame '' (or '/map') went through to tf2, which printed a warning per lookup
+    and the run ended with 'the fiducials never align  to darpa'."""
+    out = ['--json', tmp_path / 'x.json'] if command == 'score' else ['-o', tmp_path / 'x.tum']
+    inputs_ = inputs() if command == 'score' else inputs()[2:]
+    p = cli(command, '--bag', BAG, '--odom-only', '--map-frame', frame, *inputs_, *out)
+    one_line_error(p, fragment)
