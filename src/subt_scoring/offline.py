@@ -85,6 +85,16 @@ class TfOptions:
                 out.append('--odom-only needs bag odometry, not a --trajectory')
         elif not self.bags and not self.slam_bags:
             out.append('no TF source: give --bag (and --slam-bag) or --trajectory')
+        seen = {}
+        for option, path in ([('--bag', b) for b in self.bags]
+                             + [('--slam-bag', b) for b in self.slam_bags]):
+            key = os.path.realpath(path) if path else path
+            if key in seen:
+                # tf2 would print a TF_REPEATED_DATA line for every transform read again
+                out.append('%s %s: the same bag as %s %s; give each bag once'
+                           % (option, path, seen[key][0], seen[key][1]))
+            else:
+                seen[key] = (option, path)
         if self.odom_only and self.slam_bags:
             out.append('--odom-only stands in for SLAM: it contradicts --slam-bag')
         if self.posterior and self.posterior_topic:

@@ -295,3 +295,13 @@ def test_a_map_frame_tf2_cannot_take_is_refused(tmp_path, command, frame, fragme
     inputs_ = inputs() if command == 'score' else inputs()[2:]
     p = cli(command, '--bag', BAG, '--odom-only', '--map-frame', frame, *inputs_, *out)
     one_line_error(p, fragment)
+
+
+@pytest.mark.parametrize('twice', [['--bag', BAG, '--odom-only'],
+                                   ['--slam-bag', os.path.join(REPO, 'artifacts', '.', 'sample_sr.bag')]])
+def test_the_same_bag_twice_is_refused(tmp_path, twice):
+    """The same bag given twice filled stderr with one tf2 TF_REPEATED_DATA warning per
+    transform (thousands of lines) before any result."""
+    p = cli('score', '--bag', BAG, *twice, *inputs(), '--json', tmp_path / 'x.json')
+    one_line_error(p, 'the same bag as --bag %s; give each bag once' % BAG)
+    assert 'TF_REPEATED_DATA' not in p.stderr
