@@ -103,18 +103,24 @@ def tf_message(t, parent, child, yaw, p):
 def write_run(directory):
     """A 30 s run with exact geometry: bag, TUM trajectory, survey, coded reports."""
     paths = {k: os.path.join(directory, v) for k, v in (
-        ('bag', 'run.bag'), ('no_tf_bag', 'chatter.bag'), ('tum', 'run.tum'),
+        ('bag', 'run.bag'), ('bag_a', 'run_a.bag'), ('bag_b', 'run_b.bag'),
+        ('no_tf_bag', 'chatter.bag'), ('tum', 'run.tum'),
         ('gt', 'gt.txt'), ('fiducials', 'fiducials.txt'), ('artifacts', 'run.bag.artifacts'))}
-    with rosbag.Bag(paths['bag'], 'w') as bag:
-        bag.write('/tf_static', tf_message(0.0, 'chinook/base', 'chinook/camera', 0.0,
-                                           CAMERA_OFFSET), rospy.Time(T0))
+    # the whole run, and the same run split in two bags at 15 s (a run recorded in parts)
+    with rosbag.Bag(paths['bag'], 'w') as bag, rosbag.Bag(paths['bag_a'], 'w') as bag_a, \
+            rosbag.Bag(paths['bag_b'], 'w') as bag_b:
+        static = tf_message(0.0, 'chinook/base', 'chinook/camera', 0.0, CAMERA_OFFSET)
+        bag.write('/tf_static', static, rospy.Time(T0))
+        bag_a.write('/tf_static', static, rospy.Time(T0))
         for k in range(DURATION_S * ODOM_HZ + 1):
             t = k / ODOM_HZ
             when = rospy.Time(T0) + rospy.Duration(t)
-            bag.write('/tf', tf_message(t, 'chinook/odom', 'chinook/base', *base_pose(t)), when)
-            if k % 2 == 0:  # the recording team's own map, stripped by the scoring
-                bag.write('/tf', tf_message(t, 'map', 'chinook/odom', 0.3, (9.0, 9.0, 0.0)),
-                          when)
+            odom = tf_message(t, 'chinook/odom', 'chinook/base', *base_pose(t))
+            for b in (bag, bag_a if t <= 15 else bag_b):
+                b.write('/tf', odom, when)
+                if k % 2 == 0:  # the recording team's own map, stripped by the scoring
+                    b.write('/tf', tf_message(t, 'map', 'chinook/odom', 0.3, (9.0, 9.0, 0.0)),
+                            when)
     with rosbag.Bag(paths['no_tf_bag'], 'w') as bag:
         bag.write('/chatter', String('no TF here'), rospy.Time(T0))
     with open(paths['tum'], 'w') as f:
@@ -246,6 +252,7 @@ def error_line(rc, stderr, argv):
             names.add(a.partition('=')[0])
     if '' in argv or any(a.partition('=')[0] == '' for a in argv):
         names.add("''")
+    names |= {cli.one_line(n) for n in names}  # control characters shown escaped
     names |= {'TF source'} | KNOWN_OPTIONS  # `no TF source`; a required option left out
     assert any(n and n in line for n in names), (line, argv)
     return line
@@ -488,14 +495,17 @@ def score_command(draw, files, directory):
     parts = []
     if plan.faulty():
         source = draw(st.sampled_from(['damaged_bag', 'bag', 'slam_bag', 'none', 'both',
-                                       'damaged_trajectory']))
+                                       'damaged_trajectory', 'same_bag_twice']))
     else:
         source = draw(st.sampled_from(['bag_odom', 'bag_odom', 'trajectory', 'two_bags']))
-    if source in ('bag_odom', 'two_bags', 'damaged_bag'):
+    if source in ('bag_odom', 'damaged_bag', 'same_bag_twice'):
         parts.append((['--bag', draw(bag_file(files, directory, source == 'damaged_bag'))[0],
-                       '--odom-only'], source != 'damaged_bag'))
-        if source == 'two_bags':
-            parts.append((['--bag', files['bag']], True))
+                       '--odom-only'], source == 'bag_odom'))
+        if source == 'same_bag_twice':
+            parts.append((['--bag', files['bag']], False))
+    if source == 'two_bags':
+        parts.append((['--bag', files['bag_a'], '--odom-only'], True))
+        parts.append((['--bag', files['bag_b']], True))
     if source == 'bag':  # scores, but nothing can be placed: not a run to check
         parts.append((['--bag', files['bag']], False))
     if source in ('trajectory', 'damaged_trajectory', 'both'):
