@@ -18,8 +18,8 @@ of the interpreter itself).
 Counts: `make test` runs SUBT_FUZZ_EXAMPLES (default 300) command lines each of
 `score`, `export-tum`, `table` and arbitrary argument lists, a tenth of that of `plot`
 (each success draws a PNG, ~0.3 s) and a thirtieth as subprocesses (~0.3 s each, the
-interpreter and rospy starting); `make fuzz` sets it to 10,000. About a third of the
-command lines have no fault and must succeed; the others carry one to three.
+interpreter and rospy starting); `make fuzz` sets it to 10,000. Two in three command
+lines have no fault and must succeed; the others carry one to three.
 """
 
 import contextlib
@@ -284,9 +284,9 @@ NASTY = ['nan', 'inf', '-inf', '1e999', '', '١٢', '0x10', '1,5', '--1', 'x', '
 class Plan:
     """Which argument slots of one command line get a bad value.
 
-    About a third of the examples have no fault at all (a run that must succeed and
-    whose outputs are checked); the others one to three, so that each fault is seen
-    on its own or nearly so and not always hidden behind an earlier usage error.
+    Two in three examples have no fault at all (a run that must succeed and whose
+    outputs are checked); the others one to three, so that each fault is seen on its
+    own or nearly so and not always hidden behind an earlier usage error.
     """
 
     SLOTS = 24
