@@ -35,7 +35,7 @@ import numpy as np
 
 from .alignment import AlignmentStep, align_fiducials
 from .atomic import write_text_atomic
-from .config import ScoringConfig
+from .config import ScoringConfig, frame_problem
 from .errors import AlignmentError, ConfigError, SubtScoringError
 from .formats import (CodedReport, fiducial_id, format_stamp, read_coded_artifacts,
                       read_fiducials, read_ground_truth)
@@ -88,6 +88,16 @@ class TfOptions:
                 out.append('--odom-only needs bag odometry, not a --trajectory')
         elif not self.bags and not self.slam_bags:
             out.append('no TF source: give --bag (and --slam-bag) or --trajectory')
+        seen = {}
+        for option, path in ([('--bag', b) for b in self.bags]
+                             + [('--slam-bag', b) for b in self.slam_bags]):
+            key = os.path.realpath(path) if path else path
+            if key in seen:
+                # tf2 would print a TF_REPEATED_DATA line for every transform read again
+                out.append('%s %s: the same bag as %s %s; give each bag once'
+                           % (option, path, seen[key][0], seen[key][1]))
+            else:
+                seen[key] = (option, path)
         if self.odom_only and self.slam_bags:
             out.append('--odom-only stands in for SLAM: it contradicts --slam-bag')
         if self.posterior and self.posterior_topic:
@@ -95,7 +105,7 @@ class TfOptions:
                        'choose one')
         if self.posterior_topic and not (self.bags or self.slam_bags):
             out.append('--posterior-topic reads the bags: give --bag or --slam-bag')
-        if not self.robot or self.robot.startswith('/'):
+        if frame_problem('robot', self.robot):
             out.append('robot: %r is not a frame prefix' % self.robot)
         return out
 
@@ -473,10 +483,15 @@ def export_tum(tf: TfOptions, fiducials, artifacts, out, frame='chinook/base', r
             problems.append('%s: a file is required' % name)
         elif not os.path.isfile(path):
             problems.append('%s: no such file %s' % (name, path))
+    for name, value in (('map_frame', map_frame), ('frame', frame)):
+        if frame_problem(name, value):
+            problems.append(frame_problem(name, value))
     if not out:
         problems.append('output: a TUM file path is required (-o)')
-    if not rate > 0:
-        problems.append('rate: must be > 0 Hz, got %r' % rate)
+    # a sample period of at least 1 ns and at most the span a ROS time can hold:
+    # inf gave a zero step, 1e-300 an infinite one
+    if not (rate > 0 and 1e9 / rate >= 1 and 1e9 / rate < 2 ** 63):
+        problems.append('rate: must be a number of Hz > 0 and <= 1e9, got %r' % rate)
     if problems:
         raise ConfigError('invalid export options: ' + '; '.join(problems))
     surveyed = {p.label: p.position for p in read_fiducials(fiducials)}

@@ -189,3 +189,119 @@ def test_plot_draws_a_scored_run_and_refuses_a_non_results_file(tmp_path):
     assert p.returncode == 0, p.stderr
     assert png.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n' and png.stat().st_size > 20000
     one_line_error(cli('plot', GT, '--ground-truth', GT, '-o', png), 'not a results JSON file')
+
+
+@pytest.mark.parametrize('args, fragment', [
+    ([], 'the following arguments are required: command'),
+    (['score'], 'score: the following arguments are required: --fiducials, --ground-truth'),
+    (['score', '--bag', BAG, '--threshold', 'x'], "argument --threshold: invalid float value: 'x'"),
+    (['export-tum', '--rate'], 'argument --rate: expected one argument'),
+    (['table'], 'table: the following arguments are required'),
+    (['frobnicate'], "invalid choice: 'frobnicate'"),
+    (['score', '--bogus'] + inputs(), 'unrecognized arguments: --bogus'),
+])
+def test_usage_errors_are_one_line_and_exit_1(args, fragment):
+    """argparse itself prints its usage and exits 2; the CLI's contract is one line, 1."""
+    line = one_line_error(cli(*args), fragment)
+    assert line.endswith('--help)'), line
+
+
+def test_help_still_exits_0():
+    p = cli('score', '--help')
+    assert p.returncode == 0 and p.stdout.startswith('usage: subt_score score')
+
+
+@pytest.fixture(scope='module')
+def scored_results(tmp_path_factory):
+    out = tmp_path_factory.mktemp('scored') / 'r.json'
+    p = cli('score', '--bag', BAG, '--odom-only', *inputs(), '--json', out)
+    assert p.returncode == 0, p.stderr
+    return json.loads(out.read_text())
+
+
+@pytest.mark.parametrize('edit, fragment', [
+    (lambda r: {}, "no 'run'"),
+    (lambda r: [r], 'expected an object, got list'),
+    (lambda r: dict(r, length_m=None), "'length_m' is null, expected a number"),
+    (lambda r: {k: v for k, v in r.items() if k != 'max_error_2d'}, "no 'max_error_2d'"),
+    (lambda r: dict(r, score='5'), "'score' is \"5\", expected an integer >= 0"),
+    (lambda r: dict(r, score=float('nan')), "'score' is NaN, expected an integer >= 0"),
+    (lambda r: dict(r, reports_detail={}), 'reports_detail is not a list'),
+    (lambda r: dict(r, reports_detail=[dict(r['reports_detail'][0], position=[1, 2])]),
+     'reports_detail[0].position is [1, 2], expected null or 3 numbers'),
+    (lambda r: dict(r, final=[]), "'final' is [], expected an object"),
+])
+def test_malformed_results_file(tmp_path, scored_results, edit, fragment):
+    """A results file with a key missing or of the wrong type was a KeyError or TypeError
+    traceback from `table` and `plot`; now one line naming the file and the key."""
+    path = tmp_path / 'edited.json'
+    path.write_text(json.dumps(edit(scored_results)))
+    for args in (['table', path], ['plot', path, '--ground-truth', GT, '-o', tmp_path / 'x.png']):
+        one_line_error(cli(*args), '%s: not a results JSON file (' % path, fragment)
+    assert not (tmp_path / 'x.png').exists()
+
+
+def test_table_reads_a_scored_file_unchanged(tmp_path, scored_results):
+    path = tmp_path / 'same.json'
+    path.write_text(json.dumps(scored_results))
+    p = cli('table', path)
+    assert p.returncode == 0 and '5/7' in p.stdout, p.stderr
+
+
+@pytest.mark.parametrize('rate', ['inf', '1e-300', '2e9', '0', '-1', 'nan'])
+def test_export_tum_refuses_a_rate_without_a_sample_period(tmp_path, rate):
+    """--rate inf gave a zero step (ValueError from range) and 1e-300 an infinite one
+    (OverflowError), both tracebacks."""
+    one_line_error(cli('export-tum', '--bag', BAG, '--odom-only', '--fiducials', FIDUCIALS,
+                       '--artifacts', MAIN, '-o', tmp_path / 'x.tum', '--rate', rate),
+                   'rate: must be a number of Hz > 0 and <= 1e9, got')
+    assert not (tmp_path / 'x.tum').exists()
+
+
+def test_export_tum_one_sample_at_a_very_low_rate(tmp_path):
+    out = tmp_path / 'slow.tum'
+    p = cli('export-tum', '--bag', BAG, '--odom-only', '--fiducials', FIDUCIALS,
+            '--artifacts', MAIN, '-o', out, '--rate', '1e-6')
+    assert p.returncode == 0, p.stderr
+    assert len([l for l in out.read_text().splitlines() if not l.startswith('#')]) == 1
+
+
+def test_an_empty_results_path_is_named():
+    """`table ''` said `subt_score: : not a results JSON file`, naming nothing."""
+    one_line_error(cli('table', ''), "subt_score: '': not a results JSON file")
+
+
+@pytest.mark.parametrize('name', ['\r', 'a\nb', 'tab\there', '\x1b[31m'])
+def test_control_characters_in_a_name_stay_on_one_line(tmp_path, name):
+    """A path or frame with a CR or LF (legal on Linux) split the error line in two."""
+    line = one_line_error(cli('table', name), 'not a results JSON file')
+    assert repr(name)[1:-1] in line
+    line = one_line_error(cli('score', '--bag', BAG, '--odom-only', '--ground-truth', GT,
+                              '--fiducials', tmp_path / name, '--artifacts', MAIN,
+                              '--json', tmp_path / 'x.json'), 'no such file')
+    assert repr(name)[1:-1] in line
+
+
+@pytest.mark.parametrize('command, frame, fragment', [
+    ('score', '', "map_frame: a frame id is required, got ''"),
+    ('score', '/map', "map_frame: '/map': tf2 frame ids cannot start with /"),
+    ('export-tum', '', "map_frame: a frame id is required, got ''"),
+    ('export-tum', 'my map', "map_frame: 'my map': a frame id has no whitespace"),
+])
+def test_a_map_frame_tf2_cannot_take_is_refused(tmp_path, command, frame, fragment):
+    """--map-frame '' (or '/map') went through to tf2, which printed a warning per lookup
+    and the run ended with 'the fiducials never align  to darpa'."""
+    out = ['--json', tmp_path / 'x.json'] if command == 'score' else ['-o', tmp_path / 'x.tum']
+    inputs_ = inputs() if command == 'score' else inputs()[2:]
+    p = cli(command, '--bag', BAG, '--odom-only', '--map-frame', frame, *inputs_, *out)
+    one_line_error(p, fragment)
+
+
+@pytest.mark.parametrize('twice', [['--bag', BAG, '--odom-only'],
+                                   ['--slam-bag', os.path.join(REPO, 'artifacts', '.', 'sample_sr.bag')]])
+def test_the_same_bag_twice_is_refused(tmp_path, twice):
+    """The same bag given twice filled stderr with one tf2 TF_REPEATED_DATA warning per
+    transform (thousands of lines) before any result."""
+    p = cli('score', '--bag', BAG, *twice, *inputs(), '--json', tmp_path / 'x.json')
+    one_line_error(p, 'the same bag as --bag %s; give each bag once' % BAG)
+    assert 'TF_REPEATED_DATA' not in p.stderr
