@@ -9,7 +9,8 @@ Where `score.launch` plays a bag through `tf_filter`, `frame_aligner` and
   of each fiducial kept, one step after every observation, valid from three distinct
   fiducials on, fitted with `alignment.align_fiducials` (the node's C++ Umeyama);
 - the reports: `session.ScoringSession` given every step, then one final `advance`
-  past the end of the run, which is the node's verdict once the bag has ended;
+  past the end of the run, which is the node's verdict once the bag has ended; their
+  lookups refuse TF gaps wider than `max_tf_gap`, as the node's (`tf_gaps`);
 - the run's duration and length: `session.RunMeter` on the node's grid (from the
   bag's first message time, every `length_sample_period`, the report frame in the
   length frame);

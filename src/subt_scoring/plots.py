@@ -3,10 +3,12 @@
 matplotlib is imported here only (Agg backend, no display needed).
 """
 
+import os
 from typing import Optional, Sequence
 
 import numpy as np
 
+from .errors import SubtScoringError
 from .formats import SurveyedPoint
 
 SURVEYED = '#2659ff'
@@ -86,6 +88,12 @@ def plot_results(results: dict, ground_truth: Sequence[SurveyedPoint], out_path,
         results['run'], results['score'], results['reports'],
         '-' if rmse is None else '%.2f m' % rmse))
     fig.tight_layout()
+    directory = os.path.dirname(os.path.abspath(os.fspath(out_path)))
+    try:
+        os.makedirs(directory, exist_ok=True)  # as the results files: results/ may not exist yet
+    except OSError as e:
+        raise SubtScoringError('%s: cannot make its directory %s (%s)'
+                               % (out_path, directory, e.strerror or e)) from None
     fig.savefig(out_path, dpi=110)
     plt.close(fig)
     return out_path

@@ -29,7 +29,7 @@ def test_plot_has_the_report_colours(tmp_path):
 
 def test_plot_with_no_report(tmp_path):
     s = Scorer(GroundTruth([SurveyedPoint('backpack', (0.0, 0.0, 0.0))]))
-    out = tmp_path / 'empty.png'
+    out = tmp_path / 'not' / 'yet' / 'empty.png'  # the directories are made
     plot_results(build_results('r', s, None, 0.0, 0.0), [], str(out))
     assert out.stat().st_size > 1000
 
@@ -43,3 +43,12 @@ def test_course_outline_walls_are_half_a_width_off_the_centre_line():
     assert m.points[:4] == [(0.0, 3.0, 0.0), (10.0, 3.0, 0.0), (0.0, -3.0, 0.0), (10.0, -3.0, 0.0)]
     assert m.points[4:6] == [(7.0, 0.0, 0.0), (7.0, 20.0, 0.0)]
     assert course_outline([]) == []
+
+
+def test_plot_into_a_path_under_a_file_is_one_error(tmp_path):
+    import pytest
+    from subt_scoring.errors import SubtScoringError
+    (tmp_path / 'file').write_text('x')
+    s = Scorer(GroundTruth([SurveyedPoint('backpack', (0.0, 0.0, 0.0))]))
+    with pytest.raises(SubtScoringError, match='cannot make its directory'):
+        plot_results(build_results('r', s, None, 0.0, 0.0), [], str(tmp_path / 'file' / 'p.png'))
