@@ -87,11 +87,6 @@ ros::Time viaSeconds(std::int64_t stamp_ns)
                     static_cast<std::uint32_t>(stamp_ns % 1000000000));
 }
 
-std::int64_t toNs(const ros::Time& t)
-{
-  return static_cast<std::int64_t>(t.sec) * 1000000000 + t.nsec;
-}
-
 std::string lstripSlash(const std::string& frame)
 {
   std::size_t i = 0;
@@ -163,7 +158,16 @@ public:
     const std::string authority = path.substr(path.find_last_of('/') + 1);
     const std::string md5 = ros::message_traits::MD5Sum<tf2_msgs::TFMessage>::value();
 
-    // Decoded first, frames interned, then put into tf2 in record-time order.
+    // Decoded first, frames interned (and the strip rule decided once per frame), then
+    // put into tf2 in record-time order.
+    std::vector<signed char> dropped;  // per frame id: -1 not decided yet, 0 kept, 1 stripped
+    auto is_dropped = [&](std::uint32_t id) {
+      if (id >= dropped.size())
+        dropped.resize(names_.size(), -1);
+      if (dropped[id] < 0)
+        dropped[id] = drop.count(lstripSlash(names_[id])) ? 1 : 0;
+      return dropped[id] == 1;
+    };
     struct Entry
     {
       std::int64_t record_ns;
@@ -173,15 +177,6 @@ public:
       double v[7];
     };
     std::vector<Entry> entries;
-    std::vector<std::string> names;
-    std::unordered_map<std::string, std::uint32_t> ids;
-    auto intern = [&](const std::string& frame) {
-      auto it = ids.find(frame);
-      if (it != ids.end())
-        return it->second;
-      names.push_back(frame);
-      return ids[frame] = static_cast<std::uint32_t>(names.size() - 1);
-    };
     long long messages = 0, stripped = 0;
     std::int64_t first_ns = -1, last_ns = -1;
     try
@@ -207,12 +202,13 @@ public:
         ++messages;
         for (const auto& d : decoded)
         {
-          if (drop.count(lstripSlash(d.parent)) || drop.count(lstripSlash(d.child)))
+          const std::uint32_t parent = intern(d.parent), child = intern(d.child);
+          if (is_dropped(parent) || is_dropped(child))
           {
             ++stripped;
             continue;
           }
-          Entry e{t, d.sec, d.nsec, intern(d.parent), intern(d.child), c.topic == kTfStatic, {}};
+          Entry e{t, d.sec, d.nsec, parent, child, c.topic == kTfStatic, {}};
           std::copy(d.translation, d.translation + 3, e.v);
           std::copy(d.rotation, d.rotation + 4, e.v + 3);
           entries.push_back(e);
@@ -243,8 +239,8 @@ public:
     for (const Entry& e : entries)
     {
       ts.header.stamp = viaSeconds(e.sec, e.nsec);
-      ts.header.frame_id = names[e.parent];
-      ts.child_frame_id = names[e.child];
+      ts.header.frame_id = names_[e.parent];
+      ts.child_frame_id = names_[e.child];
       ts.transform.translation.x = e.v[0];
       ts.transform.translation.y = e.v[1];
       ts.transform.translation.z = e.v[2];
@@ -253,7 +249,7 @@ public:
       ts.transform.rotation.z = e.v[5];
       ts.transform.rotation.w = e.v[6];
       core_.setTransform(ts, authority, e.is_static);
-      auto& edge = edges_[{lstripSlash(ts.header.frame_id), lstripSlash(ts.child_frame_id)}];
+      auto& edge = edges_[{e.parent, e.child}];
       edge.is_static = edge.is_static || e.is_static;
       if (!e.is_static)
         edge.stamps.push_back(static_cast<std::int64_t>(e.sec) * 1000000000 + e.nsec);
@@ -268,6 +264,7 @@ public:
   }
 
   // [(parent, child, is_static, numpy int64 stamps (ns, sorted))] of every transform read
+  // or added, frame names as given (leading slashes and all)
   py::list edges() const
   {
     py::list out;
@@ -277,7 +274,7 @@ public:
       std::sort(stamps.begin(), stamps.end());
       py::array_t<std::int64_t> a(static_cast<py::ssize_t>(stamps.size()));
       std::copy(stamps.begin(), stamps.end(), a.mutable_data());
-      out.append(py::make_tuple(printable(kv.first.first), printable(kv.first.second),
+      out.append(py::make_tuple(printable(names_[kv.first.first]), printable(names_[kv.first.second]),
                                 kv.second.is_static, a));
     }
     return out;
@@ -291,6 +288,7 @@ public:
     t.child_frame_id = child;
     t.transform.rotation.w = 1.0;
     core_.setTransform(t, authority, true);
+    edges_[{intern(parent), intern(child)}].is_static = true;
   }
 
   bool hasFrame(const std::string& frame) const
@@ -356,8 +354,19 @@ private:
     bool is_static = false;
     std::vector<std::int64_t> stamps;
   };
+  std::uint32_t intern(const std::string& frame)
+  {
+    auto it = ids_.find(frame);
+    if (it != ids_.end())
+      return it->second;
+    names_.push_back(frame);
+    return ids_[frame] = static_cast<std::uint32_t>(names_.size() - 1);
+  }
+
   tf2::BufferCore core_;
-  std::map<std::pair<std::string, std::string>, Edge> edges_;
+  std::vector<std::string> names_;  // every frame name read, by id
+  std::unordered_map<std::string, std::uint32_t> ids_;
+  std::map<std::pair<std::uint32_t, std::uint32_t>, Edge> edges_;  // (parent id, child id)
 };
 
 }  // namespace

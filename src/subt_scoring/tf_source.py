@@ -27,7 +27,6 @@ from typing import Callable, List, Optional, Sequence, Tuple
 
 import numpy as np
 import rosbag
-from tf2_msgs.msg import TFMessage
 
 from . import _bag_tf
 from .errors import FormatError, SubtScoringError
@@ -40,7 +39,6 @@ log = logging.getLogger(__name__)
 
 TF_TOPIC = '/tf'
 TF_STATIC_TOPIC = '/tf_static'
-TF_TYPE = TFMessage._type
 
 Progress = Callable[[int, int, str], None]  # (messages read, messages in all, bag path)
 
@@ -68,7 +66,6 @@ class BagTf:
 
     def __init__(self, cache_time_s):
         self.core = _bag_tf.BagTf(float(cache_time_s))
-        self._identity = None
         self.first_ns: Optional[int] = None
         self.last_ns: Optional[int] = None
         self.messages = 0
@@ -81,7 +78,6 @@ class BagTf:
     def add_identity(self, parent, child):
         """A static identity parent -> child (odometry only: map -> <robot>/odom)."""
         self.core.add_static_identity(parent, child, 'odom_only')
-        self._identity = (parent, child)
 
     def add_bag(self, bag: 'OpenBag', strip_frames_list: Sequence[str] = (), timing=True,
                 progress: Optional[Progress] = None, done=0, total=0):
@@ -118,8 +114,6 @@ class BagTf:
         gaps = TfGaps()
         for parent, child, static, stamps in self.core.edges():
             gaps.add_many(parent, child, stamps.tolist(), static)
-        if self._identity is not None:
-            gaps.add(*self._identity, 0, static=True)
         return gaps
 
     def lookup(self, target_frame):

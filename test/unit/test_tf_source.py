@@ -89,6 +89,19 @@ def test_odometry_only_identity(run_bag):
     assert position(b.lookup('map'), 'chinook/base', T0 + S) == pytest.approx([1.0, 0, 0])
 
 
+def test_gaps_know_every_identity_added(run_bag):
+    """Each robot's odometry-only identity map -> odom is a static link of the TF tree
+    the gap check walks: with two robots' identities the first's chain still reaches
+    its map (the odometry's 10 Hz samples are the widest gap), as the second's does."""
+    b = read_bags([run_bag], identity=('map', 'chinook/odom'))
+    b.add_identity('husky/map', 'husky/odom')
+    gaps = b.gaps()
+    assert gaps.widest_gap('map', 'cam', T0 + S // 20) == (S // 10, 'chinook/odom', 'chinook/base',
+                                                          T0, T0 + S // 10)
+    assert gaps.widest_gap('map', 'chinook/odom', T0 + S // 20) is None  # static only
+    assert gaps.check('map', 'cam', T0 + S // 20, S // 20) != ''
+
+
 def test_slam_bag_is_taken_as_it_is(run_bag, tmp_path):
     slam = write_bag(tmp_path / 'slam.bag',
                      [('/tf', TFMessage([tf(T0 + k * S, 'map', 'chinook/odom', (k, 0, 0))]),
