@@ -256,10 +256,11 @@ class OfflineRun:
         return format_table(table_rows(self.results, self.cfg.algorithm), fmt)
 
 
-def _score_robot(cfg: ScoringConfig, tf: TfOptions, aligner: AlignerOptions, source,
+def _score_robot(cfg: ScoringConfig, tf: TfOptions, aligner: AlignerOptions, source, gaps,
                  ground_truth: GroundTruth, surveyed, reports, name=''):
     """One robot's pass over a loaded run, as its frame_aligner and its share of the
-    scoring node would make it: (RobotScoring, aligner steps, decisions, time series)."""
+    scoring node would make it: (RobotScoring, aligner steps, decisions, time series).
+    `gaps` is the run's `source.gaps()`, made once for all robots."""
     map_lookup = source.lookup(cfg.map_frame)
     is_bag = not tf.trajectory
     if is_bag and not source.has_frame(cfg.map_frame):
@@ -275,7 +276,7 @@ def _score_robot(cfg: ScoringConfig, tf: TfOptions, aligner: AlignerOptions, sou
     end_ns = max([source.last_ns] + [r.stamp_ns for r in reports])
     # reports are not placed across TF gaps (tf_gaps.py); the aligner's fiducials, as
     # frame_aligner places them, are
-    report_lookup = gap_checked(map_lookup, source.gaps(), cfg.map_frame, cfg.max_tf_gap)
+    report_lookup = gap_checked(map_lookup, gaps, cfg.map_frame, cfg.max_tf_gap)
     decisions = robot.session.advance(end_ns + int(cfg.tf_timeout * 1e9) + 1, time.time(),
                                       report_lookup, final=True)
     # The node writes a time-series row as each report is decided, with the statistics
@@ -317,8 +318,8 @@ def score(cfg: ScoringConfig, tf: TfOptions, aligner: Optional[AlignerOptions] =
     t2 = time.perf_counter()
     if source.first_ns is None:
         raise SubtScoringError('%s: no TF message read' % ', '.join(tf.bags or tf.slam_bags))
-    robot, steps, decisions, timeseries = _score_robot(cfg, tf, aligner, source, ground_truth,
-                                                       surveyed, reports)
+    robot, steps, decisions, timeseries = _score_robot(cfg, tf, aligner, source, source.gaps(),
+                                                       ground_truth, surveyed, reports)
     t3 = time.perf_counter()
 
     run = cfg.run or run_name(cfg.artifacts)
@@ -388,7 +389,8 @@ def score_team(cfg: ScoringConfig, tf: TfOptions, aligner: Optional[AlignerOptio
     t2 = time.perf_counter()
     if source.first_ns is None:
         raise SubtScoringError('%s: no TF message read' % ', '.join(tf.bags or tf.slam_bags))
-    passes = [_score_robot(c, tf, aligner, source, ground_truth, surveyed, r, name)
+    gaps = source.gaps()
+    passes = [_score_robot(c, tf, aligner, source, gaps, ground_truth, surveyed, r, name)
               for c, r, name in zip(robot_cfgs, reports, names)]
     t3 = time.perf_counter()
     robots = [p[0] for p in passes]
