@@ -51,8 +51,10 @@ set_target_properties(_bag_tf PROPERTIES
 catkin_install_python(PROGRAMS
   scripts/scoring_node scripts/tf_filter scripts/make_sample_run scripts/subt_score
   scripts/slam_replay scripts/coding_node scripts/make_camera_bag scripts/report_client
-  scripts/make_lidar_run scripts/kiss_icp_node scripts/make_team_run
+  scripts/make_lidar_run scripts/kiss_icp_node scripts/genz_icp_node scripts/make_team_run
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+# the LiDAR odometry adapters' shared rospy node, imported by each from beside it
+install(FILES scripts/lidar_odometry.py DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 # The sample run's bag is generated, never committed: build it next to its
 # coded-artifacts file so launch files and tests find it with $(find subt_scoring).

@@ -57,6 +57,23 @@
   <arg name="scoring_required" default="true"/>
   <!-- extra rosbag play options, e.g. "-u 60" (play 60 s of bag) or "-l" (loop) -->
   <arg name="play_args" default=""/>
+  <!-- record:=PATH.bag writes what the scoring depended on (no sensor data): /tf after
+       tf_filter (the SLAM's corrections included), /tf_static, the aligner's history, the
+       markers and the robot's path, and the SLAM's Path if any (record_topics: more of
+       yours, e.g. "/my_slam/path"); subt_score score with the run's bag and PATH.bag as
+       its SLAM bag then rescores the run offline exactly (README: "Run once, rescore").
+       The scoring node closes the bag when it is done. -->
+  <arg name="record" default=""/>
+  <arg name="record_topics" default=""/>
+  <!-- the aligners' histories (and with several robots each robot's path) -->
+  <arg name="robot_topics" value="$(eval '/frame_aligner/alignment_history' if len(robots.split()) &lt; 2 else ' '.join('/%s/frame_aligner/alignment_history /scoring_node/%s/path' % (r.split(':')[0], r.split(':')[0]) for r in robots.split()))"/>
+  <!-- the recording's absolute path, as rosbag record names it (it adds .bag) -->
+  <arg name="record_bag" value="$(eval '' if not record else (record if record.startswith('/') else env('PWD') + '/' + record) + ('' if record.endswith('.bag') else '.bag'))"/>
+  <!-- each LiDAR odometry adapter's node is <slam>_node, its Path <slam>_node/path -->
+  <arg name="lidar_slams" value="kiss_icp genz_icp kiss_slam"/>
+  <!-- what the single-robot adapter listens to (playback waits for it) and its Path -->
+  <arg name="slam_input" value="$(eval '' if len(robots.split()) > 1 else '/sim_slam/map_odom' if slam == 'replay' else '/' + robot + '/ouster/points' if slam in lidar_slams.split() else '')"/>
+  <arg name="slam_path" value="$(eval '' if len(robots.split()) > 1 else '/sim_slam/path' if slam == 'replay' else '/' + slam + '_node/path' if slam in lidar_slams.split() else '')"/>
 
   <param name="use_sim_time" value="true"/>
 
@@ -95,13 +112,17 @@
   <!-- (single-robot adapters: with several robots, start one SLAM per robot yourself) -->
   <node if="$(eval slam == 'replay' and len(robots.split()) &lt; 2)" pkg="subt_scoring"
         type="slam_replay" name="slam_replay"/>
-  <node if="$(eval slam == 'kiss_icp' and len(robots.split()) &lt; 2)" pkg="subt_scoring"
-        type="kiss_icp_node" name="kiss_icp_node"
-        output="screen">
+  <!-- kiss_icp, genz_icp, kiss_slam: the LiDAR odometry adapters (scripts/lidar_odometry.py) -->
+  <node if="$(eval slam in lidar_slams.split() and len(robots.split()) &lt; 2)" pkg="subt_scoring"
+        type="$(arg slam)_node" name="$(arg slam)_node" output="screen">
     <param name="robot" value="$(arg robot)"/>
     <param name="map_frame" value="$(arg map_frame)"/>
-    <param name="cloud_topic" value="/$(arg robot)/ouster/points"/>
+    <param name="cloud_topic" value="$(arg slam_input)"/>
   </node>
+
+  <!-- the recording (record:=): rosbag record, closed by scoring_node at its end -->
+  <node if="$(eval record != '')" pkg="rosbag" type="record" name="recorder"
+        args="-O $(arg record_bag) --lz4 /tf /tf_static /scoring_node/markers /scoring_node/path $(arg robot_topics) $(arg slam_path) $(arg record_topics)"/>
 
   <node unless="$(eval len(robots.split()) > 1)" pkg="subt_scoring" type="frame_aligner"
         name="frame_aligner" output="screen">
@@ -144,9 +165,10 @@
     <!-- draws the course's drifts (approximate, src/subt_scoring/sim/course.py) in rviz -->
     <!-- (only sr and ex have one: the Urban courses alpha and beta are drawn without) -->
     <param name="course" value="$(eval course if course in ('sr', 'ex') else '')"/>
-    <rosparam if="$(eval slam not in ('replay', 'kiss_icp') or len(robots.split()) > 1)" param="wait_for_subscribers">[/tf_bag, /tf_static_bag]</rosparam>
-    <rosparam if="$(eval slam == 'replay' and len(robots.split()) &lt; 2)" param="wait_for_subscribers">[/tf_bag, /tf_static_bag, /sim_slam/map_odom]</rosparam>
-    <rosparam if="$(eval slam == 'kiss_icp' and len(robots.split()) &lt; 2)" param="wait_for_subscribers" subst_value="true">[/tf_bag, /tf_static_bag, /$(arg robot)/ouster/points]</rosparam>
+    <!-- playback waits until these topics have subscribers (TOPIC@NODE: that node's) -->
+    <rosparam param="wait_for_subscribers" subst_value="true">$(eval str(['/tf_bag', '/tf_static_bag'] + ([slam_input] if slam_input else []) + (['/tf@/recorder'] if record else [])))</rosparam>
+    <param name="recorder" value="$(eval '/recorder' if record else '')"/>
+    <param name="record" value="$(arg record_bag)"/>
   </node>
 
   <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz"

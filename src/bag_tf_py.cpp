@@ -9,8 +9,11 @@
 //
 //   bag_info(path) -> dict: topics, tf_messages, static_messages, start_ns, end_ns
 //   BagTf(cache_time_s)
-//     .add_bag(path, strip_frames, progress=None, progress_offset=0, progress_total=0) -> dict
-//         messages, transforms, stripped, first_ns, last_ns (record times; -1 if none)
+//     .add_bag(path, strip_frames, progress=None, progress_offset=0, progress_total=0,
+//              keep_earlier=False) -> dict
+//         messages, transforms, stripped, repeated, first_ns, last_ns (record times; -1 if
+//         none); keep_earlier: a transform whose child frame an earlier bag gave a parent
+//         is left out (counted in `repeated`): a recording repeats the run's own TF
 //     .add_static_identity(parent, child, authority)
 //     .has_frame(frame) -> bool
 //     .edges() -> [(parent, child, is_static, numpy int64 stamps_ns)], for TF-gap checks
@@ -150,8 +153,10 @@ public:
   }
 
   py::dict addBag(const std::string& path, const std::vector<std::string>& strip_frames,
-                  py::object progress, long long progress_offset, long long progress_total)
+                  py::object progress, long long progress_offset, long long progress_total,
+                  bool keep_earlier)
   {
+    const std::set<std::uint32_t> earlier_children = children_;
     std::set<std::string> drop;
     for (const auto& f : strip_frames)
       drop.insert(lstripSlash(f));
@@ -177,7 +182,7 @@ public:
       double v[7];
     };
     std::vector<Entry> entries;
-    long long messages = 0, stripped = 0;
+    long long messages = 0, stripped = 0, repeated = 0;
     std::int64_t first_ns = -1, last_ns = -1;
     try
     {
@@ -206,6 +211,11 @@ public:
           if (is_dropped(parent) || is_dropped(child))
           {
             ++stripped;
+            continue;
+          }
+          if (keep_earlier && earlier_children.count(child))
+          {
+            ++repeated;
             continue;
           }
           Entry e{t, d.sec, d.nsec, parent, child, c.topic == kTfStatic, {}};
@@ -249,6 +259,7 @@ public:
       ts.transform.rotation.z = e.v[5];
       ts.transform.rotation.w = e.v[6];
       core_.setTransform(ts, authority, e.is_static);
+      children_.insert(e.child);
       auto& edge = edges_[{e.parent, e.child}];
       edge.is_static = edge.is_static || e.is_static;
       if (!e.is_static)
@@ -258,6 +269,7 @@ public:
     out["messages"] = messages;
     out["transforms"] = static_cast<long long>(entries.size());
     out["stripped"] = stripped;
+    out["repeated"] = repeated;
     out["first_ns"] = first_ns;
     out["last_ns"] = last_ns;
     return out;
@@ -367,6 +379,7 @@ private:
   std::vector<std::string> names_;  // every frame name read, by id
   std::unordered_map<std::string, std::uint32_t> ids_;
   std::map<std::pair<std::uint32_t, std::uint32_t>, Edge> edges_;  // (parent id, child id)
+  std::set<std::uint32_t> children_;  // every child frame a bag read so far gave a parent
 };
 
 }  // namespace
@@ -381,9 +394,10 @@ PYBIND11_MODULE(_bag_tf, m)
       .def(py::init<double>(), py::arg("cache_time_s"))
       .def("add_bag", &BagTf::addBag, py::arg("path"), py::arg("strip_frames"),
            py::arg("progress") = py::none(), py::arg("progress_offset") = 0,
-           py::arg("progress_total") = 0,
+           py::arg("progress_total") = 0, py::arg("keep_earlier") = false,
            "Read the bag's /tf and /tf_static into the buffer, dropping every transform "
-           "whose parent or child is in strip_frames.")
+           "whose parent or child is in strip_frames (and with keep_earlier, every one "
+           "whose child frame an earlier bag gave a parent).")
       .def("add_static_identity", &BagTf::addStaticIdentity, py::arg("parent"), py::arg("child"),
            py::arg("authority"))
       .def("has_frame", &BagTf::hasFrame, py::arg("frame"))

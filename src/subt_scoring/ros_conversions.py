@@ -101,7 +101,8 @@ class TfLookup:
 
 
 def path_message(samples, frame_id):
-    """[(stamp_ns, position)] -> nav_msgs/Path in `frame_id` (orientation left identity)."""
+    """[(stamp_ns, position (3) or pose (4x4))] -> nav_msgs/Path in `frame_id` (a bare
+    position has the identity orientation)."""
     out = Path()
     out.header.frame_id = frame_id
     out.header.stamp = ns_to_time(samples[-1][0]) if samples else rospy.Time(0)
@@ -109,7 +110,13 @@ def path_message(samples, frame_id):
         pose = PoseStamped()
         pose.header.frame_id = frame_id
         pose.header.stamp = ns_to_time(stamp_ns)
+        p = np.asarray(p, dtype=float)
+        o = pose.pose.orientation
+        if p.shape == (4, 4):
+            o.x, o.y, o.z, o.w = (float(v) for v in matrix_to_quaternion(p[:3, :3]))
+            p = p[:3, 3]
+        else:
+            o.w = 1.0
         pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = (float(c) for c in p)
-        pose.pose.orientation.w = 1.0
         out.poses.append(pose)
     return out

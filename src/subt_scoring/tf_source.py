@@ -71,6 +71,7 @@ class BagTf:
         self.messages = 0
         self.transforms = 0
         self.stripped = 0
+        self.repeated = 0
         self.bags: List[str] = []
 
     # ------------------------------------------------------------------ filling
@@ -80,15 +81,18 @@ class BagTf:
         self.core.add_static_identity(parent, child, 'odom_only')
 
     def add_bag(self, bag: 'OpenBag', strip_frames_list: Sequence[str] = (), timing=True,
-                progress: Optional[Progress] = None, done=0, total=0):
+                progress: Optional[Progress] = None, done=0, total=0, keep_earlier=False):
         """Read the bag's /tf and /tf_static into the buffer; returns messages read.
 
         A transform is dropped when its parent or child is in `strip_frames_list`
-        (leading slashes ignored), the rule of the tf_filter node.
+        (leading slashes ignored), the rule of the tf_filter node; with `keep_earlier`,
+        also when its child frame already has a parent from a bag read before (a
+        recording made with score.launch record:= repeats the run's own TF: the run's
+        copy is kept, the recording adds the rest).
         """
         try:
             stats = self.core.add_bag(bag.path, [f.lstrip('/') for f in strip_frames_list],
-                                      progress, done, total)
+                                      progress, done, total, keep_earlier)
         except _bag_tf.BagTfError as e:
             expected, _, found = str(e).partition('\n')
             raise FormatError(bag.path, 0, expected, detail=found) from None
@@ -96,6 +100,7 @@ class BagTf:
         self.messages += count
         self.transforms += stats['transforms']
         self.stripped += stats['stripped']
+        self.repeated += stats['repeated']
         self.bags.append(bag.path)
         if timing and count:
             f, l = stats['first_ns'], stats['last_ns']
@@ -202,6 +207,8 @@ def read_bags(bags: Sequence[str] = (), slam_bags: Sequence[str] = (),
     """A `BagTf` from a run's bags (stripped) and recorded SLAM bags (as they are).
 
     The run's time span comes from `bags`, or from `slam_bags` when there are none.
+    With both, a SLAM bag adds only transforms of frames the run's bags give no parent
+    (a recording of the whole /tf, `score.launch record:=`, adds the SLAM's own).
     `identity` (parent, child) adds a static identity transform (odometry only).
     The buffer keeps the whole run (the longer of `min_cache_time_s` and its span).
     """
@@ -217,13 +224,15 @@ def read_bags(bags: Sequence[str] = (), slam_bags: Sequence[str] = (),
     done = 0
     for b, is_run in opened:
         done += tf.add_bag(b, strip if is_run else (), timing=is_run or not bags,
-                           progress=progress, done=done, total=total)
+                           progress=progress, done=done, total=total,
+                           keep_earlier=not is_run and bool(bags))
     if progress is not None:
         progress(total, total, '')
     if identity is not None:
         tf.add_identity(*identity)
-    log.info('read %d TF messages (%d transforms kept, %d stripped) from %s',
-             tf.messages, tf.transforms, tf.stripped, ', '.join(tf.bags))
+    log.info('read %d TF messages (%d transforms kept, %d stripped, %d of the SLAM bags '
+             'already in the run\'s) from %s', tf.messages, tf.transforms, tf.stripped,
+             tf.repeated, ', '.join(tf.bags))
     return tf
 
 

@@ -8,6 +8,7 @@ import os
 import numpy as np
 import pytest
 
+from subt_scoring.lidar_odometry import xyz_from_cloud
 from subt_scoring.sim import course, lidar, lidar_run, run, tunnel
 
 REPO = os.path.abspath(os.path.join(os.path.dirname(__file__), '..', '..'))
@@ -157,7 +158,7 @@ def test_point_cloud2_round_trip():
     pts = np.random.RandomState(1).uniform(-5, 5, (100, 3)).astype(np.float32)
     msg = lidar.point_cloud2(pts, np.arange(100, dtype=np.uint16) % 16, genpy.Time(5, 0))
     assert msg.width == 100 and msg.point_step == 16 and msg.header.frame_id == lidar.FRAME
-    assert np.array_equal(lidar.xyz_from_cloud(msg), pts.astype(float))
+    assert np.array_equal(xyz_from_cloud(msg), pts.astype(float))  # what the adapters read
 
 
 @pytest.fixture(scope='module')

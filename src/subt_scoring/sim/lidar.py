@@ -100,12 +100,3 @@ def point_cloud2(points, rings, stamp, frame=FRAME):
     return msg
 
 
-def xyz_from_cloud(msg):
-    """N x 3 float64 points of a PointCloud2 with float32 x, y, z fields."""
-    off = {f.name: f.offset for f in msg.fields}
-    n = msg.width * msg.height
-    raw = np.frombuffer(msg.data, dtype=np.uint8).reshape(n, msg.point_step)
-    out = np.empty((n, 3))
-    for i, name in enumerate('xyz'):
-        out[:, i] = raw[:, off[name]:off[name] + 4].copy().view('<f4')[:, 0]
-    return out[np.all(np.isfinite(out), axis=1)]

@@ -1,0 +1,121 @@
+"""The one rospy node behind every LiDAR odometry adapter (kiss_icp_node, genz_icp_node,
+kiss_slam_node): subscribe to the cloud, estimate, publish the correction and the Path.
+
+The estimators and the frame algebra are the ROS-free `subt_scoring.lidar_odometry`
+(see its docstring); this module only wires them to ROS:
+
+- subscribes to ~cloud_topic (/chinook/ouster/points, sensor_msgs/PointCloud2); clouds
+  are never dropped on purpose (the odometries' constant-velocity prediction assumes
+  consecutive scans): the queue is deep, and `behind` counts clouds older than 1 s of
+  ROS time when processed;
+- looks the static base -> sensor mount and the wheel odometry T_odom_base up in TF at
+  each cloud's own stamp;
+- publishes `map -> <robot>/odom` on /tf at the cloud's stamp (the live correction) and
+  ~path (nav_msgs/Path of `<robot>/base` in `map`, latched) every ~path_every clouds
+  and within a second of wall time after the last one; for a system that revises its
+  past (KISS-SLAM's pose graph) the Path holds the revised poses: the final one is the
+  posterior trajectory (`subt_score score --posterior-topic /<node>/path`).
+
+Parameters: ~cloud_topic, ~robot (chinook), ~map_frame (map), ~odom_frame
+(<robot>/odom), ~base_frame (<robot>/base), ~path_every (10), ~tf_timeout (2 s, ROS
+time), and the estimator's own (`subt_scoring.lidar_odometry.<System>.PARAMETERS`,
+e.g. ~voxel_size, ~max_range).
+"""
+
+import time
+
+import rospy
+import tf2_ros
+from geometry_msgs.msg import TransformStamped
+from nav_msgs.msg import Path
+from sensor_msgs.msg import PointCloud2
+
+from subt_scoring.errors import SubtScoringError
+from subt_scoring.lidar_odometry import ESTIMATORS, OdometryTrack, make_estimator, xyz_from_cloud
+from subt_scoring.ros_conversions import (matrix_to_transform, path_message, time_to_ns,
+                                         transform_to_matrix)
+
+
+class LidarOdometryNode:
+    def __init__(self, estimator_name):
+        robot = rospy.get_param('~robot', 'chinook')
+        self.name = rospy.get_name()
+        self.map_frame = rospy.get_param('~map_frame', 'map')
+        self.odom_frame = rospy.get_param('~odom_frame', robot + '/odom')
+        self.base_frame = rospy.get_param('~base_frame', robot + '/base')
+        self.path_every = max(1, int(rospy.get_param('~path_every', 10)))
+        self.tf_timeout = rospy.Duration(float(rospy.get_param('~tf_timeout', 2.0)))
+        parameters = {p: rospy.get_param('~' + p) for p in ESTIMATORS[estimator_name].PARAMETERS
+                      if rospy.has_param('~' + p)}
+        self.estimator = make_estimator(estimator_name, parameters)
+        self.buffer = tf2_ros.Buffer(cache_time=rospy.Duration(120.0))
+        self.listener = tf2_ros.TransformListener(self.buffer)
+        self.broadcaster = tf2_ros.TransformBroadcaster()
+        self.path_pub = rospy.Publisher('~path', Path, queue_size=2, latch=True)
+        self.track = None
+        self.dirty = False
+        self.behind = 0
+        self.seconds = 0.0
+        topic = rospy.get_param('~cloud_topic', '/%s/ouster/points' % robot)
+        self.sub = rospy.Subscriber(topic, PointCloud2, self.on_cloud, queue_size=10000,
+                                    buff_size=2 ** 26, tcp_nodelay=True)
+        rospy.loginfo('%s: %s on %s, publishing %s -> %s', self.name, estimator_name, topic,
+                      self.map_frame, self.odom_frame)
+
+    @property
+    def count(self):
+        return len(self.track.stamps_ns) if self.track else 0
+
+    def lookup(self, parent, child, stamp):
+        return transform_to_matrix(
+            self.buffer.lookup_transform(parent, child, stamp, self.tf_timeout).transform)
+
+    def on_cloud(self, msg):
+        stamp = msg.header.stamp
+        try:
+            if self.track is None:
+                self.track = OdometryTrack(self.lookup(self.base_frame, msg.header.frame_id, stamp))
+            T_odom_base = self.lookup(self.odom_frame, self.base_frame, stamp)
+        except tf2_ros.TransformException as e:
+            rospy.logwarn('%s: cloud at %.3f skipped: no TF (%s)', self.name, stamp.to_sec(), e)
+            return
+        if rospy.Time.now() - stamp > rospy.Duration(1.0):
+            self.behind += 1
+        points = xyz_from_cloud(msg)
+        t0 = time.time()
+        P = self.estimator.register(points)
+        self.seconds += time.time() - t0
+        _, T_map_odom = self.track.add(time_to_ns(stamp), P, T_odom_base)
+        ts = TransformStamped()
+        ts.header.stamp = stamp
+        ts.header.frame_id = self.map_frame
+        ts.child_frame_id = self.odom_frame
+        ts.transform = matrix_to_transform(T_map_odom)
+        self.broadcaster.sendTransform(ts)
+        self.dirty = True
+        if self.count % self.path_every == 1 or self.path_every == 1:
+            self.publish_path()
+        if self.count % 200 == 0:
+            rospy.loginfo('%s: %d clouds, %.1f ms per registration, %d behind', self.name,
+                          self.count, 1000.0 * self.seconds / self.count, self.behind)
+
+    def publish_path(self):
+        """The Path of the base in map: live poses, or the revised ones of a SLAM."""
+        self.dirty = False
+        samples = self.track.path(self.estimator.revised_poses())
+        self.path_pub.publish(path_message(samples, self.map_frame))
+
+
+def main(estimator_name):
+    rospy.init_node(estimator_name + '_node')
+    try:
+        node = LidarOdometryNode(estimator_name)
+    except SubtScoringError as e:
+        rospy.logfatal('%s cannot start: %s', rospy.get_name(), e)
+        raise SystemExit(1)
+    last = 0
+    while not rospy.is_shutdown():
+        time.sleep(1.0)
+        if node.dirty and node.count == last:      # no cloud for a second: flush the path
+            node.publish_path()
+        last = node.count
