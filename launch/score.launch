@@ -67,6 +67,8 @@
   <arg name="record_topics" default=""/>
   <!-- the aligners' histories (and with several robots each robot's path) -->
   <arg name="robot_topics" value="$(eval '/frame_aligner/alignment_history' if len(robots.split()) &lt; 2 else ' '.join('/%s/frame_aligner/alignment_history /scoring_node/%s/path' % (r.split(':')[0], r.split(':')[0]) for r in robots.split()))"/>
+  <!-- more topics playback waits for subscribers of (your SLAM's input), space-separated -->
+  <arg name="wait_for" default=""/>
   <!-- the recording's absolute path, as rosbag record names it (it adds .bag) -->
   <arg name="record_bag" value="$(eval '' if not record else (record if record.startswith('/') else env('PWD') + '/' + record) + ('' if record.endswith('.bag') else '.bag'))"/>
   <!-- each LiDAR odometry adapter's node is <slam>_node, its Path <slam>_node/path -->
@@ -166,7 +168,7 @@
     <!-- (only sr and ex have one: the Urban courses alpha and beta are drawn without) -->
     <param name="course" value="$(eval course if course in ('sr', 'ex') else '')"/>
     <!-- playback waits until these topics have subscribers (TOPIC@NODE: that node's) -->
-    <rosparam param="wait_for_subscribers" subst_value="true">$(eval str(['/tf_bag', '/tf_static_bag'] + ([slam_input] if slam_input else []) + (['/tf@/recorder'] if record else [])))</rosparam>
+    <rosparam param="wait_for_subscribers" subst_value="true">$(eval str(['/tf_bag', '/tf_static_bag'] + ([slam_input] if slam_input else []) + wait_for.split() + (['/tf@/recorder'] if record else [])))</rosparam>
     <param name="recorder" value="$(eval '/recorder' if record else '')"/>
     <param name="record" value="$(arg record_bag)"/>
   </node>

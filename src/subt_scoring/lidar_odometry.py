@@ -117,9 +117,12 @@ class GenzIcp(Estimator):
     degenerate scenes such as corridors and tunnels."""
 
     name = 'genz_icp'
+    # GenZ-ICP's defaults but for the range (the simulated Ouster's), and fewer points
+    # and iterations a scan (its defaults, 2000 and 100, took 135 ms a scan of the
+    # 16-beam run here, more than the 100 ms between scans)
     PARAMETERS = {'max_range': 60.0, 'min_range': 0.5, 'voxel_size': 0.5, 'deskew': False,
-                  'planarity_threshold': 0.2, 'desired_num_voxelized_points': 2000,
-                  'max_points_per_voxel': 1, 'max_num_iterations': 100, 'threads': 0}
+                  'planarity_threshold': 0.2, 'desired_num_voxelized_points': 500,
+                  'max_points_per_voxel': 1, 'max_num_iterations': 10, 'threads': 0}
 
     def __init__(self, **parameters):
         from genz_icp.config.config import (AdaptiveThresholdConfig, DataConfig,

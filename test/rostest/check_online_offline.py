@@ -8,24 +8,19 @@ position, and the Table I figures. The online clock is coarser than the bag's, s
 duration and length get their own tolerances.
 """
 
-import json
-import math
 import os
-import subprocess
 import sys
-import time
 import unittest
 
-import rospkg
 import rospy
 import rostest
 
 sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
+from agreement import (assert_reports_agree, assert_table_agrees, load,  # noqa: E402
+                       subt_score)
 from checking import wait_for_scoring_done  # noqa: E402
 
 PKG = 'subt_scoring'
-COUNTS = ('score', 'reports', 'score_2d')
-FIGURES = ('rmse', 'min_error', 'max_error', 'rmse_2d', 'min_error_2d', 'max_error_2d')
 
 
 class OnlineOfflineCheck(unittest.TestCase):
@@ -39,56 +34,23 @@ class OnlineOfflineCheck(unittest.TestCase):
         cls.duration_tol = float(rospy.get_param('~duration_tolerance', 0.5))
         cls.length_tol = float(rospy.get_param('~length_tolerance', 0.01))
         cls.offline_path = p('offline_results')
-        script = os.path.join(rospkg.RosPack().get_path(PKG), 'scripts', 'subt_score')
-        cmd = [sys.executable, script, 'score', '--bag', p('bag'), '--ground-truth',
-               p('ground_truth'), '--fiducials', p('fiducials'), '--artifacts', p('artifacts'),
-               '--json', cls.offline_path]
+        cmd = ['score', '--bag', p('bag'), '--ground-truth', p('ground_truth'), '--fiducials',
+               p('fiducials'), '--artifacts', p('artifacts'), '--json', cls.offline_path]
         if rospy.get_param('~odom_only', False):
             cmd.append('--odom-only')
-        started = time.time()
-        cls.offline_run = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                         text=True, timeout=120)
-        cls.offline_seconds = time.time() - started
+        cls.offline_run, cls.offline_seconds = subt_score(cmd)
         cls.online_path = p('results')
 
     def results(self):
         self.assertTrue(self.done, 'scoring_node never said it was done')
         self.assertEqual(self.offline_run.returncode, 0, self.offline_run.stderr)
-        with open(self.online_path) as f:
-            online = json.load(f)
-        with open(self.offline_path) as f:
-            offline = json.load(f)
-        return online, offline
+        return load(self.online_path), load(self.offline_path)
 
     def test_every_report_agrees(self):
-        online, offline = self.results()
-        a, b = online['reports_detail'], offline['reports_detail']
-        self.assertEqual(len(a), len(b))
-        self.assertTrue(a)
-        for x, y in zip(a, b):
-            what = '%s at %.6f' % (x['label'], x['time'])
-            self.assertEqual((x['label'], x['time']), (y['label'], y['time']))
-            self.assertEqual(x['status'], y['status'],
-                             '%s: online %s, offline %s' % (what, x['reason'], y['reason']))
-            self.assertEqual(x['scored'], y['scored'], what)
-            self.assertEqual(x['gt_index'], y['gt_index'], what)
-            if x['position'] is None:
-                self.assertIsNone(y['position'], what)
-                continue
-            d = math.sqrt(sum((u - v) ** 2 for u, v in zip(x['position'], y['position'])))
-            self.assertLess(d, self.pos_tol, '%s: %.3g m apart' % (what, d))
+        assert_reports_agree(self, *self.results(), self.pos_tol)
 
     def test_table_one_figures_agree(self):
-        online, offline = self.results()
-        for key in COUNTS:
-            self.assertEqual(online[key], offline[key], key)
-        for key in FIGURES:
-            if online[key] is None:
-                self.assertIsNone(offline[key], key)
-            else:
-                self.assertAlmostEqual(online[key], offline[key], delta=self.tol, msg=key)
-        for key in ('run', 'mode', 'threshold'):
-            self.assertEqual(online[key], offline[key], key)
+        assert_table_agrees(self, *self.results(), self.tol)
 
     def test_alignment_agrees(self):
         online, offline = self.results()

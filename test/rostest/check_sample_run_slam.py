@@ -30,6 +30,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.realpath(__file__))))
 from reference import (THRESHOLD, expected_reports as _expected, kabsch, odom_point,  # noqa: E402
                        read_points, slam_point)
 sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
+from agreement import RecordingChecks  # noqa: E402
 from checking import wait_for_scoring_done  # noqa: E402
 
 
@@ -47,7 +48,7 @@ def row(expected):
             math.sqrt(np.mean(errors ** 2)), errors.min(), errors.max())
 
 
-class SlamRunCheck(unittest.TestCase):
+class SlamRunCheck(RecordingChecks, unittest.TestCase):
     @classmethod
     def setUpClass(cls):
         rospy.init_node('check_sample_run_slam', anonymous=True)
@@ -61,6 +62,7 @@ class SlamRunCheck(unittest.TestCase):
         cls.results_path = rospy.get_param('~results')
         cls.expected = expected_reports(cls.lines, cls.gt, cls.surveyed, slam=True)
         cls.expected_odom = expected_reports(cls.lines, cls.gt, cls.surveyed, slam=False)
+        cls.rescore_recording(os.path.dirname(cls.results_path))
         s, odo = row(cls.expected), row(cls.expected_odom)
         rospy.loginfo('expected SLAM row %d/%d RMSE %.3f (min %.3f, max %.3f); '
                       'Odometry row %d/%d RMSE %.3f (min %.3f, max %.3f)', *(s + odo))

@@ -1,11 +1,13 @@
 #!/usr/bin/env python3
-"""rostest checker: the LiDAR run sr_lidar played with slam:=kiss_icp (KISS-ICP, a real
-third-party LiDAR odometry, as the SLAM under test).
+"""rostest checker: the LiDAR run sr_lidar played with a LiDAR odometry as the SLAM under
+test (slam:=kiss_icp or slam:=genz_icp: KISS-ICP, GenZ-ICP, real third-party systems;
+~node names the adapter node, ~system the row).
 
-KISS-ICP's estimate cannot be predicted exactly, so this checks what a user relies on:
-every coded report gets a status and is placed (scored or missed: TF had the KISS-ICP
-correction at its stamp, the map was aligned), and the KISS-ICP row scores at least as
-many reports as the Odometry row, with a smaller RMSE. The Odometry row is computed here
+The estimate cannot be predicted exactly, so this checks what a user relies on:
+every coded report gets a status and is placed (scored or missed: TF had the
+correction at its stamp, the map was aligned), and the system's row scores at least as
+many reports as the Odometry row, with a smaller RMSE; and the run's recording
+(record:=) rescores offline exactly (agreement.RecordingChecks). The Odometry row is computed here
 from the generator's truth file only (the odometry T_odom_base written into the bag at
 each coded stamp, the coded base-frame points, this file's own Kabsch on the fiducials
 stamped at or before each report, the closest surveyed artifact of the label); the run
@@ -31,6 +33,7 @@ PKG = 'subt_scoring'
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.realpath(__file__))))
 from reference import kabsch, read_points  # noqa: E402  (the tests' own computations)
 sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
+from agreement import RecordingChecks  # noqa: E402
 from checking import wait_for_scoring_done  # noqa: E402
 THRESHOLD = 5.0
 
@@ -54,15 +57,17 @@ def odometry_row(truth_lines, gt, surveyed):
     return int(np.sum(errors <= THRESHOLD)), len(errors), math.sqrt(np.mean(errors ** 2))
 
 
-class KissIcpRunCheck(unittest.TestCase):
+class LidarOdometryRunCheck(RecordingChecks, unittest.TestCase):
     @classmethod
     def setUpClass(cls):
-        rospy.init_node('check_sample_run_kiss_icp', anonymous=True)
+        rospy.init_node('check_lidar_odometry', anonymous=True)
         cls.path = None
+        cls.node = rospy.get_param('~node', '/kiss_icp_node')
+        cls.system = rospy.get_param('~system', 'KISS-ICP')
 
         def on_path(msg):
             cls.path = msg
-        rospy.Subscriber('/kiss_icp_node/path', Path, on_path)
+        rospy.Subscriber(cls.node + '/path', Path, on_path)
         cls.done = wait_for_scoring_done(rospy.get_param('~timeout', 120.0))
         cls.truth = json.load(open(rospy.get_param('~truth')))
         cls.lines = cls.truth['reports'][os.path.basename(rospy.get_param('~artifacts'))]
@@ -70,6 +75,7 @@ class KissIcpRunCheck(unittest.TestCase):
                                     dict(read_points(rospy.get_param('~fiducials'))))
         cls.results_path = rospy.get_param('~results')
         rospy.loginfo('Odometry row (from the truth): %d/%d, RMSE %.3f', *cls.odometry)
+        cls.rescore_recording(os.path.dirname(cls.results_path))
 
     def results(self):
         self.assertTrue(self.done, 'scoring_node never said it was done')
@@ -87,10 +93,11 @@ class KissIcpRunCheck(unittest.TestCase):
             self.assertIsNotNone(d['position'])
         self.assertEqual(len(res['alignment']['fiducials']), 4)
 
-    def test_kiss_icp_at_least_as_good_as_odometry(self):
+    def test_at_least_as_good_as_odometry(self):
         res = self.results()
         odo_score, odo_reports, odo_rmse = self.odometry
-        rospy.loginfo('KISS-ICP row: %d/%d, RMSE %.3f', res['score'], res['reports'], res['rmse'])
+        rospy.loginfo('%s row: %d/%d, RMSE %.3f', self.system, res['score'], res['reports'],
+                      res['rmse'])
         self.assertLess(odo_score, odo_reports, 'the run is built so that odometry misses')
         self.assertGreaterEqual(res['score'], odo_score)
         self.assertLess(res['rmse'], odo_rmse)
@@ -101,7 +108,7 @@ class KissIcpRunCheck(unittest.TestCase):
         deadline = time.time() + 10.0     # the node flushes its path a second after the last cloud
         while time.time() < deadline and (self.path is None or len(self.path.poses) < clouds):
             time.sleep(0.2)
-        self.assertIsNotNone(self.path, 'no path from kiss_icp_node')
+        self.assertIsNotNone(self.path, 'no path from %s' % self.node)
         self.assertEqual(self.path.header.frame_id, 'map')
         self.assertGreaterEqual(len(self.path.poses), 0.98 * clouds)
         stamps = [p.header.stamp.to_nsec() for p in self.path.poses]
@@ -110,10 +117,10 @@ class KissIcpRunCheck(unittest.TestCase):
 
     def test_nodes_stay_up(self):
         self.results()
-        master = rosgraph.Master('/check_sample_run_kiss_icp')
-        for node in ('/frame_aligner', '/scoring_node', '/tf_filter', '/kiss_icp_node'):
+        master = rosgraph.Master(rospy.get_name())
+        for node in ('/frame_aligner', '/scoring_node', '/tf_filter', self.node):
             master.lookupNode(node)  # raises if the node died
 
 
 if __name__ == '__main__':
-    rostest.rosrun(PKG, 'sample_run_kiss_icp_check', KissIcpRunCheck, sys.argv)
+    rostest.rosrun(PKG, 'lidar_odometry_check', LidarOdometryRunCheck, sys.argv)
