@@ -51,7 +51,8 @@ set_target_properties(_bag_tf PROPERTIES
 catkin_install_python(PROGRAMS
   scripts/scoring_node scripts/tf_filter scripts/make_sample_run scripts/subt_score
   scripts/slam_replay scripts/coding_node scripts/make_camera_bag scripts/report_client
-  scripts/make_lidar_run scripts/kiss_icp_node scripts/genz_icp_node scripts/make_team_run
+  scripts/make_lidar_run scripts/kiss_icp_node scripts/genz_icp_node scripts/kiss_slam_node
+  scripts/make_team_run
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 # the LiDAR odometry adapters' shared rospy node, imported by each from beside it
 install(FILES scripts/lidar_odometry.py DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
@@ -133,7 +134,7 @@ if(CATKIN_ENABLE_TESTING)
     DEPENDENCIES frame_aligner sample_run sample_run_sr_B_loop)
   # sr_lidar (simulated Ouster) with KISS-ICP as the SLAM: its bag is generated (when
   # testing) for this test, in about a minute
-  catkin_install_python(PROGRAMS test/rostest/check_sample_run_kiss_icp.py
+  catkin_install_python(PROGRAMS test/rostest/check_lidar_odometry.py
     DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
   set(SR_LIDAR_BAG ${PROJECT_SOURCE_DIR}/artifacts/sr_lidar.bag)
   add_custom_command(
@@ -151,6 +152,8 @@ if(CATKIN_ENABLE_TESTING)
     COMMENT "Generating the sr_lidar bag (simulated Ouster)")
   add_custom_target(sample_run_sr_lidar ALL DEPENDS ${SR_LIDAR_BAG})
   add_rostest(test/rostest/sample_run_kiss_icp.test
+    DEPENDENCIES frame_aligner sample_run_sr_lidar)
+  add_rostest(test/rostest/sample_run_genz_icp.test
     DEPENDENCIES frame_aligner sample_run_sr_lidar)
   # sr_team: two robots (chinook, husky) in one run, each with its own map, aligner and
   # coded artifacts: its bag is generated (when testing) for this test, in a few seconds
@@ -170,6 +173,10 @@ if(CATKIN_ENABLE_TESTING)
     COMMENT "Generating the two-robot sr_team bag")
   add_custom_target(sample_run_sr_team ALL DEPENDS ${SR_TEAM_BAG})
   add_rostest(test/rostest/team_run.test DEPENDENCIES frame_aligner sample_run_sr_team)
+  # subt_score sweep on a small manifest, with a local pool and on a local Ray instance
+  catkin_install_python(PROGRAMS test/rostest/check_sweep.py
+    DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+  add_rostest(test/rostest/sweep.test DEPENDENCIES frame_aligner sample_run)
   # the coding page in headless Chromium: the sample run with its rendered camera bag
   catkin_install_python(PROGRAMS test/rostest/check_coding_browser.py
     DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})

@@ -31,7 +31,7 @@ CATKIN_ARGS := -DPYTHON_EXECUTABLE=$(PY) -DCMAKE_BUILD_TYPE=Release -DCATKIN_ENA
 CATKIN := env -u CMAKE_PREFIX_PATH -u ROS_PACKAGE_PATH -u PYTHONPATH -u LD_LIBRARY_PATH \
   -u PKG_CONFIG_PATH -u ROSLISP_PACKAGE_DIRECTORIES -u ROS_ROOT -u ROS_ETC_DIR catkin_make
 
-.PHONY: setup system venv link build demo test unit fuzz clean help
+.PHONY: setup system venv link build demo test unit fuzz clean help sweep
 
 help:
 	@echo "make demo | make test | make build | make clean"
@@ -56,13 +56,13 @@ venv: $(VENV)/.installed
 setup: system venv
 
 # .ws/src/subt_scoring holds one link per top-level entry of the checkout, except
-# .ws, .venv, .venv-evo, .git and results: a single link to the checkout would put .ws inside the
+# .ws, the venvs, .git, results and sweep outputs: a single link to the checkout would put .ws inside the
 # package, and rosrun's `find -L` would then find every executable twice.
 link:
 	@mkdir -p $(WS)/src
 	@[ ! -L $(WS)/src/subt_scoring ] || rm $(WS)/src/subt_scoring
 	@mkdir -p $(WS)/src/subt_scoring
-	@for f in $$(ls -A $(ROOT)); do case $$f in .ws|.venv|.venv-evo|.git|results) ;; \
+	@for f in $$(ls -A $(ROOT)); do case $$f in .ws|.venv|.venv-evo|.venv-slam|.git|results|sweep_*) ;; \
 	  *) ln -sfn ../../../$$f $(WS)/src/subt_scoring/$$f ;; esac; done
 	@find $(WS)/src/subt_scoring -maxdepth 1 -xtype l -delete
 
@@ -132,14 +132,28 @@ demo: build $(DEMO_BAG) $(LIDAR_BAG)
 	$(ROSENV) roslaunch subt_scoring score.launch bag:=$(LIDAR_BAG) slam:=kiss_icp rate:=3 \
 	  algorithm:=KISS-ICP results:=$(RESULTS)/sr_lidar_kiss_icp.json > $(RESULTS)/demo_kiss_icp.log 2>&1 \
 	  || { tail -n 40 $(RESULTS)/demo_kiss_icp.log; exit 1; }
+	$(ROSENV) roslaunch subt_scoring score.launch bag:=$(LIDAR_BAG) slam:=genz_icp rate:=2 \
+	  algorithm:=GenZ-ICP results:=$(RESULTS)/sr_lidar_genz_icp.json > $(RESULTS)/demo_genz_icp.log 2>&1 \
+	  || { tail -n 40 $(RESULTS)/demo_genz_icp.log; exit 1; }
 	$(ROSENV) rosrun subt_scoring subt_score score --bag $(LIDAR_BAG) --odom-only \
 	  --ground-truth ground_truth/gt_sr_B.txt --fiducials ground_truth/fiducials_sr.txt \
 	  --artifacts artifacts/sr_lidar.bag.artifacts --json $(RESULTS)/sr_lidar_odometry.json > /dev/null
 	@echo; echo "Table I (results, plots and logs in $(RESULTS)/):"; echo
 	@$(ROSENV) rosrun subt_scoring subt_score table $(RESULTS)/$(DEMO_RUN)_odometry.json=Odometry \
 	  $(RESULTS)/$(DEMO_RUN)_slam.json=SLAM-like $(RESULTS)/sr_lidar_odometry.json=Odometry \
-	  $(RESULTS)/sr_lidar_kiss_icp.json=KISS-ICP
+	  $(RESULTS)/sr_lidar_kiss_icp.json=KISS-ICP $(RESULTS)/sr_lidar_genz_icp.json=GenZ-ICP
 endif
+
+# The README's sweep: the sample runs x (Odometry, SLAM-like, KISS-ICP, GenZ-ICP), every
+# cell a real-time playback in its own ROS master (examples/sweep.yaml; JOBS cells at
+# once, default 2), into $(RESULTS)/sweep.
+JOBS ?= 2
+EX_BAG := $(ROOT)/artifacts/ex_B_drifts.bag
+$(EX_BAG): | build
+	$(ROSENV) $(PY) scripts/make_sample_run --run ex_B_drifts --out-dir artifacts --bag-only
+
+sweep: build $(DEMO_BAG) $(LIDAR_BAG) $(EX_BAG)
+	$(ROSENV) $(PY) scripts/subt_score sweep examples/sweep.yaml --jobs $(JOBS) --out $(RESULTS)/sweep
 
 clean:
 	rm -rf $(WS) $(RESULTS)
@@ -157,6 +171,20 @@ evo-venv: | system
 	  else echo "pip install -r requirements-evo.txt failed: $$(grep -E 'ERROR|error' \
 	      $(EVO_VENV)/install.log | tail -n 1)" > $(EVO_VENV)/unavailable; \
 	    cat $(EVO_VENV)/unavailable; fi; \
+	fi
+
+# KISS-SLAM (kiss_slam_node, slam:=kiss_slam) in its own venv (requirements-slam.txt,
+# git-ignored): it pulls numpy 2 and open3d (487 MB of downloads, 1.5 GB installed).
+SLAM_VENV := $(ROOT)/.venv-slam
+.PHONY: slam-venv
+slam-venv: | system
+	@if [ ! -e $(SLAM_VENV)/.installed ] || [ requirements-slam.txt -nt $(SLAM_VENV)/.installed ]; then \
+	  rm -rf $(SLAM_VENV); /usr/bin/python3 -m venv --system-site-packages $(SLAM_VENV); \
+	  echo "Installing KISS-SLAM into .venv-slam (about 490 MB of downloads)"; \
+	  $(SLAM_VENV)/bin/python3 -m pip install -q --disable-pip-version-check \
+	    -r requirements-slam.txt > $(SLAM_VENV)/install.log 2>&1 \
+	    || { tail -n 5 $(SLAM_VENV)/install.log; exit 1; }; \
+	  touch $(SLAM_VENV)/.installed; \
 	fi
 
 # Benchmarks: every plain script under bench/, run with the workspace sourced; each

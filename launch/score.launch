@@ -71,6 +71,7 @@
   <arg name="wait_for" default=""/>
   <!-- the recording's absolute path, as rosbag record names it (it adds .bag) -->
   <arg name="record_bag" value="$(eval '' if not record else (record if record.startswith('/') else env('PWD') + '/' + record) + ('' if record.endswith('.bag') else '.bag'))"/>
+  <arg name="record_dir" value="$(eval record_bag.rsplit('/', 1)[0] if record_bag else '')"/>
   <!-- each LiDAR odometry adapter's node is <slam>_node, its Path <slam>_node/path -->
   <arg name="lidar_slams" value="kiss_icp genz_icp kiss_slam"/>
   <!-- what the single-robot adapter listens to (playback waits for it) and its Path -->
@@ -124,6 +125,7 @@
 
   <!-- the recording (record:=): rosbag record, closed by scoring_node at its end -->
   <node if="$(eval record != '')" pkg="rosbag" type="record" name="recorder"
+        launch-prefix="bash -c 'mkdir -p &quot;$(arg record_dir)&quot; &amp;&amp; exec &quot;$0&quot; &quot;$@&quot;'"
         args="-O $(arg record_bag) --lz4 /tf /tf_static /scoring_node/markers /scoring_node/path $(arg robot_topics) $(arg slam_path) $(arg record_topics)"/>
 
   <node unless="$(eval len(robots.split()) > 1)" pkg="subt_scoring" type="frame_aligner"

@@ -134,6 +134,22 @@ def _parent_pid(pid):
         return None
 
 
+def _own_session():
+    """In the child before exec: a session (process group) of its own, and SIGINT and
+    SIGTERM delivered as by default. A Ray worker blocks SIGINT, and a blocked (or
+    ignored) signal stays so across exec: roscore, roslaunch and every node it starts
+    would not stop on it (roslaunch then waits 15 s per node before SIGTERM)."""
+    os.setsid()
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, signal.SIG_DFL)
+
+
+def _popen(cmd, **kwargs):
+    return subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stderr=subprocess.STDOUT,
+                            preexec_fn=_own_session, **kwargs)
+
+
 def _stop(process, grace_s=20.0):
     """End a process group we started: SIGINT (roslaunch closes its nodes and bags),
     then SIGKILL after `grace_s`."""
@@ -158,9 +174,7 @@ class Master:
             self.port = _free_port()
             self.uri = 'http://127.0.0.1:%d' % self.port
             env['ROS_MASTER_URI'] = self.uri
-            self.process = subprocess.Popen(['roscore', '-p', str(self.port)], env=env,
-                                            stdout=log_file, stderr=subprocess.STDOUT,
-                                            stdin=subprocess.DEVNULL, start_new_session=True)
+            self.process = _popen(['roscore', '-p', str(self.port)], env=env, stdout=log_file)
             if self._ours(60.0):
                 return
             _stop(self.process)
@@ -220,10 +234,8 @@ def _attempt(spec: CellSpec, work):
             open(os.path.join(work, 'roscore.log'), 'w') as core_log:
         try:
             with Master(env, core_log):
-                launch = subprocess.Popen(['roslaunch', '--wait', os.path.join(work, 'cell.launch')],
-                                          env=env, cwd=work, stdout=log_file,
-                                          stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                                          start_new_session=True)
+                launch = _popen(['roslaunch', '--wait', os.path.join(work, 'cell.launch')],
+                                env=env, cwd=work, stdout=log_file)
                 try:
                     launch.wait(spec.timeout_s)
                 except subprocess.TimeoutExpired:

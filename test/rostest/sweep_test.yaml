@@ -1,10 +1,10 @@
-# The sweep rostest's manifest (sweep.test): the first 100 s of the short sample run (the
-# fiducials and two reports; the later five are past the end) at 10x with two systems, the
+# The sweep rostest's manifest (sweep.test): the first 130 s of the short sample run (the
+# fiducials and three reports; the later four are past the end) at 10x with two systems, the
 # Odometry row and a user's launch file (an identity map, fitted yaw-only).
 runs:
   - bag: ../../artifacts/sample_sr.bag
     rate: 10
-    args: {play_args: -u 100}
+    args: {play_args: -u 130}
 systems:
   - name: Odometry
     system: odom_only

@@ -52,3 +52,33 @@ def test_plot_into_a_path_under_a_file_is_one_error(tmp_path):
     s = Scorer(GroundTruth([SurveyedPoint('backpack', (0.0, 0.0, 0.0))]))
     with pytest.raises(SubtScoringError, match='cannot make its directory'):
         plot_results(build_results('r', s, None, 0.0, 0.0), [], str(tmp_path / 'file' / 'p.png'))
+
+
+def test_plot_draws_the_path_and_the_course_outline_under_the_reports(tmp_path):
+    import matplotlib.image
+    from subt_scoring.plots import OUTLINE, PATH, course_of
+    gt = [SurveyedPoint('backpack', (60.0, 0.0, 0.0))]
+    s = Scorer(GroundTruth(gt))
+    s.add_position('backpack', 1000000000, (61.0, 0.5, 0.0))
+    out = tmp_path / 'plot.png'
+    path = np.array([[x, 0.5, 0.0] for x in np.linspace(-5, 90, 50)])
+    assert course_of('ground_truth/gt_sr_B.txt') == 'sr'
+    assert course_of('/x/gt_alpha_1.txt') == ''          # the Urban courses have no outline
+    plot_results(build_results('r', s, None, 10.0, 20.0), gt, str(out), trajectory=path,
+                 course='sr')
+    img = matplotlib.image.imread(str(out))
+    rgb = lambda h: tuple(int(h[i:i + 2], 16) for i in (1, 3, 5))
+    assert count(img, rgb(PATH), 0.05) > 100             # the robot's path
+    assert count(img, rgb(OUTLINE), 0.03) > 300          # the drifts' walls
+    assert count(img, (0x19, 0xc8, 0x19)) > 50           # the report on top of them
+
+
+def test_overview_of_a_sweep(tmp_path):
+    from subt_scoring.plots import plot_overview
+    gt = [SurveyedPoint('backpack', (0.0, 0.0, 0.0))]
+    s = Scorer(GroundTruth(gt))
+    s.add_position('backpack', 1000000000, (1.0, 1.0, 0.0))
+    r = build_results('a', s, None, 10.0, 20.0)
+    out = tmp_path / 'overview.png'
+    plot_overview([('a', 'Odometry', r), ('a', 'SLAM', r), ('b', 'Odometry', None)], str(out))
+    assert out.stat().st_size > 1000
