@@ -86,6 +86,13 @@ def _boolean(value):
     return bool(value)
 
 
+def _set_kiss_odometry(data, mapping, p):
+    """KISS-ICP's data and mapping settings from the parameters (KISS-SLAM holds the
+    same two blocks for its odometry)."""
+    data.max_range, data.min_range, data.deskew = p['max_range'], p['min_range'], p['deskew']
+    mapping.voxel_size = p['voxel_size']
+
+
 class KissIcp(Estimator):
     """KISS-ICP (pip `kiss-icp`, `kiss_icp.kiss_icp.KissICP`)."""
 
@@ -98,10 +105,7 @@ class KissIcp(Estimator):
         from kiss_icp.kiss_icp import KissICP
         p = _checked(parameters, self.PARAMETERS, self.name)
         config = KISSConfig()
-        config.data.max_range = p['max_range']
-        config.data.min_range = p['min_range']
-        config.data.deskew = p['deskew']
-        config.mapping.voxel_size = p['voxel_size']
+        _set_kiss_odometry(config.data, config.mapping, p)
         config.mapping.max_points_per_voxel = p['max_points_per_voxel']
         config.registration.max_num_threads = p['threads']
         self.kiss = KissICP(config)
@@ -166,11 +170,7 @@ class KissSlam(Estimator):
         from kiss_slam.slam import KissSLAM as System
         p = _checked(parameters, self.PARAMETERS, self.name)
         config = KissSLAMConfig()
-        odometry = config.odometry
-        odometry.preprocessing.max_range = p['max_range']
-        odometry.preprocessing.min_range = p['min_range']
-        odometry.preprocessing.deskew = p['deskew']
-        odometry.mapping.voxel_size = p['voxel_size']
+        _set_kiss_odometry(config.odometry.preprocessing, config.odometry.mapping, p)
         config.local_mapper.splitting_distance = p['splitting_distance']
         config.local_mapper.voxel_size = p['local_map_voxel_size']
         config.loop_closer.overlap_threshold = p['overlap_threshold']
