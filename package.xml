@@ -38,6 +38,12 @@
   <exec_depend>rviz</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <!-- record:= and subt_score sweep: rosnode stops the recorder, rospkg finds the package,
+       roslaunch runs each cell (pip-only: genz-icp, ray in requirements.txt) -->
+  <exec_depend>rosnode</exec_depend>
+  <exec_depend>python3-rospkg</exec_depend>
+  <exec_depend>roslaunch</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
 
   <test_depend>rostest</test_depend>
   <test_depend>rosunit</test_depend>
