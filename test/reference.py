@@ -117,3 +117,65 @@ def team_expected(per_robot, gt, report_limit=0, threshold=THRESHOLD):
             found.add(gi)
         out.append((robot, stamp, label, scored, p, err))
     return out
+
+
+# -- image_transport's compressedDepth, as compressed_depth_image_transport's codec.cpp
+#    writes and reads it (12-byte header {int32 format = 0, float32 A, float32 B}, then a
+#    16-bit PNG), for checking the package's encoder and decoder against.
+
+def plugin_compressed_depth(depth, encoding, depth_max=10.0, z0=100.0, png_level=9):
+    """The message data the plugin's publisher writes for `depth` (32FC1: float32 metres,
+    16UC1: uint16 mm). 32FC1: A = z0 (z0 + 1), B = 1 - A / depth_max in float32; a pixel
+    z < depth_max becomes unsigned short(A / z + B) (float32, truncated), else 0."""
+    import struct
+    import cv2
+    if encoding == '32FC1':
+        a = np.float32(np.float32(z0) * np.float32(z0 + 1.0))
+        b = np.float32(np.float32(1.0) - a / np.float32(depth_max))
+        z = np.asarray(depth, np.float32)
+        inv = np.zeros(z.shape, np.uint16)
+        keep = z < np.float32(depth_max)           # NaN compares false: 0
+        inv[keep] = np.trunc(a / z[keep] + b)      # element-wise float32, as the C++ loop
+        header = struct.pack('<iff', 0, a, b)
+    else:
+        inv = np.where(depth > int(depth_max * 1000.0), 0, depth).astype(np.uint16)
+        header = struct.pack('<iff', 0, 0.0, 0.0)
+    png = cv2.imencode('.png', inv, [cv2.IMWRITE_PNG_COMPRESSION, png_level])[1].tobytes()
+    return header + png
+
+
+def plugin_decode_compressed_depth(data, encoding):
+    """What the plugin's subscriber reads from the data: 32FC1 metres (float64, NaN where
+    the PNG holds 0) as A / (v - B), 16UC1 the PNG's millimetres as they are."""
+    import struct
+    import cv2
+    _, a, b = struct.unpack('<iff', bytes(data[:12]))
+    v = cv2.imdecode(np.frombuffer(bytes(data[12:]), np.uint8), cv2.IMREAD_UNCHANGED)
+    if encoding != '32FC1':
+        return v
+    z = np.full(v.shape, np.nan)
+    z[v > 0] = a / (v[v > 0].astype(np.float64) - b)
+    return z
+
+
+def compressed_depth_bound(z, depth_max=10.0, z0=100.0):
+    """The most the 32FC1 round trip moves depth z (it only moves it farther):
+    v > A / z + B - 1, so A / (v - B) < z A / (A - z), an error below z^2 / (A - z)."""
+    a = z0 * (z0 + 1.0)
+    return z * z / (a - z)
+
+
+#: Depth error (m) each encoding of the camera bag carries against the raw 32FC1 depth
+#: at depth z (m); the colour encodings do not change depth.
+DEPTH_BOUNDS = {
+    '32FC1': lambda z: 0.0,
+    '16UC1': lambda z: 0.0005,                    # rounded to whole millimetres
+    'compressedDepth 16UC1': lambda z: 0.0005,    # the same millimetres, PNG is lossless
+    'compressedDepth 32FC1': compressed_depth_bound,
+}
+
+
+def point_bound(depth_error, u, v, fx, fy, cx, cy):
+    """How far a point taken along pixel (u, v)'s ray moves when its depth (z) moves by
+    depth_error: the ray (x/z, y/z, 1) scaled, a rigid transform keeps the length."""
+    return depth_error * math.sqrt(((u - cx) / fx) ** 2 + ((v - cy) / fy) ** 2 + 1.0)

@@ -158,3 +158,19 @@ def test_fiducial_reports_must_carry_their_label(out):
         s.offer_fiducial(5, 60.0, fiducial(6, 1.0))
     with pytest.raises(CodingError, match='unknown class'):
         s.code(report('fiducial_5', 1.0))
+
+
+def test_a_stream_says_each_cause_once_and_shows_the_latest():
+    from subt_scoring.coding.streams import StreamHealth
+    s = StreamHealth('depth', '/cam/depth/image/compressedDepth', 'sensor_msgs/CompressedImage')
+    assert s.state()['error'] is None
+    said = [s.failed('the compressedDepth PNG does not decode') for _ in range(50)]
+    assert said == [True] + [False] * 49                    # once, not per frame
+    assert s.failed('the depth image is 512x272 but its camera_info says 1024x544')  # a new cause
+    assert not s.failed('the compressedDepth PNG does not decode')
+    state = s.state()
+    assert (state['refused'], state['decoded']) == (52, 0)
+    assert state['error'] == 'the compressedDepth PNG does not decode'
+    assert s.ok() and not s.ok()                            # recovered: said once
+    assert s.state()['error'] is None and s.state()['decoded'] == 2
+    assert s.describe() == 'depth stream /cam/depth/image/compressedDepth (sensor_msgs/CompressedImage)'

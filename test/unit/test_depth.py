@@ -1,8 +1,5 @@
 """The 3-D point of a pixel from a depth image (subt_scoring.coding.depth)."""
 
-import struct
-
-import cv2
 import numpy as np
 import pytest
 
@@ -112,46 +109,3 @@ def test_camera_info_k_and_p():
     assert np.allclose(dp.point_from_depth(d, 40, 10, K.reshape(-1).tolist()), p)
     P = np.hstack([K, np.zeros((3, 1))]).reshape(-1)
     assert np.allclose(dp.point_from_depth(d, 40, 10, P), p)
-
-
-# -- compressedDepth (image_transport's compressed_depth_image_transport, PNG)
-
-def encode_compressed_depth_32f(z, quantization=100.0, depth_max=10.0):
-    """An independent encoder following compressed_depth_image_transport's 32FC1 path."""
-    quant_a = np.float32(quantization * (quantization + 1.0))
-    quant_b = np.float32(1.0 - quant_a / depth_max)
-    inv = np.zeros(z.shape, np.uint16)
-    ok = np.isfinite(z) & (z > 0) & (z < depth_max)
-    inv[ok] = (quant_a / z[ok] + quant_b).astype(np.uint16)
-    png = cv2.imencode('.png', inv)[1].tobytes()
-    return struct.pack('<iff', 0, float(quant_a), float(quant_b)) + png
-
-
-def test_decode_compressed_depth_32fc1():
-    z = np.linspace(0.5, 8.0, H * W, dtype=np.float32).reshape(H, W)
-    z[5:9, 5:9] = np.nan
-    z[0, 0] = 0.0
-    out = dp.decode_compressed_depth('32FC1; compressedDepth png', encode_compressed_depth_32f(z))
-    assert out.dtype == np.float32 and out.shape == (H, W)
-    assert np.all(np.isnan(out[5:9, 5:9])) and np.isnan(out[0, 0])
-    ok = np.isfinite(z) & (z > 0)
-    # inverse-depth quantisation: error grows as z^2 / quant_a
-    assert np.all(np.abs(out[ok] - z[ok]) <= z[ok] ** 2 / 10100.0 + 1e-5)
-
-
-def test_decode_compressed_depth_16uc1():
-    mm = (np.arange(H * W) % 5000).astype(np.uint16).reshape(H, W)
-    data = struct.pack('<iff', 0, 0.0, 0.0) + cv2.imencode('.png', mm)[1].tobytes()
-    out = dp.decode_compressed_depth('16UC1; compressedDepth', data)
-    assert out.dtype == np.uint16 and np.array_equal(out, mm)
-    p = dp.point_from_depth(out, 7, 3, K, scale=0.001)
-    assert np.isclose(p[2], mm[3, 7] / 1000.0)
-
-
-def test_decode_compressed_depth_rejects():
-    good = encode_compressed_depth_32f(np.ones((4, 4), np.float32))
-    for fmt, data in (('jpeg', good), ('32FC1; compressedDepth rvl', good),
-                      ('8UC1; compressedDepth', good), ('32FC1; compressedDepth', good[:8]),
-                      ('32FC1; compressedDepth', good[:12] + b'not a png')):
-        with pytest.raises(ValueError):
-            dp.decode_compressed_depth(fmt, data)

@@ -3,10 +3,9 @@
 `point_from_depth` looks for the nearest valid depth pixel around (u, v) in a bounded
 window, so it never loops without end and never reads outside the image (the original
 coding tool's search could do both). Depth images are z along the optical axis (as
-ROS depth images are): 32FC1 metres (scale 1) or 16UC1 millimetres (scale 0.001).
+ROS depth images are): 32FC1 metres (scale 1) or 16UC1 millimetres (scale 0.001);
+image_codecs turns the messages into these arrays.
 """
-
-import struct
 
 import numpy as np
 
@@ -62,41 +61,3 @@ def point_from_depth(depth, u, v, K, scale=1.0, max_radius=8):
     y = (v - cy) / fy
     x = (u - cx - s * y) / fx
     return np.array([x * z, y * z, z])
-
-
-#: compressed_depth_image_transport's header: int32 format, float32 depthParam[2].
-_HEADER = struct.Struct('<iff')
-
-
-def decode_compressed_depth(msg_format, data):
-    """Decode a `compressedDepth` image (image_transport's compressed_depth_image_transport,
-    PNG variant) to float32 metres (NaN: no depth) for 32FC1, or uint16 (0: no depth) for
-    16UC1 (millimetres, as sent). `msg_format` is the message's format string, e.g.
-    '32FC1; compressedDepth png' or '16UC1; compressedDepth'. The data is a 12-byte
-    header (format, depthQuantA, depthQuantB) then a 16-bit PNG; 32FC1 PNGs hold
-    quantised inverse depth: z = depthQuantA / (value - depthQuantB), value 0 = none.
-    The RVL variant is not supported (ValueError)."""
-    import cv2
-    fmt = msg_format.replace(' ', '').lower()
-    encoding = msg_format.split(';')[0].strip()
-    if 'compresseddepth' not in fmt:
-        raise ValueError('not a compressedDepth format: %r' % msg_format)
-    if 'rvl' in fmt:
-        raise ValueError('compressedDepth rvl is not supported: %r' % msg_format)
-    if encoding not in ('32FC1', '16UC1'):
-        raise ValueError('compressedDepth of %r (need 32FC1 or 16UC1)' % encoding)
-    buf = bytes(data)
-    if len(buf) < _HEADER.size:
-        raise ValueError('compressedDepth data of %d bytes has no header' % len(buf))
-    _, quant_a, quant_b = _HEADER.unpack_from(buf)
-    png = np.frombuffer(buf, dtype=np.uint8, offset=_HEADER.size)
-    img = cv2.imdecode(png, cv2.IMREAD_UNCHANGED)
-    if img is None or img.dtype != np.uint16 or img.ndim != 2:
-        raise ValueError('compressedDepth data is not a 16-bit single-channel PNG')
-    if encoding == '16UC1':
-        return img
-    inv = img.astype(np.float32)
-    with np.errstate(divide='ignore', invalid='ignore'):
-        z = np.float32(quant_a) / (inv - np.float32(quant_b))
-    z[img == 0] = np.nan
-    return z.astype(np.float32)
