@@ -1,8 +1,11 @@
 """The coding page's HTTP server, with a fake frame source (no roscore, no camera)."""
 
 import http.client
+import http.cookies
 import json
 import os
+import socket
+import urllib.parse
 
 import numpy as np
 import pytest
@@ -57,10 +60,15 @@ def served(tmp_path):
     server.stop()
 
 
-def request(server, method, path, body=None, raw=None, headers=None):
+def request(server, method, path, body=None, raw=None, headers=None, token=True):
+    """A request as a script sends it: the token as a header, JSON bodies as JSON."""
     conn = http.client.HTTPConnection('127.0.0.1', server.port, timeout=5)
     data = raw if raw is not None else (None if body is None else json.dumps(body).encode())
-    conn.request(method, path, body=data, headers=headers or {})
+    sent = {'X-Coding-Token': server.token} if token else {}
+    if method == 'POST':
+        sent['Content-Type'] = 'application/json'
+    sent.update(headers or {})
+    conn.request(method, path, body=data, headers={k: v for k, v in sent.items() if v is not None})
     r = conn.getresponse()
     payload = r.read()
     conn.close()
@@ -197,3 +205,132 @@ def test_get_on_a_post_endpoint_is_405(served):
     _, server = served
     assert request(server, 'GET', '/undo')[0] == 405
     assert request(server, 'GET', '/image.jpg?seq=abc')[0] == 400
+
+
+# -- only the page itself can drive the session ----------------------------------------
+
+def coded_file(served):
+    """A session with one coded line on disk; returns the file's bytes."""
+    cam, server = served
+    cam.add_frame(1.0)
+    assert request(server, 'POST', '/select', {'label': 'survivor'})[0] == 200
+    assert request(server, 'POST', '/click', {'u': 30, 'v': 30})[0] == 200
+    with open(cam.session.output, 'rb') as f:
+        return f.read()
+
+
+def test_the_printed_url_opens_the_page_and_its_cookie_drives_it(served):
+    cam, server = served
+    url = urllib.parse.urlsplit(server.url)
+    assert url.hostname == '127.0.0.1' and url.port == server.port
+    assert urllib.parse.parse_qs(url.query) == {'token': [server.token]}
+    conn = http.client.HTTPConnection('127.0.0.1', server.port, timeout=5)
+    conn.request('GET', url.path + '?' + url.query)
+    r = conn.getresponse()
+    assert r.status == 200 and b'<html' in r.read()
+    cookie = http.cookies.SimpleCookie(r.getheader('Set-Cookie'))
+    morsel = cookie['subt_coding_%d' % server.port]
+    assert morsel.value == server.token and morsel['httponly'] and morsel['samesite'] == 'Strict'
+    conn.close()
+    jar = {'Cookie': 'other=1; subt_coding_%d=%s' % (server.port, server.token),
+           'Origin': 'http://127.0.0.1:%d' % server.port}
+    cam.add_frame(2.0)
+    assert request(server, 'GET', '/state', headers=jar, token=False)[0] == 200
+    assert request(server, 'POST', '/select', {'label': 'drill'}, headers=jar, token=False)[0] == 200
+    assert request(server, 'POST', '/click', {'u': 30, 'v': 30}, headers=jar, token=False)[0] == 200
+    assert [r.label for r in read_coded_artifacts(cam.session.output)] == ['drill']
+
+
+@pytest.mark.parametrize('path', ['/', '/?token=', '/?token=not-it', '/index.html'])
+def test_the_page_without_the_token_is_403(served, path):
+    _, server = served
+    status, body = request(server, 'GET', path, token=False)
+    assert status == 403 and b'printed' in body
+
+
+def test_tokens_are_random():
+    a, b = CodingServer(None, port=0), CodingServer(None, port=0)
+    try:
+        assert a.token != b.token and len(a.token) >= 43
+    finally:
+        a.httpd.server_close()
+        b.httpd.server_close()
+
+
+EVIL = 'http://evil.example'
+
+
+def refusals(port):
+    """(method, path, body, headers, token) a page of another origin (or a rebinding DNS
+    name) can send; every one must be 403 and change nothing."""
+    own = 'http://127.0.0.1:%d' % port
+    label = {'label': 'drill'}
+    return [
+        # no CORS preflight needed: a text/plain POST from any page (measured: was 200)
+        ('POST', '/select', label, {'Content-Type': 'text/plain', 'Origin': EVIL}, True),
+        ('POST', '/click', {'u': 40, 'v': 30}, {'Content-Type': 'text/plain', 'Origin': EVIL}, True),
+        ('POST', '/undo', {}, {'Content-Type': 'text/plain', 'Origin': EVIL}, True),
+        ('POST', '/undo', {}, {'Content-Type': 'text/plain'}, True),
+        ('POST', '/undo', {}, {'Content-Type': None}, True),
+        ('POST', '/undo', {}, {'Content-Type': 'application/x-www-form-urlencoded'}, True),
+        ('POST', '/undo', {}, {'Content-Type': 'multipart/form-data; boundary=x'}, True),
+        ('POST', '/undo', {}, {'Content-Type': 'application/jsonp'}, True),
+        # JSON, but from another origin
+        ('POST', '/undo', {}, {'Origin': EVIL}, True),
+        ('POST', '/undo', {}, {'Origin': 'null'}, True),
+        ('POST', '/pause', {}, {'Origin': 'http://localhost:%d' % port}, True),  # Host 127.0.0.1
+        ('POST', '/undo', {}, {'Origin': own + '.evil.example'}, True),
+        # without the token (a browser page of another origin does not have it)
+        ('POST', '/undo', {}, {'Origin': own}, False),
+        ('POST', '/undo', {}, {'X-Coding-Token': 'not-it'}, False),
+        ('POST', '/undo?token=%s', {}, {}, False),           # the query opens the page only
+        ('POST', '/select', label, {'Cookie': 'subt_coding_%d=not-it' % port}, False),
+        ('POST', '/select', label, {'Cookie': 'subt_coding_%d=%%s' % (port + 1)}, False),
+        # DNS rebinding: the right address under a foreign name
+        ('POST', '/undo', {}, {'Host': 'evil.example:%d' % port}, True),
+        ('POST', '/undo', {}, {'Host': '127.0.0.1:%d' % (port + 1)}, True),
+        ('GET', '/state', None, {'Host': 'evil.example:%d' % port}, True),
+        ('GET', '/state', None, {'Host': 'evil.example'}, True),
+        ('GET', '/', None, {'Host': 'evil.example:%d' % port}, True),
+        ('GET', '/state', None, {}, False),
+        ('GET', '/image.jpg', None, {}, False),
+    ]
+
+
+@pytest.mark.parametrize('case', range(len(refusals(0))))
+def test_refused_requests_are_403_and_leave_the_file_byte_for_byte(served, case):
+    cam, server = served
+    before = coded_file(served)
+    method, path, body, headers, token = refusals(server.port)[case]
+    headers = {k: (v % server.token if isinstance(v, str) and '%s' in v else v)
+               for k, v in headers.items()}
+    if '%s' in path:
+        path = path % server.token
+    status, answer = request(server, method, path, body, headers=headers, token=token)
+    assert status == 403, (method, path, headers, answer)
+    assert b'survivor' not in json.dumps(answer if isinstance(answer, dict) else
+                                         answer.decode('utf-8', 'replace')).encode()
+    with open(cam.session.output, 'rb') as f:
+        assert f.read() == before
+    assert cam.session.selected == 'survivor' and cam.pause_calls == []
+
+
+@pytest.mark.parametrize('host', ['127.0.0.1:%d', 'localhost:%d', '[::1]:%d', 'LocalHost:%d'])
+def test_the_server_answers_to_its_own_names(served, host):
+    cam, server = served
+    name = host % server.port
+    status, _ = request(server, 'GET', '/state', headers={'Host': name})
+    assert status == 200
+    status, _ = request(server, 'POST', '/select', {'label': 'drill'},
+                        headers={'Host': name, 'Origin': 'http://' + name.lower(),
+                                 'Content-Type': 'application/json; charset=utf-8'})
+    assert status == 200 and cam.session.selected == 'drill'
+
+
+def test_host_names_follow_the_bind_address():
+    hosts = CodingServer._host_names('192.0.2.7', 8088)
+    assert '192.0.2.7:8088' in hosts and '127.0.0.1:8088' in hosts
+    assert socket.gethostname().lower() + ':8088' not in hosts
+    anywhere = CodingServer._host_names('0.0.0.0', 8088)
+    assert socket.gethostname().lower() + ':8088' in anywhere and '0.0.0.0:8088' not in anywhere
+    assert 'localhost' in CodingServer._host_names('127.0.0.1', 80)  # port 80 is left out

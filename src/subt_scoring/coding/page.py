@@ -8,10 +8,17 @@ sightings and the coded lines. A click on the image codes the selected class at 
 pixel of the frame shown; a refusal (no depth there, no class selected, ...) is shown
 as the server's message.
 
+The input streams are listed under the image (`streams`): topic, type, messages decoded,
+and in red why a stream cannot be used (an unknown format, a PNG that does not decode,
+depth of the wrong size), as the node's log says it once.
+
 The elements a test drives have ids: `image` (data-seq, data-stamp), `class-<label>`,
 `pause`, `resume`, `prev`, `next`, `live`, `undo`, `message`, `frame-stamp`,
-`frame-depth`, `coded`. Frames without a depth image (depth may come more rarely
-than images) can be looked at but not coded.
+`frame-depth`, `coded`, `streams`. Frames without a depth image (depth may come more
+rarely than images) can be looked at but not coded.
+
+The page's requests carry the session's token as the cookie the server set when the
+page was opened from the printed URL (server.py); a refusal (403) is shown as it comes.
 """
 
 PAGE_HTML = r"""<!DOCTYPE html>
@@ -42,6 +49,8 @@ PAGE_HTML = r"""<!DOCTYPE html>
   table { border-collapse: collapse; width: 100%; }
   td, th { border-bottom: 1px solid #444; padding: 2px 4px; text-align: left; }
   .mono { font-family: monospace; font-size: 12px; }
+  #streams { font-size: 12px; margin: 6px 0; }
+  #streams .bad { color: #ff8080; font-weight: bold; }
 </style>
 </head>
 <body>
@@ -55,6 +64,7 @@ PAGE_HTML = r"""<!DOCTYPE html>
 <main>
   <div id="view">
     <img id="image" alt="waiting for the first camera frame" data-seq="" data-stamp="">
+    <div id="streams"></div>
   </div>
   <div id="panel">
     <div id="classes"></div>
@@ -198,14 +208,35 @@ function render() {
     r.insertCell().textContent = a.u + " " + a.v;
     r.insertCell().textContent = a.point_report.map(function (x) { return x.toFixed(2); }).join(" ");
   });
+  drawStreams();
   drawMarks();
 }
 
+function drawStreams() {
+  var box = $("streams");
+  box.innerHTML = "";
+  (state.streams || []).forEach(function (s) {
+    var line = document.createElement("div");
+    line.className = "stream" + (s.error ? " bad" : "");
+    line.dataset.role = s.role;
+    line.textContent = s.role + " " + s.topic + " (" + s.type + "): " + s.decoded + " decoded" +
+      (s.refused ? ", " + s.refused + " refused" : "") + (s.error ? ": " + s.error : "");
+    box.appendChild(line);
+  });
+}
+
 function refresh() {
-  return fetch("/state").then(function (r) { return r.json(); }).then(function (j) {
+  return fetch("/state").then(function (r) {
+    return r.json().then(function (j) {
+      if (!r.ok) { throw new Error("refused: " + (j.error || ("HTTP " + r.status))); }
+      return j;
+    });
+  }).then(function (j) {
     state = j;
     render();
-  }).catch(function () { $("playback").textContent = "node not answering"; });
+  }).catch(function (e) {
+    $("playback").textContent = e.message.indexOf("refused") === 0 ? e.message : "node not answering";
+  });
 }
 
 function step(delta) {

@@ -3,7 +3,7 @@
 It serves only its own paths; everything else is 404, path traversal included (no
 file is ever opened from a request path):
 
-  GET  /  (or /index.html)   the page (page.PAGE_HTML)
+  GET  /?token=T (or /index.html?token=T)  the page (page.PAGE_HTML); sets the cookie
   GET  /image.jpg[?seq=N]    a held frame (default: the newest) as JPEG, tags outlined
   GET  /state                JSON: the session's state, playback, the frames held
   POST /select   {"label": "drill"}            select the class clicks code
@@ -12,6 +12,20 @@ file is ever opened from a request path):
   POST /pause    {}                             pause the bag
   POST /resume   {}                             resume it
   POST /undo     {}                             remove the last artifact line
+
+Only the page itself can drive the session (another page open in the same browser must
+not: a cross-origin `text/plain` POST needs no CORS preflight, and DNS rebinding lets a
+foreign page read a local server under its own host name):
+- the Host header must name this server: 127.0.0.1, localhost or [::1] (or the bind
+  address asked for; the machine's host names when bound to all interfaces) with its
+  port, else 403;
+- every request carries the token made at start (`secrets`, 256 bits), which the printed
+  URL holds (`/?token=...`): opening that URL sets it as an HttpOnly, SameSite=Strict
+  cookie named for the port, which the page's own requests then carry; scripts may send
+  it as the `X-Coding-Token` header instead. Without it: 403;
+- a POST needs `Content-Type: application/json` and, when the request has an Origin
+  header, the server's own origin (`http://` + its Host), else 403.
+A refused request changes nothing.
 
 Bodies are JSON objects. A malformed body, an unknown class, a pixel outside the
 image or an unknown field is HTTP 400 `{"error": ...}` and changes nothing; a
@@ -28,11 +42,15 @@ fake in the unit tests). It must have
   status()                   -> dict merged into /state (e.g. {"paused": bool})
 """
 
+import hmac
 import json
 import logging
 import math
+import secrets
+import socket
 import threading
 from collections import OrderedDict
+from http.cookies import CookieError, SimpleCookie
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from urllib.parse import parse_qs, urlsplit
 
@@ -48,6 +66,15 @@ OUTLINE_BGR = (0, 255, 0)
 
 class BadRequest(Exception):
     """An HTTP 400: the request itself is wrong."""
+
+
+class Forbidden(Exception):
+    """An HTTP 403: the request does not come from the page itself."""
+
+
+TOKEN_HEADER = 'X-Coding-Token'
+LOOPBACK_NAMES = ('127.0.0.1', 'localhost', '[::1]')
+WILDCARD_BINDS = ('', '0.0.0.0', '::')
 
 
 class Frame:
@@ -164,13 +191,31 @@ def _pixel(body, name):
 class CodingServer:
     """The page's HTTP server around a backend; `start()` serves on a daemon thread."""
 
-    def __init__(self, backend, bind='127.0.0.1', port=8088):
+    def __init__(self, backend, bind='127.0.0.1', port=8088, token=None):
         self.backend = backend
         self.lock = threading.Lock()  # one state-changing request at a time
+        self.token = token or secrets.token_urlsafe(32)
         handler = type('CodingHandler', (_Handler,), {'coding': self})
         self.httpd = ThreadingHTTPServer((bind, port), handler)
         self.httpd.daemon_threads = True
         self.thread = None
+        self.bind = bind
+        self.hosts = self._host_names(bind, self.port)
+        # cookies are not kept apart by port: one coding page per port, one cookie each
+        self.cookie = 'subt_coding_%d' % self.port
+
+    @staticmethod
+    def _host_names(bind, port):
+        """The Host header values that name this server (lower case)."""
+        names = set(LOOPBACK_NAMES)
+        if bind in WILDCARD_BINDS:
+            names.update(n for n in (socket.gethostname(), socket.getfqdn()) if n)
+        else:
+            names.add('[%s]' % bind if ':' in bind else bind)
+        hosts = {('%s:%d' % (n, port)).lower() for n in names}
+        if port == 80:  # a browser leaves the default port out
+            hosts.update(n.lower() for n in names)
+        return hosts
 
     @property
     def port(self):
@@ -178,10 +223,39 @@ class CodingServer:
 
     @property
     def url(self):
-        host = self.httpd.server_address[0]
-        if host in ('0.0.0.0', ''):
-            host = '127.0.0.1'
-        return 'http://%s:%d/' % (host, self.port)
+        """The page's address with its token: the one URL that opens a working page."""
+        host = self.bind if self.bind not in WILDCARD_BINDS else '127.0.0.1'
+        return 'http://%s:%d/?token=%s' % ('[%s]' % host if ':' in host else host,
+                                            self.port, self.token)
+
+    # -- who may ask -------------------------------------------------------------------
+    def check_host(self, headers):
+        host = (headers.get('Host') or '').strip().lower()
+        if host not in self.hosts:
+            raise Forbidden('Host %r is not this server (%s)'
+                            % (headers.get('Host'), ', '.join(sorted(self.hosts))))
+        return host
+
+    def has_token(self, headers, query_token=None):
+        """True if the request carries the token (cookie, header, or the page URL's query)."""
+        offered = [headers.get(TOKEN_HEADER), query_token]
+        try:
+            jar = SimpleCookie(headers.get('Cookie') or '')
+        except CookieError:
+            jar = {}
+        if self.cookie in jar:
+            offered.append(jar[self.cookie].value)
+        return any(t is not None and hmac.compare_digest(t.encode('utf-8'), self.token.encode('utf-8'))
+                   for t in offered)
+
+    def check_post(self, headers, host):
+        ctype = (headers.get('Content-Type') or '').split(';')[0].strip().lower()
+        if ctype != 'application/json':
+            raise Forbidden('a POST must be Content-Type application/json, not %r'
+                            % headers.get('Content-Type'))
+        origin = headers.get('Origin')
+        if origin is not None and origin.lower() != 'http://' + host:
+            raise Forbidden('Origin %r is not this page (http://%s)' % (origin, host))
 
     def start(self):
         self.thread = threading.Thread(target=self.httpd.serve_forever, args=(0.05,),
@@ -252,11 +326,13 @@ class _Handler(BaseHTTPRequestHandler):
     def log_message(self, fmt, *args):
         log.debug('%s %s', self.address_string(), fmt % args)
 
-    def _send(self, code, body, content_type):
+    def _send(self, code, body, content_type, headers=()):
         self.send_response(code)
         self.send_header('Content-Type', content_type)
         self.send_header('Content-Length', str(len(body)))
         self.send_header('Cache-Control', 'no-store')
+        for name, value in headers:
+            self.send_header(name, value)
         self.end_headers()
         if self.command != 'HEAD':
             self.wfile.write(body)
@@ -267,13 +343,34 @@ class _Handler(BaseHTTPRequestHandler):
     def _error(self, code, text):
         self._json(code, {'error': text})
 
+    def _refuse(self, text, page=False):
+        """403; the connection is closed (a refused request's body is never read)."""
+        self.close_connection = True
+        log.info('refused %s %s: %s', self.command, self.path.split('?')[0], text)
+        if page:
+            return self._send(403, (text + '\n').encode('utf-8'), 'text/plain; charset=utf-8')
+        return self._error(403, text)
+
     def do_GET(self):
         parts = urlsplit(self.path)
         path = parts.path
+        try:
+            self.coding.check_host(self.headers)
+        except Forbidden as e:
+            return self._refuse(str(e), page=path in ('/', '/index.html'))
         if path in ('/', '/index.html'):
-            if parts.query:
-                return self._error(400, 'the page takes no query')
-            return self._send(200, PAGE_HTML.encode('utf-8'), 'text/html; charset=utf-8')
+            query = parse_qs(parts.query, keep_blank_values=True)
+            if set(query) - {'token'}:
+                return self._error(400, 'the page takes only ?token=...')
+            if not self.coding.has_token(self.headers, query.get('token', [None])[-1]):
+                return self._refuse('This coding page needs the URL the coding node printed '
+                                    '(http://...:%d/?token=...).' % self.coding.port, page=True)
+            cookie = '%s=%s; Path=/; HttpOnly; SameSite=Strict' % (self.coding.cookie,
+                                                                  self.coding.token)
+            return self._send(200, PAGE_HTML.encode('utf-8'), 'text/html; charset=utf-8',
+                              headers=[('Set-Cookie', cookie)])
+        if not self.coding.has_token(self.headers):
+            return self._refuse('no valid token: open the URL the coding node printed')
         if path == '/state':
             return self._json(200, self.coding.state())
         if path == '/image.jpg':
@@ -301,8 +398,16 @@ class _Handler(BaseHTTPRequestHandler):
 
     def do_POST(self):
         path = urlsplit(self.path).path
+        try:
+            host = self.coding.check_host(self.headers)
+            if not self.coding.has_token(self.headers):
+                raise Forbidden('no valid token: open the URL the coding node printed')
+            self.coding.check_post(self.headers, host)
+        except Forbidden as e:
+            return self._refuse(str(e))
         route = POST_ROUTES.get(path)
         if route is None:
+            self.close_connection = True
             return self._error(404, 'no such endpoint: %s' % path)
         try:
             length = int(self.headers.get('Content-Length') or 0)
