@@ -191,5 +191,20 @@ if(CATKIN_ENABLE_TESTING)
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
     COMMENT "Generating the sample run's camera bag")
   add_custom_target(sample_run_camera ALL DEPENDS ${SAMPLE_CAMERA_BAG})
-  add_rostest(test/rostest/coding_browser.test DEPENDENCIES sample_run sample_run_camera)
+  # one camera window in every colour and depth encoding the coding node reads, for the
+  # same rostest (a few seconds)
+  set(SAMPLE_CAMERA_ENCODINGS_BAG ${PROJECT_SOURCE_DIR}/artifacts/sample_sr_camera_encodings.bag)
+  add_custom_command(
+    OUTPUT ${SAMPLE_CAMERA_ENCODINGS_BAG}
+    COMMAND ${PYTHON_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/make_camera_bag
+            --out-dir ${PROJECT_SOURCE_DIR}/artifacts --run sample_sr --encodings
+    DEPENDS ${PROJECT_SOURCE_DIR}/scripts/make_camera_bag
+            ${PROJECT_SOURCE_DIR}/src/subt_scoring/sim/camera.py
+            ${PROJECT_SOURCE_DIR}/src/subt_scoring/sim/run.py
+            ${PROJECT_SOURCE_DIR}/src/subt_scoring/coding/image_codecs.py
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+    COMMENT "Generating the sample run's camera bag in every encoding")
+  add_custom_target(sample_run_camera_encodings ALL DEPENDS ${SAMPLE_CAMERA_ENCODINGS_BAG})
+  add_rostest(test/rostest/coding_browser.test
+    DEPENDENCIES sample_run sample_run_camera sample_run_camera_encodings)
 endif()

@@ -13,8 +13,11 @@ import sys
 import numpy as np
 import pytest
 
+from reference import (DEPTH_BOUNDS, plugin_compressed_depth, plugin_decode_compressed_depth,
+                       point_bound)
 from subt_scoring.coding import depth as dp
-from subt_scoring.coding import detector
+from subt_scoring.coding import detector, image_codecs
+from subt_scoring.coding.session import CodingError
 from subt_scoring.sim import camera
 from subt_scoring.sim import run as sim
 
@@ -154,7 +157,7 @@ def test_camera_bag(bag_path, sample):
                     p = dp.point_from_depth(z, u, v, camera.K)
                     assert abs(p[2] - sim.apply(sim.invert(T), tag.centre)[2]) < 0.01
             elif topic == camera.IMAGE_TOPIC:
-                assert msg.format == 'jpeg'
+                assert msg.format == 'bgr8; jpeg compressed bgr8'
                 if ns in coded:
                     img = cv2.imdecode(np.frombuffer(msg.data, np.uint8), cv2.IMREAD_COLOR)
                     assert img.shape == (544, 1024, 3)
@@ -173,3 +176,106 @@ def test_camera_bag(bag_path, sample):
 def test_other_runs_are_refused(tmp_path):
     with pytest.raises(ValueError):
         camera.write_camera_bag(str(tmp_path), 'sr_B_loop')
+
+
+# -- the encodings bag: one window in every encoding ------------------------------------
+
+@pytest.fixture(scope='module')
+def encodings(tmp_path_factory, sample):
+    import rosbag
+    path, win, stamps = camera.write_encodings_bag(str(tmp_path_factory.mktemp('enc')),
+                                                   run=sample)
+    by_topic = {}
+    with rosbag.Bag(path) as bag:
+        types = {t: i.msg_type for t, i in bag.get_type_and_topic_info().topics.items()}
+        for topic, msg, t in bag.read_messages():
+            assert msg.header.stamp.to_nsec() == t.to_nsec()
+            by_topic.setdefault(topic, {})[t.to_nsec()] = msg
+    return path, win, stamps, types, by_topic
+
+
+def test_encodings_bag_topics_and_stamps(encodings, sample):
+    path, win, stamps, types, by_topic = encodings
+    infos = {info for _, info in camera.ENCODING_STREAMS.values()}
+    assert set(types) == set(camera.ENCODING_STREAMS) | infos | set(camera.UNDECODABLE_STREAMS)
+    for topic, (encoding, _) in camera.ENCODING_STREAMS.items():
+        raw = encoding in ('raw', '32FC1', '16UC1')
+        assert types[topic] == ('sensor_msgs/Image' if raw else 'sensor_msgs/CompressedImage')
+    report_ns = sim.T0_NS + sample.reports[camera.ARTIFACT_WINDOWS[0]]['k'] * sim.DT_NS
+    assert win['name'].startswith('cell_phone') and report_ns in stamps
+    assert stamps == [sim.T0_NS + k * sim.DT_NS for k in win['depth']] and len(stamps) == 5
+    for topic in types:
+        assert sorted(by_topic[topic]) == stamps, topic
+    assert os.path.getsize(path) < 8e6
+
+
+def test_every_encoding_decodes_independently_to_the_raw_frame(encodings, sample):
+    """cv_bridge (colour, raw depth) and the plugin's own formula (compressedDepth, from
+    test/reference.py) against the raw bgr8 / 32FC1 frame of the same stamp."""
+    from cv_bridge import CvBridge
+    bridge = CvBridge()
+    _, _, stamps, _, by_topic = encodings
+    e = '/encodings/'
+    for ns in stamps:
+        img = bridge.imgmsg_to_cv2(by_topic[e + 'colour/image'][ns], 'bgr8')
+        assert img.shape == (camera.HEIGHT, camera.WIDTH, 3)
+        png = by_topic[e + 'colour_png/image/compressed'][ns]
+        assert png.format == 'bgr8; png compressed bgr8'
+        assert np.array_equal(bridge.compressed_imgmsg_to_cv2(png, 'bgr8'), img)
+        jpeg = by_topic[e + 'colour/image/compressed'][ns]
+        assert jpeg.format == 'bgr8; jpeg compressed bgr8'
+        assert np.abs(bridge.compressed_imgmsg_to_cv2(jpeg, 'bgr8').astype(int) - img).mean() < 2
+        # the node's decoders read the same as cv_bridge
+        assert np.array_equal(image_codecs.decode_compressed_colour(png.format, png.data), img)
+        z = bridge.imgmsg_to_cv2(by_topic[e + 'depth_m/image'][ns])
+        assert z.dtype == np.float32 and np.array_equal(z, camera.quantise_depth(z), equal_nan=True)
+        mm = bridge.imgmsg_to_cv2(by_topic[e + 'depth_mm/image'][ns])
+        valid = np.isfinite(z)
+        assert mm.dtype == np.uint16 and np.array_equal(mm > 0, valid)
+        assert np.abs(mm[valid] / 1000.0 - z[valid]).max() <= DEPTH_BOUNDS['16UC1'](0) + 1e-9
+        cd32 = by_topic[e + 'depth_m/image/compressedDepth'][ns]
+        assert cd32.format == '32FC1; compressedDepth png'
+        assert bytes(cd32.data) == plugin_compressed_depth(z, '32FC1')   # byte for byte
+        z32 = plugin_decode_compressed_depth(cd32.data, '32FC1')
+        near = valid & (z < 10.0)
+        assert np.array_equal(np.isfinite(z32), near)
+        err = z32[near] - z[near]
+        assert err.min() >= -1e-6 and np.all(err <= DEPTH_BOUNDS['compressedDepth 32FC1'](
+            z[near].astype(np.float64)) + 1e-6)
+        cd16 = by_topic[e + 'depth_mm/image/compressedDepth'][ns]
+        assert cd16.format == '16UC1; compressedDepth png'
+        assert bytes(cd16.data) == plugin_compressed_depth(mm, '16UC1')
+        assert np.array_equal(plugin_decode_compressed_depth(cd16.data, '16UC1'),
+                              np.where(mm > 10000, 0, mm))
+        m32, m16 = (image_codecs.decode_compressed_depth(m.format, m.data) for m in (cd32, cd16))
+        assert np.allclose(m32[0], z32, rtol=1e-6, equal_nan=True) and m32[1] == 1.0
+        assert np.array_equal(m16[0], np.where(mm > 10000, 0, mm)) and m16[1] == 0.001
+    # at the cell phone's pixel the stated bound is millimetres: the point moves < 5 mm
+    report = sample.reports[camera.ARTIFACT_WINDOWS[0]]
+    ns = sim.T0_NS + report['k'] * sim.DT_NS
+    u, v, _ = camera.project(camera.camera_pose(sample.poses[report['k']]),
+                             report['true_position'])[0]
+    z = bridge.imgmsg_to_cv2(by_topic[e + 'depth_m/image'][ns])
+    zc = dp.nearest_valid_depth(z, u, v)[2]
+    assert 3.0 < zc < 10.0
+    assert point_bound(DEPTH_BOUNDS['compressedDepth 32FC1'](zc), u, v, camera.FX, camera.FY,
+                       camera.CX, camera.CY) < 0.005
+
+
+@pytest.mark.parametrize('topic,reason', [
+    ('/encodings/bad_format/image/compressed', 'unknown compressed image format'),
+    ('/encodings/bad_png/image/compressedDepth', 'PNG does not decode'),
+])
+def test_undecodable_streams_are_refused_for_their_reason(encodings, topic, reason):
+    msg = next(iter(encodings[4][topic].values()))
+    decode = (image_codecs.decode_compressed_depth if topic.endswith('compressedDepth')
+              else image_codecs.decode_compressed_colour)
+    with pytest.raises(CodingError, match=reason):
+        decode(msg.format, msg.data)
+
+
+def test_the_wrong_size_depth_decodes_but_is_half_its_camera_info(encodings):
+    msg = next(iter(encodings[4]['/encodings/bad_size/image'].values()))
+    depth, _ = image_codecs.decode_raw_depth(msg.encoding, msg.height, msg.width, msg.step,
+                                             msg.is_bigendian, msg.data)
+    assert depth.shape == (camera.HEIGHT // 2, camera.WIDTH // 2)

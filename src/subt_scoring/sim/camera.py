@@ -37,10 +37,23 @@ five windows (the gate while tags 5, 6, 4 are coded, the distal tag 7, and the f
 cell phone, first fire extinguisher and drill reports), each from WINDOW_S before its
 first to WINDOW_S after its last coded stamp, a frame every FRAME_EVERY odometry samples
 (5 Hz) plus the coded stamps themselves; every stamp is a 50 Hz odometry sample of the
-run (integer ns). Images are JPEG (quality 90) with their camera_info on every frame;
-depth (32FC1, quantised to DEPTH_STEP = 1/1024 m so bz2 compresses it) with its
-camera_info on every DEPTH_EVERY-th frame (1 Hz) and at every coded stamp. The bag is
-bz2-compressed, about 7 MB. Only the sample run (sample_sr) has camera data.
+run (integer ns). Images are JPEG (quality 90, image_transport's `compressed` format
+'bgr8; jpeg compressed bgr8') with their camera_info on every frame; depth (32FC1,
+quantised to DEPTH_STEP = 1/1024 m so bz2 compresses it) with its camera_info on every
+DEPTH_EVERY-th frame (1 Hz) and at every coded stamp. The bag is bz2-compressed, about
+7 MB. Only the sample run (sample_sr) has camera data.
+
+`write_encodings_bag(out_dir)` writes `<run>_camera_encodings.bag`: the first cell phone
+window's depth frames (the same renders) in every encoding the coding node reads, each
+on its own topics (ENCODING_STREAMS): colour as raw bgr8, JPEG and PNG; depth as raw
+32FC1 (m), raw 16UC1 (mm), and compressedDepth 32FC1 and 16UC1 written as
+compressed_depth_image_transport writes them (coding.image_codecs, the plugin's default
+depth_max 10 m and depth_quantization 100); and three streams the node must refuse
+(UNDECODABLE_STREAMS). Against the raw 32FC1 depth, the depth each encoding carries is
+off by at most: 16UC1 and compressedDepth 16UC1, 0.5 mm (rounding to mm; nothing beyond
+10 m in compressedDepth); compressedDepth 32FC1, 0 to z^2 / (10100 - z) farther (3.3 mm
+at 5.8 m, the cell phone; nothing at or beyond 10 m). The colour encodings do not
+change depth. lz4-compressed (quick to write and play), about 5 MB.
 """
 
 import math
@@ -48,6 +61,7 @@ import os
 
 import numpy as np
 
+from ..coding import image_codecs
 from . import bagwriting
 from . import run as sample_run
 
@@ -503,43 +517,168 @@ def quantise_depth(depth):
     return (np.round(np.asarray(depth, dtype=np.float64) / DEPTH_STEP) * DEPTH_STEP).astype(np.float32)
 
 
+def camera_info(stamp_ns, width=WIDTH, height=HEIGHT):
+    """sensor_msgs/CameraInfo of the left camera at `stamp_ns`."""
+    from sensor_msgs.msg import CameraInfo
+    fields = camera_info_fields()
+    m = CameraInfo()
+    m.header.stamp, m.header.frame_id = bagwriting.gtime(stamp_ns), CAMERA_FRAME
+    m.width, m.height, m.distortion_model = width, height, fields['distortion_model']
+    m.D, m.K, m.R, m.P = fields['D'], fields['K'], fields['R'], fields['P']
+    return m
+
+
+#: Colour encodings: 'raw' (sensor_msgs/Image bgr8) and image_transport `compressed`.
+COLOUR_ENCODINGS = ('raw', 'jpeg', 'png')
+#: Depth encodings: raw sensor_msgs/Image and image_transport `compressedDepth`.
+DEPTH_ENCODINGS = ('32FC1', '16UC1', 'compressedDepth 32FC1', 'compressedDepth 16UC1')
+
+
+def colour_message(img, stamp_ns, encoding='jpeg'):
+    """The BGR image as a sensor_msgs/Image ('raw', bgr8) or an image_transport
+    `compressed` CompressedImage ('jpeg' quality JPEG_QUALITY, 'png'), as the plugin
+    formats it ('bgr8; jpeg compressed bgr8')."""
+    import cv2
+    from sensor_msgs.msg import CompressedImage, Image
+    if encoding == 'raw':
+        m = Image()
+        m.height, m.width = img.shape[:2]
+        m.encoding, m.is_bigendian, m.step = 'bgr8', 0, img.shape[1] * 3
+        m.data = np.ascontiguousarray(img, dtype=np.uint8).tobytes()
+    elif encoding in ('jpeg', 'png'):
+        params = [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY] if encoding == 'jpeg' else []
+        ok, buf = cv2.imencode('.jpg' if encoding == 'jpeg' else '.png', img, params)
+        if not ok:
+            raise ValueError('cannot encode the frame as %s' % encoding)
+        m = CompressedImage()
+        m.format, m.data = 'bgr8; %s compressed bgr8' % encoding, buf.tobytes()
+    else:
+        raise ValueError('colour encoding %r is not one of %s' % (encoding, COLOUR_ENCODINGS))
+    m.header.stamp, m.header.frame_id = bagwriting.gtime(stamp_ns), CAMERA_FRAME
+    return m
+
+
+def depth_millimetres(depth):
+    """float32 metres (NaN: none) -> uint16 millimetres (0: none), rounded: within 0.5 mm."""
+    z = np.asarray(depth, dtype=np.float64)
+    mm = np.zeros(z.shape, np.uint16)
+    ok = np.isfinite(z) & (z > 0)
+    mm[ok] = np.clip(np.round(z[ok] * 1000.0), 0, 65535).astype(np.uint16)
+    return mm
+
+
+def depth_message(depth, stamp_ns, encoding='32FC1'):
+    """Depth (float32 metres, NaN: none; quantised with quantise_depth) as a raw Image
+    ('32FC1' metres, '16UC1' millimetres) or as image_transport `compressedDepth` writes
+    it ('compressedDepth 32FC1' / '... 16UC1', the plugin's default parameters)."""
+    from sensor_msgs.msg import CompressedImage, Image
+    kind, _, unit = encoding.rpartition(' ')
+    if unit not in ('32FC1', '16UC1') or kind not in ('', 'compressedDepth'):
+        raise ValueError('depth encoding %r is not one of %s' % (encoding, DEPTH_ENCODINGS))
+    values = np.asarray(depth, np.float32) if unit == '32FC1' else depth_millimetres(depth)
+    if kind:
+        m = CompressedImage()
+        m.format, m.data = image_codecs.encode_compressed_depth(values, unit)
+    else:
+        m = Image()
+        m.height, m.width = values.shape
+        m.encoding, m.is_bigendian, m.step = unit, 0, values.shape[1] * values.itemsize
+        m.data = np.ascontiguousarray(values, dtype=values.dtype.newbyteorder('<')).tobytes()
+    m.header.stamp, m.header.frame_id = bagwriting.gtime(stamp_ns), CAMERA_FRAME
+    return m
+
+
 def write_camera_bag(out_dir, name='sample_sr', seed=1):
     """Write out_dir/<name>_camera.bag (bz2-compressed); returns (path, windows)."""
-    import cv2
-    from sensor_msgs.msg import CameraInfo, CompressedImage, Image
-
     if name != 'sample_sr':
         raise ValueError('camera data exists for the sample run sample_sr only, not %r' % name)
     run = sample_run.SampleRun(name=name, seed=seed)
     os.makedirs(out_dir, exist_ok=True)
     path = os.path.join(out_dir, name + '_camera.bag')
-    fields = camera_info_fields()
-
-    def info(stamp):
-        m = CameraInfo()
-        m.header.stamp, m.header.frame_id = stamp, CAMERA_FRAME
-        m.width, m.height, m.distortion_model = fields['width'], fields['height'], \
-            fields['distortion_model']
-        m.D, m.K, m.R, m.P = fields['D'], fields['K'], fields['R'], fields['P']
-        return m
-
     with bagwriting.writing_bag(path, compression='bz2') as bag:
-        for win, k, stamp_ns, img, depth in render_windows(run):
+        for _, k, stamp_ns, img, depth in render_windows(run):
             stamp = bagwriting.gtime(stamp_ns)
-            ok, buf = cv2.imencode('.jpg', img, [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY])
-            assert ok
-            c = CompressedImage()
-            c.header.stamp, c.header.frame_id = stamp, CAMERA_FRAME
-            c.format = 'jpeg'
-            c.data = buf.tobytes()
-            bag.write(IMAGE_TOPIC, c, stamp)
-            bag.write(IMAGE_INFO_TOPIC, info(stamp), stamp)
+            bag.write(IMAGE_TOPIC, colour_message(img, stamp_ns, 'jpeg'), stamp)
+            bag.write(IMAGE_INFO_TOPIC, camera_info(stamp_ns), stamp)
             if depth is not None:
-                m = Image()
-                m.header.stamp, m.header.frame_id = stamp, CAMERA_FRAME
-                m.height, m.width, m.encoding = HEIGHT, WIDTH, '32FC1'
-                m.is_bigendian, m.step = 0, WIDTH * 4
-                m.data = np.ascontiguousarray(quantise_depth(depth), dtype='<f4').tobytes()
-                bag.write(DEPTH_TOPIC, m, stamp)
-                bag.write(DEPTH_INFO_TOPIC, info(stamp), stamp)
+                bag.write(DEPTH_TOPIC, depth_message(quantise_depth(depth), stamp_ns), stamp)
+                bag.write(DEPTH_INFO_TOPIC, camera_info(stamp_ns), stamp)
     return path, windows(run)
+
+
+# --------------------------------------------------------------------------- every encoding
+
+#: The encodings bag's streams: topic -> (colour or depth encoding, its camera_info topic).
+#: image_transport names: <base> raw, <base>/compressed, <base>/compressedDepth.
+ENCODING_STREAMS = {
+    '/encodings/colour/image': ('raw', '/encodings/colour/camera_info'),
+    '/encodings/colour/image/compressed': ('jpeg', '/encodings/colour/camera_info'),
+    '/encodings/colour_png/image/compressed': ('png', '/encodings/colour_png/camera_info'),
+    '/encodings/depth_m/image': ('32FC1', '/encodings/depth_m/camera_info'),
+    '/encodings/depth_m/image/compressedDepth': ('compressedDepth 32FC1',
+                                                 '/encodings/depth_m/camera_info'),
+    '/encodings/depth_mm/image': ('16UC1', '/encodings/depth_mm/camera_info'),
+    '/encodings/depth_mm/image/compressedDepth': ('compressedDepth 16UC1',
+                                                  '/encodings/depth_mm/camera_info'),
+}
+#: Streams the coding node must refuse, each for one reason (its tests play them):
+#: an unknown format string, a compressedDepth PNG that does not decode, depth of the
+#: wrong size (half resolution; the depth camera_info says full).
+UNDECODABLE_STREAMS = {
+    '/encodings/bad_format/image/compressed': 'unknown format',
+    '/encodings/bad_png/image/compressedDepth': 'PNG does not decode',
+    '/encodings/bad_size/image': 'wrong size',
+}
+#: The window the encodings bag covers: the first cell phone report's.
+ENCODINGS_WINDOW = 0
+
+
+def encodings_window(run):
+    """The window of the encodings bag (ARTIFACT_WINDOWS[ENCODINGS_WINDOW]'s)."""
+    return windows(run)[2 + ENCODINGS_WINDOW]
+
+
+def undecodable_message(topic, img, depth, stamp_ns):
+    """The message of an UNDECODABLE_STREAMS topic at `stamp_ns`."""
+    if topic.endswith('/bad_format/image/compressed'):
+        m = colour_message(img, stamp_ns, 'jpeg')
+        m.format = 'bgr8; h264 compressed bgr8'
+    elif topic.endswith('/bad_png/image/compressedDepth'):
+        m = depth_message(depth, stamp_ns, 'compressedDepth 32FC1')
+        m.data = m.data[:image_codecs.CONFIG_HEADER.size + 64]  # the PNG cut short
+    else:
+        m = depth_message(depth[::2, ::2], stamp_ns, '32FC1')
+    return m
+
+
+def write_encodings_bag(out_dir, name='sample_sr', seed=1, run=None):
+    """Write out_dir/<name>_camera_encodings.bag: the first cell phone window's depth
+    frames with the colour in every COLOUR_ENCODING and the depth in every
+    DEPTH_ENCODING on its own topics (ENCODING_STREAMS), each with its camera_info, and
+    the UNDECODABLE_STREAMS; play it with <name>.bag (and <name>_camera.bag). Returns
+    (path, the window, the stamps written). `run`: the SampleRun, if made already."""
+    if name != 'sample_sr':
+        raise ValueError('camera data exists for the sample run sample_sr only, not %r' % name)
+    run = run or sample_run.SampleRun(name=name, seed=seed)
+    win = encodings_window(run)
+    tunnel = _window_tunnel(run, win)
+    os.makedirs(out_dir, exist_ok=True)
+    path = os.path.join(out_dir, name + '_camera_encodings.bag')
+    stamps = []
+    infos = sorted({info for _, info in ENCODING_STREAMS.values()})
+    with bagwriting.writing_bag(path, compression='lz4') as bag:
+        for k in win['depth']:
+            img, depth = render_frame(camera_pose(run.poses[k]), None, tunnel)
+            depth = quantise_depth(depth)
+            stamp_ns = sample_run.T0_NS + k * sample_run.DT_NS
+            stamp = bagwriting.gtime(stamp_ns)
+            stamps.append(stamp_ns)
+            for topic, (encoding, _) in ENCODING_STREAMS.items():
+                m = (colour_message(img, stamp_ns, encoding) if encoding in COLOUR_ENCODINGS
+                     else depth_message(depth, stamp_ns, encoding))
+                bag.write(topic, m, stamp)
+            for info in infos:
+                bag.write(info, camera_info(stamp_ns), stamp)
+            for topic in UNDECODABLE_STREAMS:
+                bag.write(topic, undecodable_message(topic, img, depth, stamp_ns), stamp)
+    return path, win, stamps
