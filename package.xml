@@ -43,10 +43,18 @@
   <exec_depend>rosnode</exec_depend>
   <exec_depend>python3-rospkg</exec_depend>
   <exec_depend>roslaunch</exec_depend>
+  <!-- coding_node (and the LiDAR adapters): camera messages, their synchroniser,
+       JPEG/PNG/compressedDepth decoding -->
   <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>message_filters</exec_depend>
+  <exec_depend>python3-opencv</exec_depend>
 
   <test_depend>rostest</test_depend>
   <test_depend>rosunit</test_depend>
   <test_depend>gtest</test_depend>
   <test_depend>python3-pytest</test_depend>
+  <!-- the coding tests: cv_bridge decodes the generated camera messages independently,
+       the browser rostest reads /rosout -->
+  <test_depend>cv_bridge</test_depend>
+  <test_depend>rosgraph_msgs</test_depend>
 </package>

@@ -5,14 +5,16 @@
        are written by themselves. The TF wiring is score.launch's: the recording team's
        map frame is stripped (tf_filter); the odometry chain comes from the bag. -->
   <arg name="bag"/>
-  <!-- images, depth and camera_infos recorded apart (e.g. make_camera_bag's), played with it -->
+  <!-- images, depth and camera_infos recorded apart (e.g. make_camera_bag's), played with it;
+       several bags: space-separated -->
   <arg name="camera_bag" default=""/>
   <arg name="rate" default="1.0"/>
   <arg name="robot" default="chinook"/>
   <arg name="output" default="$(eval env('PWD') + '/' + bag.split('/')[-1] + '.artifacts')"/>
   <arg name="object_classes" default="$(find subt_scoring)/config/object_classes.txt"/>
   <arg name="port" default="8088"/>
-  <!-- 127.0.0.1: this machine only; 0.0.0.0 serves the page to the network (no authentication) -->
+  <!-- 127.0.0.1: this machine only; 0.0.0.0 serves the page to the network. Either way only
+       the printed URL (it carries a random token) opens a page that can code; 0: a free port -->
   <arg name="bind" default="127.0.0.1"/>
   <arg name="report_frame" default="$(arg robot)/base"/>
   <arg name="map_frame" default="map"/>
