@@ -57,6 +57,9 @@ def test_sigkill_mid_way_leaves_every_appended_line(tmp_path, kill_after):
         child.wait(10)
     assert child.returncode == -signal.SIGKILL, child.stderr.read()
     assert coded >= kill_after
+    # the child codes on while this reads: what it said before the kill is in the pipe
+    said = child.stdout.read().split()
+    coded = int(said[-1]) if said else coded
     reports = read_coded_artifacts(str(out))
     fiducials = [r for r in reports if r.is_fiducial]
     artifacts = [r for r in reports if not r.is_fiducial]
