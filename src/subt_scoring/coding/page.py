@@ -49,7 +49,7 @@ PAGE_HTML = r"""<!DOCTYPE html>
   table { border-collapse: collapse; width: 100%; }
   td, th { border-bottom: 1px solid #444; padding: 2px 4px; text-align: left; }
   .mono { font-family: monospace; font-size: 12px; }
-  #streams { font-size: 12px; margin: 6px 0; }
+  #streams { font-size: 12px; margin: 6px 0; max-width: 1024px; overflow-wrap: anywhere; }
   #streams .bad { color: #ff8080; font-weight: bold; }
 </style>
 </head>
