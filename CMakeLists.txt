@@ -40,9 +40,11 @@ set_target_properties(_umeyama PROPERTIES
 # bag_reader: a bounds-checked reader of bag files (rosbag's trusts a damaged bag's offsets)
 find_package(BZip2 REQUIRED)
 find_library(ROSLZ4_LIBRARY roslz4)
-add_library(subt_bag_reader STATIC src/bag_reader.cpp)
+find_package(Threads REQUIRED)
+# tf_message: the TFMessage decoders (ROS 1 serialization and CDR)
+add_library(subt_bag_reader STATIC src/bag_reader.cpp src/tf_message.cpp)
 set_target_properties(subt_bag_reader PROPERTIES POSITION_INDEPENDENT_CODE ON)
-target_link_libraries(subt_bag_reader ${BZIP2_LIBRARIES} ${ROSLZ4_LIBRARY})
+target_link_libraries(subt_bag_reader ${BZIP2_LIBRARIES} ${ROSLZ4_LIBRARY} Threads::Threads)
 pybind11_add_module(_bag_tf src/bag_tf_py.cpp)
 target_link_libraries(_bag_tf PRIVATE subt_bag_reader ${catkin_LIBRARIES})
 set_target_properties(_bag_tf PROPERTIES

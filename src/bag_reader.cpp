@@ -9,6 +9,10 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <condition_variable>
+#include <exception>
+#include <mutex>
+#include <thread>
 #include <cerrno>
 #include <cstring>
 #include <limits>
@@ -176,9 +180,17 @@ BagFile::~BagFile()
 
 std::vector<std::uint8_t> BagFile::readAt(std::uint64_t position, std::uint64_t size, const char* what) const
 {
+  std::vector<std::uint8_t> out;
+  readAt(position, size, what, out);
+  return out;
+}
+
+void BagFile::readAt(std::uint64_t position, std::uint64_t size, const char* what,
+                     std::vector<std::uint8_t>& out) const
+{
   if (position > file_size_ || size > file_size_ - position)
     damaged(std::string(what) + " past the end of the file" + at(position));
-  std::vector<std::uint8_t> out(static_cast<std::size_t>(size));
+  out.resize(static_cast<std::size_t>(size));
   std::size_t got = 0;
   while (got < out.size())
   {
@@ -189,6 +201,15 @@ std::vector<std::uint8_t> BagFile::readAt(std::uint64_t position, std::uint64_t 
       throw std::runtime_error(n < 0 ? std::strerror(errno) : "the file ended while reading it");
     got += static_cast<std::size_t>(n);
   }
+  bytes_read_ += size;
+  ++reads_;
+}
+
+BagFile::ReadStats BagFile::readStats() const
+{
+  ReadStats out;
+  out.bytes = bytes_read_;
+  out.reads = reads_;
   return out;
 }
 
@@ -312,120 +333,423 @@ std::int64_t BagFile::endNs() const
   return t;
 }
 
+// The wanted messages of a chunk, copied out of it: (connection, record time, bytes).
+struct BagFile::LoadedChunk
+{
+  struct Message
+  {
+    std::uint32_t conn;
+    std::int64_t time_ns;
+    std::size_t offset, size;  // in bytes
+  };
+  std::vector<std::uint8_t> bytes;
+  std::vector<Message> messages;
+};
+
+namespace
+{
+
+// Message records in [offset, offset + size) of a chunk's data, whose first byte is at
+// file offset `where`; appends the wanted ones to `out`. Connection records are
+// skipped, as rosbag writes them into chunks too.
+void takeMessages(const std::uint8_t* data, std::size_t size, std::uint64_t where,
+                  const std::set<std::uint32_t>& wanted, BagFile::LoadedChunk& out)
+{
+  std::size_t offset = 0;
+  while (offset < size)
+  {
+    const Record m = parseRecord(data, size, offset, where);
+    const std::uint8_t op = m.op(where + offset);
+    if (op == kMessageData)
+    {
+      const std::uint32_t conn = m.u32Field("conn", where + offset);
+      if (wanted.count(conn))
+      {
+        out.messages.push_back({conn, m.timeField("time", where + offset), out.bytes.size(), m.data_size});
+        out.bytes.insert(out.bytes.end(), m.data, m.data + m.data_size);
+      }
+    }
+    else if (op != kConnection)
+    {
+      damaged("a record of op " + std::to_string(op) + " inside a chunk" + at(where + offset));
+    }
+    offset = m.end;
+  }
+}
+
+// Wanted records closer than this are read together, the bytes between them with them.
+const std::uint32_t kMergeGap = 16 * 1024;
+
+}  // namespace
+
+// The IndexData records after a chunk (at `index_at`), one per connection in it, as
+// (offset, connection, time) entries sorted by offset; each checked against the chunk
+// info's counts and the chunk's size.
+std::vector<BagFile::IndexEntry> BagFile::readChunkIndex(const BagChunkInfo& ci, std::uint64_t index_at,
+                                                         std::uint32_t chunk_size) const
+{
+  // a first guess of their size (rosbag's headers are 47 bytes), more if it was short
+  std::uint64_t guess = 0;
+  for (const auto& kv : ci.counts)
+    guess += 64 + 12 * std::uint64_t(kv.second);
+  std::vector<std::uint8_t> block;
+  auto whole = [&block](std::size_t offset) {  // the record at offset lies within block
+    if (block.size() - offset < 4)
+      return false;
+    const std::uint64_t header = u32(block.data() + offset);
+    if (block.size() - offset - 4 < header + 4)
+      return false;
+    return block.size() - offset - 8 - header >= u32(block.data() + offset + 4 + header);
+  };
+  for (;;)
+  {
+    if (index_at > file_size_)
+      damaged("a chunk's index past the end of the file" + at(ci.position));
+    readAt(index_at, std::min(guess, file_size_ - index_at), "a chunk's index", block);
+    std::vector<IndexEntry> entries;
+    std::set<std::uint32_t> seen;
+    std::size_t offset = 0;
+    bool more = false;
+    for (std::size_t n = 0; n < ci.counts.size() && !more; ++n)
+    {
+      if (!whole(offset) && block.size() < file_size_ - index_at)
+      {
+        more = true;
+        break;
+      }
+      const std::uint64_t where = index_at + offset;
+      const Record x = parseRecord(block.data(), block.size(), offset, index_at);
+      if (x.op(where) != kIndexData)
+        damaged("a record of op " + std::to_string(x.op(where)) + " where a chunk's index was" + at(where));
+      const std::uint32_t version = x.u32Field("ver", where);
+      if (version != 1)
+        damaged("an index record of version " + std::to_string(version) + at(where));
+      const std::uint32_t conn = x.u32Field("conn", where);
+      const std::uint32_t count = x.u32Field("count", where);
+      const auto listed = ci.counts.find(conn);
+      if (listed == ci.counts.end() || !seen.insert(conn).second || listed->second != count ||
+          std::uint64_t(count) * 12 != x.data_size)
+        damaged("an index record of " + std::to_string(count) + " messages of connection " +
+                std::to_string(conn) + ", which the chunk info does not list so" + at(where));
+      for (std::uint32_t e = 0; e < count; ++e)
+      {
+        const std::uint8_t* p = x.data + 12 * e;
+        const std::uint32_t message_at = u32(p + 8);
+        if (message_at >= chunk_size)
+          damaged("an index entry pointing past its chunk" + at(where));
+        entries.push_back({message_at, conn, timeNs(p)});
+      }
+      offset = x.end;
+    }
+    if (!more)
+    {
+      std::stable_sort(entries.begin(), entries.end(),
+                       [](const IndexEntry& a, const IndexEntry& b) { return a.offset < b.offset; });
+      return entries;
+    }
+    guess = std::max<std::uint64_t>(2 * guess, guess + 4096);
+  }
+}
+
+namespace
+{
+
+// Wanted message records of a chunk, neighbours merged: [begin, end) of its data and
+// how many wanted messages the index puts there. Every record ends where the next
+// indexed one starts (or the chunk ends): connection records between are inside.
+struct Span
+{
+  std::uint32_t begin, end;
+  std::size_t messages;
+};
+
+std::vector<Span> wantedSpans(const std::vector<BagFile::IndexEntry>& entries,
+                              const std::set<std::uint32_t>& wanted, std::uint32_t chunk_size)
+{
+  auto extent_end = [&](std::size_t k) { return k + 1 < entries.size() ? entries[k + 1].offset : chunk_size; };
+  auto is_wanted = [&](std::size_t k) { return wanted.count(entries[k].conn) != 0; };
+  std::vector<Span> spans;
+  std::size_t k = 0;
+  while (k < entries.size())
+  {
+    if (!is_wanted(k))
+    {
+      ++k;
+      continue;
+    }
+    Span span{entries[k].offset, extent_end(k), 1};
+    ++k;
+    for (;;)
+    {
+      std::size_t w = k;
+      while (w < entries.size() && !is_wanted(w))
+        ++w;
+      if (w == entries.size() || entries[w].offset - span.end > kMergeGap)
+        break;
+      span.end = extent_end(w);
+      ++span.messages;
+      k = w + 1;
+    }
+    spans.push_back(span);
+  }
+  return spans;
+}
+
+}  // namespace
+
+BagFile::LoadedChunk BagFile::loadChunk(const BagChunkInfo& ci, const std::set<std::uint32_t>& wanted) const
+{
+  // the chunk record's header (op, compression, size) and its data length, read with
+  // enough bytes after it for rosbag's usual header in one go
+  std::vector<std::uint8_t> head;
+  readAt(ci.position, std::min<std::uint64_t>(128, file_size_ - std::min(file_size_, ci.position)),
+         "a chunk", head);
+  if (head.size() < 4)
+    damaged("a chunk cut short" + at(ci.position));
+  const std::uint64_t header_size = u32(head.data());
+  if (head.size() < 8 + header_size)
+    readAt(ci.position, 8 + header_size, "a chunk header", head);
+  Record r;
+  r.fields = parseFields(head.data() + 4, header_size, ci.position + 4);
+  r.data_size = u32(head.data() + 4 + header_size);
+  if (r.op(ci.position) != kChunk)
+    damaged("a chunk info pointing at a record that is not a chunk" + at(ci.position));
+  const std::string compression = r.field("compression", 0, ci.position);
+  const std::uint32_t size = r.u32Field("size", ci.position);
+  const std::uint64_t data_at = ci.position + 8 + header_size;
+  if (compression != "none" && compression != "bz2" && compression != "lz4")
+    throw BagFormatError("a ROS bag with chunks compressed none, bz2 or lz4",
+                         "a chunk is compressed '" + compression + "'" + at(ci.position));
+  if (compression == "none" && size != r.data_size)
+    damaged("an uncompressed chunk of " + std::to_string(r.data_size) + " bytes that says " +
+            std::to_string(size) + at(ci.position));
+  if (data_at > file_size_ || r.data_size > file_size_ - data_at)
+    damaged("chunk data past the end of the file" + at(ci.position));
+
+  const std::vector<Span> spans = wantedSpans(readChunkIndex(ci, data_at + r.data_size, size), wanted, size);
+  LoadedChunk out;
+  std::size_t expected = 0;
+  if (compression == "none")
+  {
+    // one small read per span: the rest of the chunk is never read
+    std::vector<std::uint8_t> span;
+    for (const Span& s : spans)
+    {
+      readAt(data_at + s.begin, s.end - s.begin, "a message record", span);
+      takeMessages(span.data(), span.size(), data_at + s.begin, wanted, out);
+      expected += s.messages;
+    }
+  }
+  else if (!spans.empty())
+  {
+    const std::vector<std::uint8_t> plain =
+        decompressPrefix(compression, ci.position, data_at, r.data_size, size, spans.back().end);
+    for (const Span& s : spans)
+    {
+      takeMessages(plain.data() + s.begin, s.end - s.begin, data_at + s.begin, wanted, out);
+      expected += s.messages;
+    }
+  }
+  if (out.messages.size() != expected)
+    damaged("a chunk whose index lists " + std::to_string(expected) + " wanted messages where " +
+            std::to_string(out.messages.size()) + " are" + at(ci.position));
+  return out;
+}
+
+// The first `need` bytes (at least) of a compressed chunk's `size`, the stored bytes
+// read and decompressed a piece at a time until they are out: bz2 and lz4 streams
+// come out block by block, and the wanted messages of a real robot's chunk usually
+// precede the big one (a cloud, an image) that closed it.
+std::vector<std::uint8_t> BagFile::decompressPrefix(const std::string& compression, std::uint64_t chunk_at,
+                                                    std::uint64_t data_at, std::uint32_t stored_size,
+                                                    std::uint32_t size, std::uint32_t need) const
+{
+  const std::uint32_t kPiece = 256 * 1024;
+  std::vector<std::uint8_t> plain(size), piece;
+  std::uint64_t fed = 0, out = 0;
+  bool ended = false;
+  auto fail = [&] {
+    damaged("a " + compression + " chunk that does not decompress to its " + std::to_string(size) + " bytes" +
+            at(chunk_at));
+  };
+  if (compression == "bz2")
+  {
+    bz_stream z{};
+    if (BZ2_bzDecompressInit(&z, 0, 0) != BZ_OK)
+      throw std::runtime_error("bz2 cannot start decompressing");
+    z.next_out = reinterpret_cast<char*>(plain.data());
+    z.avail_out = size;
+    int rc = BZ_OK;
+    while (out < need && fed < stored_size && rc == BZ_OK)
+    {
+      const std::uint32_t n = std::min<std::uint64_t>(kPiece, stored_size - fed);
+      try
+      {
+        readAt(data_at + fed, n, "chunk data", piece);
+      }
+      catch (...)
+      {
+        BZ2_bzDecompressEnd(&z);
+        throw;
+      }
+      fed += n;
+      z.next_in = reinterpret_cast<char*>(piece.data());
+      z.avail_in = n;
+      while (z.avail_in > 0 && rc == BZ_OK && z.avail_out > 0)
+      {
+        const unsigned int before = z.avail_in + z.avail_out;
+        rc = BZ2_bzDecompress(&z);
+        if (rc == BZ_OK && z.avail_in + z.avail_out == before)
+          rc = BZ_DATA_ERROR;  // no progress: never loop on a damaged stream
+      }
+      out = size - z.avail_out;
+    }
+    ended = rc == BZ_STREAM_END;
+    BZ2_bzDecompressEnd(&z);
+    if (rc != BZ_OK && rc != BZ_STREAM_END)
+      fail();
+  }
+  else
+  {
+    roslz4_stream z{};
+    if (roslz4_decompressStart(&z) != ROSLZ4_OK)
+      throw std::runtime_error("lz4 cannot start decompressing");
+    z.output_next = reinterpret_cast<char*>(plain.data());
+    z.output_left = static_cast<int>(size);
+    int rc = ROSLZ4_OK;
+    while (out < need && fed < stored_size && rc == ROSLZ4_OK)
+    {
+      const std::uint32_t n = std::min<std::uint64_t>(kPiece, stored_size - fed);
+      try
+      {
+        readAt(data_at + fed, n, "chunk data", piece);
+      }
+      catch (...)
+      {
+        roslz4_decompressEnd(&z);
+        throw;
+      }
+      fed += n;
+      z.input_next = reinterpret_cast<char*>(piece.data());
+      z.input_left = static_cast<int>(n);
+      rc = roslz4_decompress(&z);
+      out = size - static_cast<std::uint32_t>(z.output_left);
+    }
+    ended = rc == ROSLZ4_STREAM_END;
+    roslz4_decompressEnd(&z);
+    if (rc != ROSLZ4_OK && rc != ROSLZ4_STREAM_END)
+      fail();
+  }
+  // read to the end, the stream must have ended exactly there
+  if (out < need || (fed == stored_size && (!ended || out != size)))
+    fail();
+  return plain;
+}
+
 void BagFile::forEachMessage(const std::set<std::string>& topics, const Visitor& visit) const
 {
   std::set<std::uint32_t> wanted;
   for (const auto& c : connections_)
     if (topics.count(c.topic))
       wanted.insert(c.id);
-  std::vector<std::uint8_t> plain;
+  std::vector<const BagChunkInfo*> todo;
   for (const auto& ci : chunks_)
-  {
-    if (std::none_of(ci.counts.begin(), ci.counts.end(),
-                     [&wanted](const std::pair<const std::uint32_t, std::uint32_t>& kv) {
-                       return wanted.count(kv.first) != 0;
-                     }))
-      continue;
-    // the chunk record: header (op, compression, size), then its data
-    const auto lengths = readAt(ci.position, 4, "a chunk");
-    const std::uint64_t header_size = u32(lengths.data());
-    const auto head = readAt(ci.position, 8 + header_size, "a chunk header");
-    Record r;
-    r.fields = parseFields(head.data() + 4, header_size, ci.position + 4);
-    r.data_size = u32(head.data() + 4 + header_size);
-    if (r.op(ci.position) != kChunk)
-      damaged("a chunk info pointing at a record that is not a chunk" + at(ci.position));
-    const std::string compression = r.field("compression", 0, ci.position);
-    const std::uint32_t size = r.u32Field("size", ci.position);
-    const std::uint64_t data_at = ci.position + 8 + header_size;
-    const auto stored = readAt(data_at, r.data_size, "chunk data");
-    if (compression == "none")
-    {
-      plain = stored;
-    }
-    else if (compression == "bz2" || compression == "lz4")
-    {
-      plain.assign(size, 0);
-      unsigned int out_size = size;
-      const int rc =
-          compression == "bz2"
-              ? BZ2_bzBuffToBuffDecompress(reinterpret_cast<char*>(plain.data()), &out_size,
-                                           const_cast<char*>(reinterpret_cast<const char*>(stored.data())),
-                                           static_cast<unsigned int>(stored.size()), 0, 0)
-              : roslz4_buffToBuffDecompress(const_cast<char*>(reinterpret_cast<const char*>(stored.data())),
-                                            static_cast<unsigned int>(stored.size()),
-                                            reinterpret_cast<char*>(plain.data()), &out_size);
-      if (rc != (compression == "bz2" ? BZ_OK : ROSLZ4_OK) || out_size != size)
-        damaged("a " + compression + " chunk that does not decompress to its " +
-                std::to_string(size) + " bytes" + at(ci.position));
-    }
-    else
-    {
-      throw BagFormatError("a ROS bag with chunks compressed none, bz2 or lz4",
-                           "a chunk is compressed '" + compression + "'" + at(ci.position));
-    }
-    std::size_t offset = 0;
-    while (offset < plain.size())
-    {
-      const Record m = parseRecord(plain.data(), plain.size(), offset, data_at);
-      const std::uint8_t op = m.op(data_at + offset);
-      if (op == kMessageData)
-      {
-        const std::uint32_t conn = m.u32Field("conn", data_at + offset);
-        if (wanted.count(conn))
-          visit(connections_[connection_index_.at(conn)], m.timeField("time", data_at + offset),
-                m.data, m.data_size);
-      }
-      else if (op != kConnection)
-      {
-        damaged("a record of op " + std::to_string(op) + " inside a chunk" + at(ci.position));
-      }
-      offset = m.end;
-    }
-  }
-}
+    if (std::any_of(ci.counts.begin(), ci.counts.end(),
+                    [&wanted](const std::pair<const std::uint32_t, std::uint32_t>& kv) {
+                      return wanted.count(kv.first) != 0;
+                    }))
+      todo.push_back(&ci);
+  auto deliver = [&](const LoadedChunk& chunk) {
+    for (const auto& m : chunk.messages)
+      visit(connections_[connection_index_.at(m.conn)], m.time_ns, chunk.bytes.data() + m.offset, m.size);
+  };
 
-void decodeTfMessage(const std::uint8_t* data, std::size_t size, std::vector<SerializedTransform>& out)
-{
-  out.clear();
-  std::size_t i = 0;
-  auto need = [&](std::size_t n) {
-    if (n > size - i)
-      throw std::runtime_error("it ends " + std::to_string(n - (size - i)) + " bytes short");
-  };
-  auto string = [&](std::string& s) {
-    need(4);
-    const std::uint32_t n = u32(data + i);
-    i += 4;
-    need(n);
-    s.assign(reinterpret_cast<const char*>(data + i), n);
-    i += n;
-  };
-  need(4);
-  const std::uint32_t count = u32(data);
-  i = 4;
-  // each transform takes at least 12 + 4 + 4 + 56 bytes: bound the count before reserving
-  if (count > (size - i) / 76)
-    throw std::runtime_error(std::to_string(count) + " transforms cannot fit in " + std::to_string(size) +
-                             " bytes");
-  out.resize(count);
-  for (auto& t : out)
+  // Several chunks, more than one core: two threads load chunks ahead (read, decompress,
+  // copy out the wanted messages), at most kAhead beyond the one being delivered, so
+  // memory stays a few chunks whatever the bag's size.
+  const std::size_t kAhead = 4, kWorkers = 2;
+  if (todo.size() < 4 || std::thread::hardware_concurrency() < 2)
   {
-    need(12);
-    t.sec = u32(data + i + 4);  // after the header's seq
-    t.nsec = u32(data + i + 8);
-    i += 12;
-    string(t.parent);
-    string(t.child);
-    need(56);
-    double v[7];
-    std::memcpy(v, data + i, sizeof v);  // little endian doubles, as the machine's
-    i += 56;
-    std::copy(v, v + 3, t.translation);
-    std::copy(v + 3, v + 7, t.rotation);
+    for (const BagChunkInfo* ci : todo)
+      deliver(loadChunk(*ci, wanted));
+    return;
   }
-  if (i != size)
-    throw std::runtime_error(std::to_string(size - i) + " bytes left over");
+  struct Slot
+  {
+    bool done = false;
+    LoadedChunk chunk;
+    std::exception_ptr error;
+  };
+  std::vector<Slot> slots(todo.size());
+  std::mutex mutex;
+  std::condition_variable changed;
+  std::size_t next = 0, delivered = 0;
+  bool stop = false;
+  auto work = [&] {
+    for (;;)
+    {
+      std::size_t k;
+      {
+        std::unique_lock<std::mutex> lock(mutex);
+        changed.wait(lock, [&] { return stop || next >= todo.size() || next < delivered + kAhead; });
+        if (stop || next >= todo.size())
+          return;
+        k = next++;
+      }
+      Slot s;
+      try
+      {
+        s.chunk = loadChunk(*todo[k], wanted);
+      }
+      catch (...)
+      {
+        s.error = std::current_exception();
+      }
+      {
+        std::lock_guard<std::mutex> lock(mutex);
+        slots[k] = std::move(s);
+        slots[k].done = true;
+      }
+      changed.notify_all();
+    }
+  };
+  std::vector<std::thread> workers;
+  // stops and joins the workers however the delivery ends (a damaged chunk, the
+  // visitor's exception)
+  struct Join
+  {
+    std::vector<std::thread>& workers;
+    std::mutex& mutex;
+    std::condition_variable& changed;
+    bool& stop;
+    ~Join()
+    {
+      {
+        std::lock_guard<std::mutex> lock(mutex);
+        stop = true;
+      }
+      changed.notify_all();
+      for (auto& t : workers)
+        t.join();
+    }
+  } join{workers, mutex, changed, stop};
+  for (std::size_t w = 0; w < kWorkers; ++w)
+    workers.emplace_back(work);
+  for (std::size_t k = 0; k < todo.size(); ++k)
+  {
+    Slot s;
+    {
+      std::unique_lock<std::mutex> lock(mutex);
+      changed.wait(lock, [&] { return slots[k].done; });
+      s = std::move(slots[k]);
+      slots[k] = Slot();
+      delivered = k + 1;
+    }
+    changed.notify_all();
+    if (s.error)
+      std::rethrow_exception(s.error);
+    deliver(s.chunk);
+  }
 }
 
 }  // namespace subt_scoring

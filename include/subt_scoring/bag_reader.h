@@ -5,7 +5,17 @@
 // disk can crash it; this reader checks every length and offset against the bytes
 // it holds and reports damage as a BagFormatError instead. It reads the index (the
 // connection and chunk-info records at the end of the file), then each chunk that
-// holds a wanted connection, decompressed (none, bz2 or lz4), record by record.
+// holds a wanted connection:
+// - an uncompressed chunk through the IndexData records that follow it (each
+//   connection's message times and offsets in the chunk): only the wanted message
+//   records are read, one small read each (neighbours merged), so the LiDAR and
+//   camera bytes of a real robot's bag are never read;
+// - a bz2 or lz4 chunk decompressed as far as its last wanted message (the index
+//   says where), a piece at a time: a real robot's chunks usually end with the big
+//   message that closed them, which then is neither read nor decompressed whole.
+// Chunks are loaded by two threads ahead of the caller where there are several (on a
+// machine with more than one core), a few chunks at most in flight; the caller sees
+// the messages in file order all the same.
 //
 // Format (http://wiki.ros.org/Bags/Format/2.0): "#ROSBAG V2.0\n", then records, each
 // a header (uint32 length, fields "name=value" each prefixed by a uint32 length) and
@@ -13,6 +23,7 @@
 #ifndef SUBT_SCORING_BAG_READER_H
 #define SUBT_SCORING_BAG_READER_H
 
+#include <atomic>
 #include <cstddef>
 #include <cstdint>
 #include <functional>
@@ -68,12 +79,35 @@ public:
   using Visitor = std::function<void(const BagConnection& connection, std::int64_t record_time_ns,
                                      const std::uint8_t* data, std::size_t size)>;
   // Every message of the connections whose topic is in `topics`, chunk by chunk in file
-  // order, each chunk's in the order written.
+  // order, each chunk's in the order written. The visitor runs on the calling thread.
   void forEachMessage(const std::set<std::string>& topics, const Visitor& visit) const;
 
+  // What forEachMessage read of the file, for the benchmark: bytes and read calls.
+  struct ReadStats
+  {
+    std::uint64_t bytes = 0, reads = 0;
+  };
+  ReadStats readStats() const;
+
+  struct LoadedChunk;  // the wanted messages of one chunk, copied out of it
+  struct IndexEntry    // from a chunk's IndexData: a message of `conn` at `offset` in its data
+  {
+    std::uint32_t offset;
+    std::uint32_t conn;
+    std::int64_t time_ns;
+  };
+
 private:
+  std::vector<IndexEntry> readChunkIndex(const BagChunkInfo& chunk, std::uint64_t index_at,
+                                         std::uint32_t chunk_size) const;
   std::vector<std::uint8_t> readAt(std::uint64_t position, std::uint64_t size, const char* what) const;
+  void readAt(std::uint64_t position, std::uint64_t size, const char* what, std::vector<std::uint8_t>& out) const;
   void readIndex();
+  // The wanted messages of one chunk (thread-safe: pread and const members only)
+  LoadedChunk loadChunk(const BagChunkInfo& chunk, const std::set<std::uint32_t>& wanted) const;
+  std::vector<std::uint8_t> decompressPrefix(const std::string& compression, std::uint64_t chunk_at,
+                                             std::uint64_t data_at, std::uint32_t stored_size,
+                                             std::uint32_t size, std::uint32_t need) const;
 
   std::string path_;
   int fd_ = -1;
@@ -81,20 +115,8 @@ private:
   std::vector<BagConnection> connections_;
   std::map<std::uint32_t, std::size_t> connection_index_;
   std::vector<BagChunkInfo> chunks_;
+  mutable std::atomic<std::uint64_t> bytes_read_{0}, reads_{0};
 };
-
-// One transform of a tf2_msgs/TFMessage, as serialized.
-struct SerializedTransform
-{
-  std::uint32_t sec = 0, nsec = 0;
-  std::string parent, child;
-  double translation[3] = {0.0, 0.0, 0.0};
-  double rotation[4] = {0.0, 0.0, 0.0, 1.0};  // x y z w
-};
-
-// Decodes a serialized tf2_msgs/TFMessage; throws std::runtime_error when the bytes
-// are not one (too short, lengths that do not fit, bytes left over).
-void decodeTfMessage(const std::uint8_t* data, std::size_t size, std::vector<SerializedTransform>& out);
 
 }  // namespace subt_scoring
 
