@@ -2,26 +2,33 @@
 //
 // `subt_score score` reads a run's /tf and /tf_static into a tf2::BufferCore and
 // looks transforms up at the report stamps. Doing the bag read (bag_reader.h, which
-// checks every offset, so a damaged bag is an error, not a crash), the decoding and
-// the tf2 insertion here, rather than record by record in Python, is what makes
-// offline scoring of a long run take seconds. Messages go into tf2 in record-time
-// order, as rosbag plays them (a stable sort: ties keep the order of the file).
+// checks every offset, so a damaged bag is an error, not a crash), the decoding
+// (tf_message.h) and the tf2 insertion here, rather than record by record in Python, is
+// what makes offline scoring of a long run take seconds. Two layers:
+// - TfLoad, the container layer's output: one bag's transforms decoded, with their
+//   record times, the strip rule applied; a ROS 1 bag is read into it here, rosbag2's
+//   CDR messages are handed to it by the Python reader (subt_scoring.bags);
+// - BagTf.add, the one insertion path: every load goes into tf2 the same way, in
+//   record-time order, as rosbag plays them (a stable sort: ties keep the file's order).
 //
-//   bag_info(path) -> dict: topics, tf_messages, static_messages, start_ns, end_ns
+//   bag_info(path) -> dict: topics, tf_messages, static_messages, start_ns, end_ns (ROS 1)
+//   TfLoad(strip_frames)
+//     .read_ros1(path, progress=None, progress_offset=0, progress_total=0)
+//     .add_cdr([(topic, record_ns, bytes)])
+//     .messages, .stats() -> dict: messages, transforms, stripped, first_ns, last_ns
+//         (record times; -1 if none), bytes_read, reads (of a ROS 1 bag's file)
 //   BagTf(cache_time_s)
-//     .add_bag(path, strip_frames, progress=None, progress_offset=0, progress_total=0,
-//              keep_earlier=False) -> dict
-//         messages, transforms, stripped, repeated, first_ns, last_ns (record times; -1 if
-//         none); keep_earlier: a transform whose child frame an earlier bag gave a parent
-//         is left out (counted in `repeated`): a recording repeats the run's own TF
+//     .add(load, authority, keep_earlier=False) -> load.stats() and `repeated`, the load
+//         emptied; keep_earlier: a transform whose child frame an earlier bag gave a
+//         parent is left out (counted in `repeated`): a recording repeats the run's own TF
 //     .add_static_identity(parent, child, authority)
 //     .has_frame(frame) -> bool
 //     .edges() -> [(parent, child, is_static, numpy int64 stamps_ns)], for TF-gap checks
 //     .lookup(target, source, stamp_ns) -> ((x, y, z, qx, qy, qz, qw), "") or (None, reason)
 //     .matrix(target, source, stamp_ns) -> (numpy (4, 4), "") or (None, reason)
-//   BagTfError (subclass of ValueError): a record that is not a TFMessage, a bag rosbag
-//     cannot read; its message is "what was expected\nwhat was found", naming the topic
-//     and the record time.
+//   BagTfError (subclass of ValueError): a record that is not a TFMessage, a bag that
+//     cannot be read; its message is "what was expected\nwhat was found", naming the
+//     topic and the record time.
 //
 // The scoring node uses tf2 through tf2_py, which converts every stamp (of a transform
 // set and of a lookup) to double seconds (rospy's to_sec) and back with
@@ -35,6 +42,7 @@
 #include <ros/message_traits.h>
 #include <ros/time.h>
 #include <subt_scoring/bag_reader.h>
+#include <subt_scoring/tf_message.h>
 #include <tf2/buffer_core.h>
 #include <tf2/exceptions.h>
 #include <tf2_msgs/TFMessage.h>
@@ -145,49 +153,37 @@ py::dict bagInfo(const std::string& path)
   }
 }
 
-class BagTf
+// The container layer's output for one bag: its /tf and /tf_static decoded, frame names
+// interned, the strip rule applied (decided once per frame), in the order read, with
+// each message's record time. Every container fills one (a ROS 1 bag read here in C++,
+// rosbag2's CDR messages handed over by the Python reader); BagTf::add then puts it
+// into tf2 the one way, so every container gets the same rules.
+class TfLoad
 {
 public:
-  explicit BagTf(double cache_time_s) : core_(ros::Duration(cache_time_s))
+  struct Entry
   {
+    std::int64_t record_ns;
+    std::uint32_t sec, nsec;
+    std::uint32_t parent, child;  // ids in names
+    bool is_static;
+    double v[7];
+  };
+
+  explicit TfLoad(const std::vector<std::string>& strip_frames)
+  {
+    for (const auto& f : strip_frames)
+      drop_.insert(lstripSlash(f));
   }
 
-  py::dict addBag(const std::string& path, const std::vector<std::string>& strip_frames,
-                  py::object progress, long long progress_offset, long long progress_total,
-                  bool keep_earlier)
+  // A ROS 1 bag's /tf and /tf_static, read by bag_reader.h.
+  void readRos1(const std::string& path, py::object progress, long long progress_offset,
+                long long progress_total)
   {
-    const std::set<std::uint32_t> earlier_children = children_;
-    std::set<std::string> drop;
-    for (const auto& f : strip_frames)
-      drop.insert(lstripSlash(f));
-    const std::string authority = path.substr(path.find_last_of('/') + 1);
     const std::string md5 = ros::message_traits::MD5Sum<tf2_msgs::TFMessage>::value();
-
-    // Decoded first, frames interned (and the strip rule decided once per frame), then
-    // put into tf2 in record-time order.
-    std::vector<signed char> dropped;  // per frame id: -1 not decided yet, 0 kept, 1 stripped
-    auto is_dropped = [&](std::uint32_t id) {
-      if (id >= dropped.size())
-        dropped.resize(names_.size(), -1);
-      if (dropped[id] < 0)
-        dropped[id] = drop.count(lstripSlash(names_[id])) ? 1 : 0;
-      return dropped[id] == 1;
-    };
-    struct Entry
-    {
-      std::int64_t record_ns;
-      std::uint32_t sec, nsec;
-      std::uint32_t parent, child;
-      bool is_static;
-      double v[7];
-    };
-    std::vector<Entry> entries;
-    long long messages = 0, stripped = 0, repeated = 0;
-    std::int64_t first_ns = -1, last_ns = -1;
     try
     {
       subt_scoring::BagFile bag(path);
-      std::vector<subt_scoring::SerializedTransform> decoded;
       bag.forEachMessage({kTf, kTfStatic}, [&](const subt_scoring::BagConnection& c, std::int64_t t,
                                                const std::uint8_t* data, std::size_t size) {
         if (c.md5sum != md5)
@@ -195,37 +191,20 @@ public:
                            (c.type.empty() ? std::string("another type") : c.type));
         try
         {
-          subt_scoring::decodeTfMessage(data, size, decoded);
+          subt_scoring::decodeTfMessage(data, size, decoded_);
         }
         catch (const std::runtime_error& e)
         {
           throw BagTfError("a serialized tf2_msgs/TFMessage\nthe " + c.topic + " message at t=" +
                            stampText(ros::Time().fromNSec(t)) + " is not one (" + e.what() + ")");
         }
-        first_ns = first_ns < 0 ? t : std::min(first_ns, t);
-        last_ns = std::max(last_ns, t);
-        ++messages;
-        for (const auto& d : decoded)
-        {
-          const std::uint32_t parent = intern(d.parent), child = intern(d.child);
-          if (is_dropped(parent) || is_dropped(child))
-          {
-            ++stripped;
-            continue;
-          }
-          if (keep_earlier && earlier_children.count(child))
-          {
-            ++repeated;
-            continue;
-          }
-          Entry e{t, d.sec, d.nsec, parent, child, c.topic == kTfStatic, {}};
-          std::copy(d.translation, d.translation + 3, e.v);
-          std::copy(d.rotation, d.rotation + 4, e.v + 3);
-          entries.push_back(e);
-        }
-        if (!progress.is_none() && messages % 4096 == 0)
-          progress(progress_offset + messages, progress_total, path);
+        add(t, c.topic == kTfStatic);
+        if (!progress.is_none() && messages_ % 4096 == 0)
+          progress(progress_offset + messages_, progress_total, path);
       });
+      const auto read = bag.readStats();
+      bytes_read_ += read.bytes;
+      reads_ += read.reads;
     }
     catch (const subt_scoring::BagFormatError& e)
     {
@@ -243,14 +222,132 @@ public:
     {
       throw BagTfError(std::string("a readable file\n") + e.what());
     }
-    std::stable_sort(entries.begin(), entries.end(),
-                     [](const Entry& a, const Entry& b) { return a.record_ns < b.record_ns; });
-    geometry_msgs::TransformStamped ts;
-    for (const Entry& e : entries)
+  }
+
+  // CDR-serialized tf2_msgs/msg/TFMessage messages: a list of (topic, record time ns,
+  // bytes), /tf_static static, every other topic not.
+  void addCdr(const py::list& messages)
+  {
+    for (const py::handle item : messages)
     {
+      const auto t = py::reinterpret_borrow<py::tuple>(item);
+      const std::string topic = t[0].cast<std::string>();
+      const std::int64_t record_ns = t[1].cast<std::int64_t>();
+      char* data = nullptr;
+      Py_ssize_t size = 0;
+      if (PyBytes_AsStringAndSize(t[2].ptr(), &data, &size) != 0)
+        throw py::error_already_set();
+      try
+      {
+        subt_scoring::decodeTfMessageCdr(reinterpret_cast<const std::uint8_t*>(data),
+                                         static_cast<std::size_t>(size), decoded_);
+      }
+      catch (const std::runtime_error& e)
+      {
+        throw BagTfError("a CDR-serialized tf2_msgs/msg/TFMessage\nthe " + topic + " message at t=" +
+                         stampText(ros::Time().fromNSec(record_ns < 0 ? 0 : record_ns)) +
+                         " is not one (" + e.what() + ")");
+      }
+      add(record_ns, topic == kTfStatic);
+    }
+  }
+
+  long long messages() const { return messages_; }
+
+  py::dict stats() const
+  {
+    py::dict out;
+    out["messages"] = messages_;
+    out["transforms"] = static_cast<long long>(entries_.size());
+    out["stripped"] = stripped_;
+    out["first_ns"] = first_ns_;
+    out["last_ns"] = last_ns_;
+    out["bytes_read"] = bytes_read_;
+    out["reads"] = reads_;
+    return out;
+  }
+
+  std::vector<Entry>& entries() { return entries_; }
+  const std::vector<std::string>& names() const { return names_; }
+
+private:
+  // the transforms of the message just decoded, recorded at t
+  void add(std::int64_t t, bool is_static)
+  {
+    first_ns_ = first_ns_ < 0 ? t : std::min(first_ns_, t);
+    last_ns_ = std::max(last_ns_, t);
+    ++messages_;
+    for (const auto& d : decoded_)
+    {
+      const std::uint32_t parent = intern(d.parent), child = intern(d.child);
+      if (dropped_[parent] || dropped_[child])
+      {
+        ++stripped_;
+        continue;
+      }
+      Entry e{t, d.sec, d.nsec, parent, child, is_static, {}};
+      std::copy(d.translation, d.translation + 3, e.v);
+      std::copy(d.rotation, d.rotation + 4, e.v + 3);
+      entries_.push_back(e);
+    }
+  }
+
+  std::uint32_t intern(const std::string& frame)
+  {
+    auto it = ids_.find(frame);
+    if (it != ids_.end())
+      return it->second;
+    names_.push_back(frame);
+    dropped_.push_back(drop_.count(lstripSlash(frame)) != 0);
+    return ids_[frame] = static_cast<std::uint32_t>(names_.size() - 1);
+  }
+
+  std::set<std::string> drop_;
+  std::vector<std::string> names_;
+  std::vector<bool> dropped_;  // per frame id: stripped
+  std::unordered_map<std::string, std::uint32_t> ids_;
+  std::vector<subt_scoring::SerializedTransform> decoded_;
+  std::vector<Entry> entries_;
+  long long messages_ = 0, stripped_ = 0;
+  std::int64_t first_ns_ = -1, last_ns_ = -1;
+  unsigned long long bytes_read_ = 0, reads_ = 0;
+};
+
+class BagTf
+{
+public:
+  explicit BagTf(double cache_time_s) : core_(ros::Duration(cache_time_s))
+  {
+  }
+
+  // Puts a bag's decoded TF into tf2, in record-time order as rosbag plays it (a stable
+  // sort: ties keep the order of the file), every stamp through double seconds as
+  // tf2_py passes it; with keep_earlier, not the transforms of a child frame an earlier
+  // bag gave a parent. The load is emptied. Returns its stats() and `repeated`.
+  py::dict add(TfLoad& load, const std::string& authority, bool keep_earlier)
+  {
+    const std::set<std::uint32_t> earlier_children = children_;
+    std::vector<TfLoad::Entry>& entries = load.entries();
+    std::vector<std::uint32_t> ids;  // the load's frame ids -> ours
+    ids.reserve(load.names().size());
+    for (const auto& name : load.names())
+      ids.push_back(intern(name));
+    py::dict out = load.stats();
+    std::stable_sort(entries.begin(), entries.end(),
+                     [](const TfLoad::Entry& a, const TfLoad::Entry& b) { return a.record_ns < b.record_ns; });
+    geometry_msgs::TransformStamped ts;
+    long long repeated = 0;
+    for (const TfLoad::Entry& e : entries)
+    {
+      const std::uint32_t parent = ids[e.parent], child = ids[e.child];
+      if (keep_earlier && earlier_children.count(child))
+      {
+        ++repeated;
+        continue;
+      }
       ts.header.stamp = viaSeconds(e.sec, e.nsec);
-      ts.header.frame_id = names_[e.parent];
-      ts.child_frame_id = names_[e.child];
+      ts.header.frame_id = names_[parent];
+      ts.child_frame_id = names_[child];
       ts.transform.translation.x = e.v[0];
       ts.transform.translation.y = e.v[1];
       ts.transform.translation.z = e.v[2];
@@ -259,19 +356,15 @@ public:
       ts.transform.rotation.z = e.v[5];
       ts.transform.rotation.w = e.v[6];
       core_.setTransform(ts, authority, e.is_static);
-      children_.insert(e.child);
-      auto& edge = edges_[{e.parent, e.child}];
+      children_.insert(child);
+      auto& edge = edges_[{parent, child}];
       edge.is_static = edge.is_static || e.is_static;
       if (!e.is_static)
         edge.stamps.push_back(static_cast<std::int64_t>(e.sec) * 1000000000 + e.nsec);
     }
-    py::dict out;
-    out["messages"] = messages;
-    out["transforms"] = static_cast<long long>(entries.size());
-    out["stripped"] = stripped;
+    out["transforms"] = static_cast<long long>(entries.size()) - repeated;
     out["repeated"] = repeated;
-    out["first_ns"] = first_ns;
-    out["last_ns"] = last_ns;
+    std::vector<TfLoad::Entry>().swap(entries);
     return out;
   }
 
@@ -390,14 +483,21 @@ PYBIND11_MODULE(_bag_tf, m)
   py::register_exception<BagTfError>(m, "BagTfError", PyExc_ValueError);
   m.def("bag_info", &bagInfo, py::arg("path"),
         "dict(topics, tf_messages, static_messages, start_ns, end_ns) of a bag, from its index.");
+  py::class_<TfLoad>(m, "TfLoad")
+      .def(py::init<const std::vector<std::string>&>(), py::arg("strip_frames"))
+      .def("read_ros1", &TfLoad::readRos1, py::arg("path"), py::arg("progress") = py::none(),
+           py::arg("progress_offset") = 0, py::arg("progress_total") = 0,
+           "Decode a ROS 1 bag's /tf and /tf_static.")
+      .def("add_cdr", &TfLoad::addCdr, py::arg("messages"),
+           "Decode [(topic, record_ns, CDR bytes)] of tf2_msgs/msg/TFMessage.")
+      .def_property_readonly("messages", &TfLoad::messages)
+      .def("stats", &TfLoad::stats);
   py::class_<BagTf>(m, "BagTf")
       .def(py::init<double>(), py::arg("cache_time_s"))
-      .def("add_bag", &BagTf::addBag, py::arg("path"), py::arg("strip_frames"),
-           py::arg("progress") = py::none(), py::arg("progress_offset") = 0,
-           py::arg("progress_total") = 0, py::arg("keep_earlier") = false,
-           "Read the bag's /tf and /tf_static into the buffer, dropping every transform "
-           "whose parent or child is in strip_frames (and with keep_earlier, every one "
-           "whose child frame an earlier bag gave a parent).")
+      .def("add", &BagTf::add, py::arg("load"), py::arg("authority"), py::arg("keep_earlier") = false,
+           "Put a TfLoad's transforms into the buffer (record-time order), with keep_earlier "
+           "leaving out every one whose child frame an earlier bag gave a parent; returns "
+           "its stats.")
       .def("add_static_identity", &BagTf::addStaticIdentity, py::arg("parent"), py::arg("child"),
            py::arg("authority"))
       .def("has_frame", &BagTf::hasFrame, py::arg("frame"))

@@ -38,11 +38,10 @@ from .alignment import AlignmentStep, align_fiducials
 from .atomic import write_text_atomic
 from .config import ScoringConfig, frame_problem
 from .errors import AlignmentError, ConfigError, SubtScoringError
-from .formats import (CodedReport, fiducial_id, format_stamp, read_coded_artifacts,
-                      read_fiducials, read_ground_truth)
+from .formats import (CodedReport, fiducial_id, format_stamp, format_timeseries_row,
+                      read_coded_artifacts, read_fiducials, read_ground_truth, timeseries_header)
 from .geometry import apply_transform
-from .results import (TimeseriesWriter, build_results, format_table, run_name, table_rows,
-                      write_json_atomic)
+from .results import build_results, format_table, run_name, table_rows, write_json_atomic
 from .scoring import GroundTruth, Scorer
 from .session import Decision, report_point
 from .team import (RobotScoring, build_team_results, robot_config, team_run_name, team_score,
@@ -143,8 +142,8 @@ def check_options(cfg: ScoringConfig, tf: TfOptions, aligner: Optional[AlignerOp
 def default_results_path(tf: TfOptions, cwd=None):
     """`$PWD/results/<bag name>.json`, as score.launch names it."""
     source = (list(tf.bags) + list(tf.slam_bags) + [tf.trajectory or 'run'])[0]
-    name = os.path.basename(source)
-    for suffix in ('.bag', '.tum', '.txt'):
+    name = os.path.basename(source.rstrip('/')) or 'run'
+    for suffix in ('.bag', '.mcap', '.db3', '.tum', '.txt'):
         if name.endswith(suffix):
             name = name[:-len(suffix)]
             break
@@ -445,10 +444,9 @@ def write_outputs(run: OfflineRun, csv_path=None):
     _writing(run.cfg.results, write_json_atomic, run.cfg.results, run.results)
     rmse_file = run.cfg.derived_rmse_file()
 
-    def timeseries(path, rows):
-        writer = TimeseriesWriter(path)
-        for row in rows:
-            writer.append(row)
+    def timeseries(path, rows):  # all rows at once, atomically (the node appends as it goes)
+        lines = [timeseries_header()] + [format_timeseries_row(r) for r in rows]
+        write_text_atomic(path, ''.join(line + '\n' for line in lines))
     _writing(rmse_file, timeseries, rmse_file, run.timeseries)
     for robot, rows in run.robots:  # a team: each robot's own time series too
         path = robot.cfg.derived_rmse_file()
@@ -530,7 +528,7 @@ def export_tum(tf: TfOptions, fiducials, artifacts, out, frame='chinook/base', r
     header = ('# %s in darpa (aligned on %s, step %d of %d), every %g s of the run, from %s\n'
               '# t x y z qx qy qz qw\n'
               % (frame, ', '.join(final.alignment.fiducials), final.step, len(steps),
-                 period_ns / 1e9, ', '.join(os.path.basename(b) for b in source.bags)))
+                 period_ns / 1e9, ', '.join(os.path.basename(b.rstrip('/')) for b in source.bags)))
     _writing(out, write_text_atomic, out, header + '\n'.join(lines) + '\n')
     return Export(os.fspath(out), len(lines), skipped, final)
 

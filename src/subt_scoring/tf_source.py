@@ -1,16 +1,16 @@
 """TF for offline scoring: a tf2 buffer filled from bags, or a TUM trajectory file.
 
-Bags are read `/tf` and `/tf_static` only, straight into a tf2 buffer (no playback,
-no master), by the C++ module `subt_scoring._bag_tf` (rosbag's C++ reader and a
-`tf2::BufferCore`): a long run is read in seconds. Its lookups are tf2's own, with
-the stamps passed through double seconds as tf2_py passes them, so a lookup here
-gives the numbers and the wording of the node's `TfLookup` during playback.
+Bags (ROS 1, rosbag2 sqlite3 or MCAP: `bags.open_bag` tells them apart) are read
+`/tf` and `/tf_static` only, straight into a tf2 buffer (no playback, no master):
+each container's reader decodes its transforms into a `_bag_tf.TfLoad`, and
+`BagTf.add_bag` puts every load into the C++ `tf2::BufferCore` the same way. Its
+lookups are tf2's own, with the stamps passed through double seconds as tf2_py passes
+them, so a lookup here gives the numbers and the wording of the node's `TfLookup`
+during playback.
 
 From a recorded run's bags (`strip=True`) every transform whose parent or child is
 in the strip list is dropped, exactly as the `tf_filter` node does it
 (`ros_conversions.strip_frames`); a recorded SLAM output is taken as it is.
-Bags are opened with the rosbag Python API first, for its checks and counts
-(unindexed, not a bag, no TF): these give the clear errors.
 
 A TUM trajectory (`t x y z qx qy qz qw` a line) gives the pose of one frame in the
 map frame; poses between two lines are interpolated (position linearly, rotation
@@ -22,13 +22,12 @@ import logging
 import math
 import os
 import re
-from dataclasses import dataclass
-from typing import Callable, List, Optional, Sequence, Tuple
+from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
-import rosbag
 
 from . import _bag_tf
+from .bags import Bag, Progress, no_such_file, open_bag
 from .errors import FormatError, SubtScoringError
 from .formats import format_stamp, parse_stamp_ns
 from .geometry import matrix_to_quaternion, transform_matrix
@@ -37,25 +36,12 @@ from .tf_gaps import TfGaps
 
 log = logging.getLogger(__name__)
 
-TF_TOPIC = '/tf'
-TF_STATIC_TOPIC = '/tf_static'
-
-Progress = Callable[[int, int, str], None]  # (messages read, messages in all, bag path)
-
-
-def no_such_file(path, what='file'):
-    return SubtScoringError('%s: no such %s' % (path, what))
-
-
-def _time_ns(t):
-    return int(t.secs) * 1000000000 + int(t.nsecs)
-
 
 class BagTf:
     """A tf2 buffer holding the TF of one or more bags, and the run's time span.
 
     The buffer is the C++ `subt_scoring._bag_tf.BagTf`: a `tf2::BufferCore` the bags'
-    records are read into by rosbag's C++ API, looked up with tf2's own
+    transforms are put into in record-time order, looked up with tf2's own
     canTransform/lookupTransform and the stamp conversions of tf2_py, so that a lookup
     here gives the scoring node's numbers and wording.
 
@@ -72,6 +58,7 @@ class BagTf:
         self.transforms = 0
         self.stripped = 0
         self.repeated = 0
+        self.bytes_read = 0
         self.bags: List[str] = []
 
     # ------------------------------------------------------------------ filling
@@ -80,7 +67,7 @@ class BagTf:
         """A static identity parent -> child (odometry only: map -> <robot>/odom)."""
         self.core.add_static_identity(parent, child, 'odom_only')
 
-    def add_bag(self, bag: 'OpenBag', strip_frames_list: Sequence[str] = (), timing=True,
+    def add_bag(self, bag: Bag, strip_frames_list: Sequence[str] = (), timing=True,
                 progress: Optional[Progress] = None, done=0, total=0, keep_earlier=False):
         """Read the bag's /tf and /tf_static into the buffer; returns messages read.
 
@@ -90,17 +77,15 @@ class BagTf:
         recording made with score.launch record:= repeats the run's own TF: the run's
         copy is kept, the recording adds the rest).
         """
-        try:
-            stats = self.core.add_bag(bag.path, [f.lstrip('/') for f in strip_frames_list],
-                                      progress, done, total, keep_earlier)
-        except _bag_tf.BagTfError as e:
-            expected, _, found = str(e).partition('\n')
-            raise FormatError(bag.path, 0, expected, detail=found) from None
+        load = _bag_tf.TfLoad([f.lstrip('/') for f in strip_frames_list])
+        bag.read_tf(load, progress, done, total)
+        stats = self.core.add(load, os.path.basename(bag.path.rstrip('/')), keep_earlier)
         count = stats['messages']
         self.messages += count
         self.transforms += stats['transforms']
         self.stripped += stats['stripped']
         self.repeated += stats['repeated']
+        self.bytes_read += stats['bytes_read']
         self.bags.append(bag.path)
         if timing and count:
             f, l = stats['first_ns'], stats['last_ns']
@@ -142,64 +127,6 @@ class BagTf:
         return lambda stamp_ns: matrix(target_frame, frame, stamp_ns)
 
 
-@dataclass
-class OpenBag:
-    """A bag checked for TF (from its index), ready to be read."""
-    path: str
-    tf_messages: int
-    static_messages: int
-    start_s: float
-    end_s: float
-
-
-def _check_path(path):
-    path = os.fspath(path)
-    if not os.path.exists(path):
-        raise no_such_file(path)
-    if os.path.isdir(path):
-        raise SubtScoringError('%s: is a directory, not a bag' % path)
-    try:
-        with open(path, 'rb'):
-            pass
-    except OSError as e:
-        raise SubtScoringError('%s: %s' % (path, e.strerror or e)) from None
-    return path
-
-
-def open_bag(path, need_tf=True) -> OpenBag:
-    """Check a bag: one that is not a bag, is not indexed or has no TF is a FormatError."""
-    path = _check_path(path)
-    try:
-        info = _bag_tf.bag_info(path)
-    except _bag_tf.BagTfError as e:
-        expected, _, found = str(e).partition('\n')
-        raise FormatError(path, 0, expected, detail=found) from None
-    n_tf, n_static = info['tf_messages'], info['static_messages']
-    if n_tf + n_static == 0:
-        raise FormatError(path, 0, 'a bag with %s messages' % TF_TOPIC,
-                          detail='it has none (topics: %s)' % (', '.join(info['topics']) or 'none'))
-    if need_tf and n_tf == 0:
-        raise FormatError(path, 0, 'a bag with %s messages' % TF_TOPIC,
-                          detail='it has only %s' % TF_STATIC_TOPIC)
-    return OpenBag(path, n_tf, n_static, info['start_ns'] / 1e9, info['end_ns'] / 1e9)
-
-
-def _python_bag(path) -> rosbag.Bag:
-    """A bag opened with the rosbag Python API (for messages other than TF)."""
-    path = _check_path(path)
-    try:
-        return rosbag.Bag(path, 'r')
-    except rosbag.ROSBagUnindexedException:
-        raise FormatError(path, 0, 'an indexed ROS bag',
-                          detail='it is not indexed (rosbag reindex it first)') from None
-    except rosbag.ROSBagException as e:
-        raise FormatError(path, 0, 'a ROS bag', detail=str(e).strip() or 'it is not one') from None
-    except OSError as e:
-        raise SubtScoringError('%s: %s' % (path, e.strerror or e)) from None
-    except Exception as e:  # rosbag lets struct/value errors of a garbled header through
-        raise FormatError(path, 0, 'a ROS bag', detail='%s: %s' % (type(e).__name__, e)) from None
-
-
 def read_bags(bags: Sequence[str] = (), slam_bags: Sequence[str] = (),
               strip: Sequence[str] = ('map', 'chinook/map'),
               identity: Optional[Tuple[str, str]] = None, min_cache_time_s=7200.0,
@@ -216,10 +143,9 @@ def read_bags(bags: Sequence[str] = (), slam_bags: Sequence[str] = (),
         raise SubtScoringError('no bag to read TF from')
     opened = [(open_bag(path, need_tf=True), True) for path in bags]
     opened += [(open_bag(path, need_tf=False), False) for path in slam_bags]
-    start = min(b.start_s for b, _ in opened)
-    end = max(b.end_s for b, _ in opened)
+    span_s = (max(b.end_ns for b, _ in opened) - min(b.start_ns for b, _ in opened)) / 1e9
     # (a damaged index can claim any span: tf2's cache time must fit its 32-bit seconds)
-    tf = BagTf(min(max(float(min_cache_time_s), end - start + 60.0), 1e9))
+    tf = BagTf(min(max(float(min_cache_time_s), span_s + 60.0), 1e9))
     total = sum(b.tf_messages + b.static_messages for b, _ in opened)
     done = 0
     for b, is_run in opened:
@@ -327,27 +253,17 @@ def read_path(bags: Sequence[str], topic: str, frame: str) -> TumTrajectory:
     """
     last, where = None, None
     for path in bags:
-        bag = _python_bag(path)
-        try:
-            for _, msg, _ in bag.read_messages(topics=[topic]):
-                if getattr(msg, '_type', '') != 'nav_msgs/Path':
-                    raise FormatError(path, 0, 'nav_msgs/Path on %s' % topic,
-                                      detail='it carries %s' % getattr(msg, '_type', '?'))
-                last, where = msg, path
-        finally:
-            bag.close()
-    if last is None or not last.poses:
+        found = open_bag(path, need_tf=None).last_path(topic)
+        if found is not None:
+            last, where = found, path
+    if last is None or not last.stamps_ns:
         raise SubtScoringError('%s: no nav_msgs/Path with poses on %s'
                                % (', '.join(bags) or 'no bag', topic))
-    stamps = [_time_ns(p.header.stamp) for p in last.poses]
+    stamps = last.stamps_ns
     if any(b <= a for a, b in zip(stamps, stamps[1:])):
         raise SubtScoringError('%s: the path on %s is not in increasing time' % (where, topic))
-    positions = [(p.pose.position.x, p.pose.position.y, p.pose.position.z) for p in last.poses]
-    quaternions = [(p.pose.orientation.x, p.pose.orientation.y, p.pose.orientation.z,
-                    p.pose.orientation.w) for p in last.poses]
-    parent = last.header.frame_id or last.poses[0].header.frame_id
-    return TumTrajectory('%s:%s' % (where, topic), frame, parent.lstrip('/'), stamps, positions,
-                         quaternions)
+    return TumTrajectory('%s:%s' % (where, topic), frame, last.frame_id.lstrip('/'), stamps,
+                         last.positions, last.quaternions)
 
 
 def read_tum(path, frame, parent_frame='map') -> TumTrajectory:

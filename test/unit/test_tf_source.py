@@ -243,7 +243,8 @@ def test_not_a_bag(tmp_path):
         read_bags([str(path)])
     with pytest.raises(SubtScoringError, match='missing.bag: no such file'):
         read_bags([str(tmp_path / 'missing.bag')])
-    with pytest.raises(SubtScoringError, match='is a directory'):
+    # a directory is a rosbag2 bag or nothing
+    with pytest.raises(FormatError, match='expected a rosbag2 directory .*it has no metadata.yaml'):
         read_bags([str(tmp_path)])
 
 

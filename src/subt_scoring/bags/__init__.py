@@ -1,0 +1,126 @@
+"""The bags offline scoring reads TF from: one small interface, a reader per container.
+
+`open_bag(path)` tells the container by its content, not its name:
+
+- a file starting with `#ROSBAG V` is a ROS 1 bag (`ros1.Ros1Bag`, the package's C++
+  reader);
+- a directory is a rosbag2 bag: its `metadata.yaml` names the storage (`sqlite3` or
+  `mcap`) and the files (`rosbag2.open_directory`);
+- a bare file starting with MCAP's magic is an MCAP file (`rosbag2.McapBag`), one
+  starting with SQLite's a rosbag2 `.db3` (`rosbag2.Sqlite3Bag`).
+
+Every reader is a `Bag`: what its index or metadata says (`path`, `container`,
+`tf_messages`, `static_messages`, `start_ns`, `end_ns`, `topics`), `read_tf(load, ...)`,
+which decodes its `/tf` and `/tf_static` into a `_bag_tf.TfLoad` (the transforms with
+their record times, stripped), and `last_path(topic)`, the last `nav_msgs/Path` on a
+topic. What happens to the transforms after that (tf2, gaps, repeats, lookups) is the
+same for every container: `tf_source.BagTf`.
+"""
+
+import os
+from dataclasses import dataclass
+from typing import Callable, List, Optional, Tuple
+
+from ..errors import FormatError, SubtScoringError
+
+TF_TOPIC = '/tf'
+TF_STATIC_TOPIC = '/tf_static'
+TF_TOPICS = (TF_TOPIC, TF_STATIC_TOPIC)
+
+Progress = Callable[[int, int, str], None]  # (messages read, messages in all, bag path)
+
+ROS1_MAGIC = b'#ROSBAG V'
+MCAP_MAGIC = b'\x89MCAP0\r\n'
+SQLITE_MAGIC = b'SQLite format 3\x00'
+EXPECTED = 'a ROS bag (a ROS 1 .bag, a rosbag2 directory, an .mcap or a .db3 file)'
+
+
+def no_such_file(path, what='file'):
+    return SubtScoringError('%s: no such %s' % (path, what))
+
+
+@dataclass
+class PathMessage:
+    """A `nav_msgs/Path`: its frame and its poses' stamps (ns), positions (m) and
+    quaternions (x, y, z, w), in the path's order."""
+    frame_id: str
+    stamps_ns: List[int]
+    positions: List[Tuple[float, float, float]]
+    quaternions: List[Tuple[float, float, float, float]]
+
+
+class Bag:
+    """A bag opened and checked from its index or metadata, ready to be read.
+
+    `tf_messages`/`static_messages`: how many /tf and /tf_static messages it says it
+    holds; `start_ns`/`end_ns`: the span of its messages (ROS time, ns), as its index
+    or metadata gives it; `topics`: every topic, sorted.
+    """
+    container = 'bag'
+
+    def __init__(self, path, tf_messages, static_messages, start_ns, end_ns, topics):
+        self.path = path
+        self.tf_messages = tf_messages
+        self.static_messages = static_messages
+        self.start_ns = start_ns
+        self.end_ns = end_ns
+        self.topics = sorted(topics)
+
+    def read_tf(self, load, progress: Optional[Progress] = None, done=0, total=0):
+        """Decode the bag's /tf and /tf_static into `load` (a `_bag_tf.TfLoad`);
+        `progress(done + messages read, total, path)` now and then. Raises FormatError."""
+        raise NotImplementedError
+
+    def last_path(self, topic) -> Optional[PathMessage]:
+        """The last message on `topic`, a nav_msgs/Path, or None when there is none;
+        FormatError when the topic carries another type."""
+        raise NotImplementedError
+
+    def check_tf(self, need_tf=True):
+        """FormatError for a bag without TF (or with only /tf_static, when `need_tf`);
+        `need_tf=None` checks nothing."""
+        if need_tf is None:
+            return self
+        if self.tf_messages + self.static_messages == 0:
+            raise FormatError(self.path, 0, 'a bag with %s messages' % TF_TOPIC,
+                              detail='it has none (topics: %s)' % (', '.join(self.topics) or 'none'))
+        if need_tf and self.tf_messages == 0:
+            raise FormatError(self.path, 0, 'a bag with %s messages' % TF_TOPIC,
+                              detail='it has only %s' % TF_STATIC_TOPIC)
+        return self
+
+
+def _magic(path):
+    try:
+        with open(path, 'rb') as f:
+            return f.read(16)
+    except OSError as e:
+        raise SubtScoringError('%s: %s' % (path, e.strerror or e)) from None
+
+
+def open_bag(path, need_tf=True) -> Bag:
+    """The bag at `path`, its container told by its content, checked for TF
+    (`Bag.check_tf`).
+
+    Raises SubtScoringError for a path that is missing or unreadable and FormatError
+    for anything that is not a readable bag with TF.
+    """
+    from . import ros1, rosbag2  # noqa: the readers import the C++ module and rosbags
+    path = os.fspath(path)
+    if not os.path.exists(path):
+        raise no_such_file(path)
+    if os.path.isdir(path):
+        bag = rosbag2.open_directory(path)
+    else:
+        head = _magic(path)
+        if head.startswith(MCAP_MAGIC):
+            bag = rosbag2.McapBag(path)
+        elif head.startswith(SQLITE_MAGIC):
+            bag = rosbag2.Sqlite3Bag(path)
+        elif head.startswith(ROS1_MAGIC) or len(head) < len(ROS1_MAGIC):
+            bag = ros1.Ros1Bag(path)  # it words a short or empty file, another version
+        else:
+            raise FormatError(path, 0, EXPECTED, detail='it starts with none of their magic bytes '
+                              '(#ROSBAG V2.0, \\x89MCAP0, SQLite format 3)')
+    return bag.check_tf(need_tf)
+

@@ -1,0 +1,70 @@
+"""ROS 1 bags (format 2.0): read by the package's C++ reader (`src/bag_reader.cpp`).
+
+It checks every offset and length, so a damaged bag is a FormatError naming the byte
+where it is damaged, never a crash. An uncompressed chunk is read through its index
+records, only the TF message records of it (a real robot's LiDAR and camera bytes are
+never read); a bz2 or lz4 chunk is decompressed whole, by two threads where there are
+several. A nav_msgs/Path (`last_path`) is read with rosbag's Python API.
+"""
+
+import rosbag
+
+from .. import _bag_tf
+from ..errors import FormatError, SubtScoringError
+from . import Bag, PathMessage, Progress
+
+
+def format_error(path, error: '_bag_tf.BagTfError'):
+    """The C++ module's 'expected\\nfound' as the package's FormatError."""
+    expected, _, found = str(error).partition('\n')
+    return FormatError(path, 0, expected, detail=found)
+
+
+class Ros1Bag(Bag):
+    container = 'ROS 1 bag'
+
+    def __init__(self, path):
+        try:
+            info = _bag_tf.bag_info(path)
+        except _bag_tf.BagTfError as e:
+            raise format_error(path, e) from None
+        super().__init__(path, info['tf_messages'], info['static_messages'], info['start_ns'],
+                         info['end_ns'], info['topics'])
+
+    def read_tf(self, load, progress: Progress = None, done=0, total=0):
+        try:
+            load.read_ros1(self.path, progress, done, total)
+        except _bag_tf.BagTfError as e:
+            raise format_error(self.path, e) from None
+
+    def last_path(self, topic):
+        try:
+            bag = rosbag.Bag(self.path, 'r')
+        except rosbag.ROSBagUnindexedException:
+            raise FormatError(self.path, 0, 'an indexed ROS bag',
+                              detail='it is not indexed (rosbag reindex it first)') from None
+        except rosbag.ROSBagException as e:
+            raise FormatError(self.path, 0, 'a ROS bag',
+                              detail=str(e).strip() or 'it is not one') from None
+        except OSError as e:
+            raise SubtScoringError('%s: %s' % (self.path, e.strerror or e)) from None
+        except Exception as e:  # rosbag lets struct/value errors of a garbled header through
+            raise FormatError(self.path, 0, 'a ROS bag',
+                              detail='%s: %s' % (type(e).__name__, e)) from None
+        last = None
+        try:
+            for _, msg, _ in bag.read_messages(topics=[topic]):
+                if getattr(msg, '_type', '') != 'nav_msgs/Path':
+                    raise FormatError(self.path, 0, 'nav_msgs/Path on %s' % topic,
+                                      detail='it carries %s' % getattr(msg, '_type', '?'))
+                last = msg
+        finally:
+            bag.close()
+        if last is None:
+            return None
+        return PathMessage(
+            last.header.frame_id or (last.poses[0].header.frame_id if last.poses else ''),
+            [p.header.stamp.secs * 1000000000 + p.header.stamp.nsecs for p in last.poses],
+            [(p.pose.position.x, p.pose.position.y, p.pose.position.z) for p in last.poses],
+            [(p.pose.orientation.x, p.pose.orientation.y, p.pose.orientation.z,
+              p.pose.orientation.w) for p in last.poses])
