@@ -14,7 +14,7 @@
 //   bag_info(path) -> dict: topics, tf_messages, static_messages, start_ns, end_ns (ROS 1)
 //   TfLoad(strip_frames)
 //     .read_ros1(path, progress=None, progress_offset=0, progress_total=0)
-//     .add_cdr([(topic, record_ns, bytes)])
+//     .add_cdr([(topic or rosbags connection, record_ns, bytes)])
 //     .messages, .stats() -> dict: messages, transforms, stripped, first_ns, last_ns
 //         (record times; -1 if none), bytes_read, reads (of a ROS 1 bag's file)
 //   BagTf(cache_time_s)
@@ -224,14 +224,27 @@ public:
     }
   }
 
-  // CDR-serialized tf2_msgs/msg/TFMessage messages: a list of (topic, record time ns,
-  // bytes), /tf_static static, every other topic not.
+  // CDR-serialized tf2_msgs/msg/TFMessage messages: a list of (connection, record time
+  // ns, bytes) as rosbags yields them, the connection a topic name or an object with
+  // one (its `topic`, looked up once per connection object); /tf_static is static.
   void addCdr(const py::list& messages)
   {
+    std::vector<std::pair<PyObject*, std::string>> topics;  // connection -> topic, this call
     for (const py::handle item : messages)
     {
       const auto t = py::reinterpret_borrow<py::tuple>(item);
-      const std::string topic = t[0].cast<std::string>();
+      PyObject* connection = t[0].ptr();
+      const std::string* topic = nullptr;
+      for (const auto& kv : topics)
+        if (kv.first == connection)
+          topic = &kv.second;
+      if (!topic)
+      {
+        const py::handle c = t[0];
+        topics.emplace_back(connection, py::isinstance<py::str>(c) ? c.cast<std::string>()
+                                                                    : c.attr("topic").cast<std::string>());
+        topic = &topics.back().second;
+      }
       const std::int64_t record_ns = t[1].cast<std::int64_t>();
       char* data = nullptr;
       Py_ssize_t size = 0;
@@ -244,11 +257,11 @@ public:
       }
       catch (const std::runtime_error& e)
       {
-        throw BagTfError("a CDR-serialized tf2_msgs/msg/TFMessage\nthe " + topic + " message at t=" +
+        throw BagTfError("a CDR-serialized tf2_msgs/msg/TFMessage\nthe " + *topic + " message at t=" +
                          stampText(ros::Time().fromNSec(record_ns < 0 ? 0 : record_ns)) +
                          " is not one (" + e.what() + ")");
       }
-      add(record_ns, topic == kTfStatic);
+      add(record_ns, *topic == kTfStatic);
     }
   }
 
@@ -489,7 +502,7 @@ PYBIND11_MODULE(_bag_tf, m)
            py::arg("progress_offset") = 0, py::arg("progress_total") = 0,
            "Decode a ROS 1 bag's /tf and /tf_static.")
       .def("add_cdr", &TfLoad::addCdr, py::arg("messages"),
-           "Decode [(topic, record_ns, CDR bytes)] of tf2_msgs/msg/TFMessage.")
+           "Decode [(topic or connection, record_ns, CDR bytes)] of tf2_msgs/msg/TFMessage.")
       .def_property_readonly("messages", &TfLoad::messages)
       .def("stats", &TfLoad::stats);
   py::class_<BagTf>(m, "BagTf")

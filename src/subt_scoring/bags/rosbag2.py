@@ -14,6 +14,7 @@ file or an unknown storage, is a FormatError in one line: whatever rosbags raise
 on such input is caught and worded, as it is third-party code reading untrusted bytes.
 """
 
+import itertools
 import os
 from contextlib import contextmanager
 from pathlib import Path
@@ -61,8 +62,9 @@ class Rosbag2Bag(Bag):
             start, end = metadata.start_time, metadata.end_time
             if not metadata.message_count:
                 start = end = 0
-        super().__init__(path, counts.get(TF_TOPICS[0], 0), counts.get(TF_TOPICS[1], 0),
-                         start, max(start, end - 1), counts)  # rosbags' end is the last + 1
+            # (in the block: a damaged file's NULL topic name or count is a TypeError here)
+            super().__init__(path, counts.get(TF_TOPICS[0], 0), counts.get(TF_TOPICS[1], 0),
+                             start, max(start, end - 1), counts)  # rosbags' end is the last + 1
 
     # ------------------------------------------------------------------ reading
 
@@ -116,15 +118,14 @@ class Rosbag2Bag(Bag):
 
     def read_tf(self, load, progress: Progress = None, done=0, total=0):
         with self._reading():
-            batch = []
-            for connection, timestamp, data in self._messages(TF_TOPICS):
-                batch.append((connection.topic, timestamp, data))
-                if len(batch) == BATCH:
-                    load.add_cdr(batch)
-                    batch = []
-                    if progress is not None:
-                        progress(done + load.messages, total, self.path)
-            load.add_cdr(batch)
+            messages = self._messages(TF_TOPICS)
+            while True:  # rosbags' (connection, timestamp, bytes) straight to C++, a batch a call
+                batch = list(itertools.islice(messages, BATCH))
+                if not batch:
+                    break
+                load.add_cdr(batch)
+                if progress is not None:
+                    progress(done + load.messages, total, self.path)
         self.close()
 
     def last_path(self, topic):
