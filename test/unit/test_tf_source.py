@@ -183,6 +183,48 @@ def test_compressed_chunks_read_as_plain_ones(tmp_path, run_bag, compression):
         assert np.array_equal(a('cam', T0 + k * S // 10)[0], b('cam', T0 + k * S // 10)[0])
 
 
+def heavy_bag(path, compression, blob):
+    """1.2 s of 100 Hz odometry TF between 10 Hz messages of `blob` bytes (a LiDAR's
+    share of a real bag): each blob closes a chunk, after the TF written before it."""
+    from std_msgs.msg import UInt8MultiArray
+    big = UInt8MultiArray(data=blob)
+    with rosbag.Bag(str(path), 'w', compression=compression) as bag:
+        for k in range(121):
+            stamp = T0 + k * S // 100
+            bag.write('/tf', TFMessage([tf(stamp, 'chinook/odom', 'chinook/base', (k / 100, 0, 0),
+                                           0.001 * k)]), when(stamp))
+            if k % 10 == 5:
+                bag.write('/points', big, when(stamp))
+    return str(path)
+
+
+@pytest.mark.parametrize('compression', ['none', 'lz4', 'bz2'])
+def test_only_the_tf_of_a_heavy_bag_is_read(tmp_path, compression):
+    """Uncompressed chunks: only the TF records are read (their index says where);
+    lz4 and bz2 chunks only as far as their last TF record (here, before the blob
+    that closes each chunk). The TF is what was written, whichever way it is read."""
+    # random bytes (incompressible: a chunk's stored bytes are its size) for lz4 and
+    # none, fewer zeros for bz2, whose compressor is slow
+    blob = bytes(1 << 20) if compression == 'bz2' else np.random.default_rng(3).bytes(3 << 20)
+    path = heavy_bag(tmp_path / 'heavy.bag', compression, blob)
+    with rosbag.Bag(path) as b:
+        assert b.get_compression_info().compression == compression
+        assert len(b._chunks) >= 12  # several chunks: the reader's threads load them
+    b = read_bags([path], strip=[])
+    assert b.messages == 121 and b.transforms == 121
+    lookup = b.lookup('chinook/odom')
+    for k in range(0, 121, 7):
+        T, error = lookup('chinook/base', T0 + k * S // 100)
+        assert T is not None, error
+        assert T[:3, 3] == pytest.approx([k / 100, 0, 0], abs=1e-12)
+        assert math.atan2(T[1, 0], T[0, 0]) == pytest.approx(0.001 * k, abs=1e-12)
+    size = os.path.getsize(path)
+    if compression == 'none':
+        assert b.bytes_read < 0.01 * size  # 121 small records and the chunks' index
+    elif compression == 'lz4':
+        assert b.bytes_read < 0.5 * size  # each chunk's first 1 MB lz4 block of 3 MB
+
+
 # Run in a child process, so that a crash fails the test instead of ending pytest.
 _DAMAGE_SCRIPT = textwrap.dedent('''
     import random, sys
