@@ -77,24 +77,39 @@ def transform(stamp_ns, parent, child, R, p):
     return ts
 
 
-def write_run(directory, duration_s):
-    """The bag and text files of the synthetic run; returns their paths."""
-    bag_path = os.path.join(directory, 'long_run.bag')
+def write_run(directory, duration_s, name='long_run', extra=None, compressions=('none',)):
+    """The bag and text files of the synthetic run; returns their paths.
+
+    `extra(bags, k, stamp_ns)`, when given, is called at every odometry step to write
+    more topics (a LiDAR stream); `compressions` writes one bag per chunk compression,
+    the same messages in each (`paths['bag']` the first, `paths['bag_' + c]` each).
+    """
+    bag_paths = [os.path.join(directory, name + ('' if c == 'none' else '_' + c) + '.bag')
+                 for c in compressions]
+    bag_path = bag_paths[0]
     n = int(duration_s * ODOM_HZ) + 1
     step_ns = 1000000000 // ODOM_HZ
-    with rosbag.Bag(bag_path, 'w') as bag:
+    bags = [rosbag.Bag(p, 'w', compression=c) for p, c in zip(bag_paths, compressions)]
+    try:
+        def write(topic, msg, when):
+            for bag in bags:
+                bag.write(topic, msg, when)
         t0 = Time(T0_NS // 1000000000, T0_NS % 1000000000)
         cam = transform(T0_NS, 'chinook/base', CAMERA, rz(0.0), (0.2, 0.0, 0.5))
-        bag.write('/tf_static', TFMessage([cam]), t0)
+        write('/tf_static', TFMessage([cam]), t0)
         for k in range(n):
             stamp = T0_NS + k * step_ns
             R, p = base_pose(k / ODOM_HZ)
             when = Time(stamp // 1000000000, stamp % 1000000000)
-            bag.write('/tf', TFMessage([transform(stamp, 'chinook/odom', 'chinook/base', R, p)]),
-                      when)
+            write('/tf', TFMessage([transform(stamp, 'chinook/odom', 'chinook/base', R, p)]), when)
             if k % (ODOM_HZ // MAP_HZ) == 0:  # the recording team's own map, to be stripped
-                bag.write('/tf', TFMessage([transform(stamp, 'map', 'chinook/odom', rz(0.01),
-                                                      (0.3, 0.0, 0.0))]), when)
+                write('/tf', TFMessage([transform(stamp, 'map', 'chinook/odom', rz(0.01),
+                                                  (0.3, 0.0, 0.0))]), when)
+            if extra is not None:
+                extra(write, k, stamp)
+    finally:
+        for bag in bags:
+            bag.close()
 
     def seen_from(t, p_odom):
         R, p = base_pose(t)
@@ -110,8 +125,9 @@ def write_run(directory, duration_s):
         lines.append(('fiducial_%d' % (i + 1), t, seen_from(t, p_odom)))
     artifacts = []
     labels = ('backpack', 'survivor', 'drill', 'fire_extinguisher', 'cell_phone')
+    first = min(50.0, 0.25 * duration_s)  # 50 s .. the end - 50 s of a long run
     for j in range(20):
-        t = 50.0 + j * (duration_s - 100.0) / 19
+        t = first + j * (duration_s - 2 * first) / 19
         R, p = base_pose(t)
         p_odom = p + R.dot([5.0, 2.0 * (-1) ** j, 0.4])
         artifacts.append('%s %s' % (labels[j % 5], ' '.join('%.6f' % v for v in to_darpa(p_odom))))
@@ -134,6 +150,8 @@ def write_run(directory, duration_s):
                 label, stamp_text(t), CAMERA, ' '.join('%.6f' % v for v in pc),
                 ' '.join('%.6f' % v for v in pb)))
     paths['bag'] = bag_path
+    for c, p in zip(compressions, bag_paths):
+        paths['bag_' + c] = p
     return paths
 
 

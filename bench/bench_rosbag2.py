@@ -1,0 +1,179 @@
+#!/usr/bin/env python3
+"""Benchmark: offline scoring and trajectory extraction from ROS 2 bags (sqlite3, MCAP).
+
+Writes the synthetic 2000 s run of bench_offline.py (100 Hz odometry TF, the recording
+team's stripped 10 Hz map, exact surveyed fiducials) into a temporary directory,
+converts it with `rosbags-convert` into a rosbag2 sqlite3 directory and an MCAP one,
+then measures, side by side in one run and interleaved:
+
+- offline scoring, in process (`offline.score`), of the ROS 1 original and of each
+  copy, against the run's duration (target: >= 1000x real time as MCAP and sqlite3);
+- what reading the container alone costs: rosbags' reader of /tf and /tf_static (what
+  subt_scoring reads ROS 2 bags with) and, for the MCAP file, the `mcap` package's;
+- evo (`.venv-evo`, `make evo-venv`) `evo_traj bag2 DIR /tf:chinook/odom.chinook/base
+  --save_as_tum` against `subt_score export-tum --bag DIR --odom-only --rate 10` on the
+  same directories, whole processes, and that the two trajectories agree (evo's carried
+  into darpa with the generator's own darpa <- odom, as bench_evo does).
+
+When evo is not installed or cannot read the bags here, it says why and goes on.
+
+Run with the workspace sourced: `make bench`, or
+`source .ws/devel/setup.bash && .venv/bin/python3 bench/bench_rosbag2.py`.
+"""
+
+import argparse
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+REPO = os.path.dirname(HERE)
+sys.path.insert(0, HERE)
+from bench_evo import (AGREE_M, CHAIN, EVO_TRAJ, EVO_VENV, RATE_HZ, evo_unavailable,  # noqa: E402
+                       last_line, read_tum_rows, timed_run)
+from bench_offline import SHIFT_DARPA, YAW_DARPA, rz, score_once, timed, write_run  # noqa: E402
+
+CONVERT = os.path.join(os.path.dirname(sys.executable), 'rosbags-convert')
+TOPICS = ('/tf', '/tf_static')
+
+
+def convert(src, dst, storage):
+    subprocess.run([CONVERT, '--src', src, '--dst', dst, '--dst-storage', storage], check=True,
+                   stdout=subprocess.DEVNULL)
+    return dst
+
+
+def rosbags_read(path):
+    """rosbags' reader of a rosbag2 directory, /tf and /tf_static, bytes not decoded."""
+    from rosbags.rosbag2 import Reader
+    n = 0
+    with Reader(Path(path)) as reader:
+        for _ in reader.messages([c for c in reader.connections if c.topic in TOPICS]):
+            n += 1
+    return n
+
+
+def mcap_read(path):
+    """The mcap package's indexed reader of the same messages of an MCAP file."""
+    from mcap.reader import make_reader
+    n = 0
+    with open(path, 'rb') as f:
+        for _ in make_reader(f).iter_messages(topics=list(TOPICS), log_time_order=False):
+            n += 1
+    return n
+
+
+def compare_with_evo(paths, copies, directory, repeat):
+    why = evo_unavailable()
+    if why:
+        print('  evo not run: %s' % why)
+        return True
+    ok = True
+    version = subprocess.run([os.path.join(EVO_VENV, 'bin', 'python3'), '-c',
+                              'import evo; print(evo.__version__)'], stdout=subprocess.PIPE,
+                             stderr=subprocess.DEVNULL, text=True).stdout.strip()
+    for name, bag in copies.items():
+        evo_dir = os.path.join(directory, 'evo_' + name)
+        os.mkdir(evo_dir)
+        evo_env = dict(os.environ, HOME=evo_dir, MPLBACKEND='Agg')
+        evo_cmd = [EVO_TRAJ, 'bag2', bag, CHAIN, '--save_as_tum']
+        evo_tum = os.path.join(evo_dir, 'tf_chinook_odom.chinook_base.tum')
+        ours_tum = os.path.join(directory, name + '.tum')
+        ours_cmd = [sys.executable, os.path.join(REPO, 'scripts', 'subt_score'), 'export-tum',
+                    '--bag', bag, '--odom-only', '--fiducials', paths['fiducials.txt'],
+                    '--artifacts', paths['artifacts'], '--rate', str(RATE_HZ), '-o', ours_tum]
+        t_evo, t_ours = [], []
+        for _ in range(repeat):  # interleaved
+            if os.path.exists(evo_tum):
+                os.unlink(evo_tum)
+            dt, evo = timed_run(evo_cmd, evo_dir, evo_env)
+            t_evo.append(dt)
+            dt, ours = timed_run(ours_cmd, directory, None)
+            t_ours.append(dt)
+            if evo.returncode != 0 or ours.returncode != 0:
+                break
+        if ours.returncode != 0:
+            print(ours.stderr, file=sys.stderr)
+            print('  subt_score export-tum failed on %s (exit %d)' % (name, ours.returncode))
+            ok = False
+            continue
+        if evo.returncode != 0 or not os.path.exists(evo_tum):
+            print('  evo %s bag2 on %s not run to the end here (exit %d): %s'
+                  % (version, name, evo.returncode, last_line(evo.stderr + evo.stdout)))
+            continue
+        evo_rows, ours_rows = read_tum_rows(evo_tum), read_tum_rows(ours_tum)
+        common = sorted(set(evo_rows) & set(ours_rows))
+        R, shift = rz(YAW_DARPA), np.asarray(SHIFT_DARPA)
+        diff = max(float(np.linalg.norm(R.dot(evo_rows[k]) + shift - ours_rows[k]))
+                   for k in common) if common else float('nan')
+        best_evo, best_ours = min(t_evo), min(t_ours)
+        print('  %-7s evo %s evo_traj bag2 %.2f s, subt_score export-tum %.2f s (best of %d): '
+              'evo takes %.2fx as long; %d and %d poses, %d stamps in both, within %.2g m'
+              % (name, version, best_evo, best_ours, len(t_ours), best_evo / best_ours,
+                 len(evo_rows), len(ours_rows), len(common), diff))
+        if not (len(common) == len(evo_rows) == len(ours_rows) and diff < AGREE_M):
+            print('  the two trajectories of %s disagree (all within %g m expected)' % (name, AGREE_M))
+            ok = False
+    return ok
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    parser.add_argument('--duration', type=float, default=2000.0, help='run length, s')
+    parser.add_argument('--repeat', type=int, default=3, help='timings per measurement')
+    parser.add_argument('--keep', action='store_true', help='keep the temporary directory')
+    args = parser.parse_args()
+    directory = tempfile.mkdtemp(prefix='bench_rosbag2_')
+    try:
+        paths = write_run(directory, args.duration)
+        t_convert, copies = timed(lambda: {
+            storage: convert(paths['bag'], os.path.join(directory, 'long_' + storage), storage)
+            for storage in ('sqlite3', 'mcap')})
+        sizes = {name: sum(f.stat().st_size for f in Path(p).iterdir()) / 1e6
+                 for name, p in copies.items()}
+        print('bench_rosbag2: the run of bench_offline, %.0f s, converted by rosbags-convert in '
+              '%.0f s: %s' % (args.duration, t_convert, ', '.join(
+                  '%s %.1f MB' % kv for kv in sizes.items())))
+        sources = dict(ros1=paths['bag'], **copies)
+        mcap_file = next(str(f) for f in Path(copies['mcap']).iterdir() if f.suffix == '.mcap')
+        times = {name: [] for name in sources}
+        reads = {'rosbags sqlite3': [], 'rosbags mcap': [], 'mcap package': []}
+        for _ in range(args.repeat):  # interleaved, so all see the same machine state
+            for name, bag in sources.items():
+                dt, run = timed(score_once, dict(paths, bag=bag), directory)
+                times[name].append(dt)
+                if name == 'ros1':
+                    reference = run.results
+                elif run.results['reports_detail'] != reference['reports_detail']:
+                    print('  the %s copy scores otherwise than the ROS 1 original' % name)
+                    return 1
+            reads['rosbags sqlite3'].append(timed(rosbags_read, copies['sqlite3'])[0])
+            reads['rosbags mcap'].append(timed(rosbags_read, copies['mcap'])[0])
+            reads['mcap package'].append(timed(mcap_read, mcap_file)[0])
+        r = run.results
+        print('  results (every copy the same reports, statuses and positions as the ROS 1 '
+              'bag): %d/%d scored, rmse %.3g m' % (r['score'], r['reports'], r['rmse']))
+        for name, values in times.items():
+            best = min(values)
+            print('  offline scoring, %-7s in process: %.3f s = %.0fx real time (best of %d%s)'
+                  % (name, best, args.duration / best, len(values),
+                     '' if name == 'ros1' else '; target >= 1000x'))
+        for name, values in reads.items():
+            print('  container read alone, %-16s %.3f s (best of %d)'
+                  % (name + ':', min(values), len(values)))
+        ok = compare_with_evo(paths, copies, directory, max(1, args.repeat - 1))
+    finally:
+        if args.keep:
+            print('  kept %s' % directory)
+        else:
+            shutil.rmtree(directory, ignore_errors=True)
+    return 0 if ok else 1
+
+
+if __name__ == '__main__':
+    sys.exit(main())
