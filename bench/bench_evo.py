@@ -95,6 +95,69 @@ def last_line(text):
     return lines[-1] if lines else '(no output)'
 
 
+def evo_version():
+    return subprocess.run([os.path.join(EVO_VENV, 'bin', 'python3'), '-c',
+                           'import evo; print(evo.__version__)'], stdout=subprocess.PIPE,
+                          stderr=subprocess.DEVNULL, text=True).stdout.strip()
+
+
+def compare(evo_command, bag, paths, directory, repeat, expected, label='bench_evo'):
+    """`evo_traj EVO_COMMAND BAG CHAIN --save_as_tum` (`bag` for ROS 1, `bag2` for a
+    rosbag2 directory) against `subt_score export-tum` on the same bag, interleaved, and
+    whether the two trajectories agree: prints the rows; returns 0 when they do (or evo
+    could not run here), 1 when ours failed or they disagree."""
+    evo_dir = tempfile.mkdtemp(prefix='evo_', dir=directory)
+    evo_env = dict(os.environ, HOME=evo_dir, MPLBACKEND='Agg')
+    evo_cmd = [EVO_TRAJ, evo_command, bag, CHAIN, '--save_as_tum']
+    ours_tum = os.path.join(evo_dir, 'ours.tum')
+    ours_cmd = [sys.executable, os.path.join(REPO, 'scripts', 'subt_score'), 'export-tum',
+                '--bag', bag, '--odom-only', '--fiducials', paths['fiducials.txt'],
+                '--artifacts', paths['artifacts'], '--rate', str(RATE_HZ), '-o', ours_tum]
+    evo_tum = os.path.join(evo_dir, 'tf_chinook_odom.chinook_base.tum')
+    t_evo, t_ours = [], []
+    for _ in range(repeat):  # interleaved, so both see the same machine state
+        if os.path.exists(evo_tum):  # evo would stop to ask before overwriting it
+            os.unlink(evo_tum)
+        dt, evo = timed_run(evo_cmd, evo_dir, evo_env)
+        t_evo.append(dt)
+        dt, ours = timed_run(ours_cmd, directory, None)
+        t_ours.append(dt)
+        if evo.returncode != 0 or ours.returncode != 0:
+            break
+    if ours.returncode != 0:
+        print(ours.stderr, file=sys.stderr)
+        print('%s: subt_score export-tum failed (exit %d)' % (label, ours.returncode))
+        return 1
+    version = evo_version()
+    if evo.returncode != 0 or not os.path.exists(evo_tum):
+        print('%s: evo %s not run to the end here (exit %d): %s'
+              % (label, version, evo.returncode, last_line(evo.stderr + evo.stdout)))
+        return 0
+    evo_rows, ours_rows = read_tum_rows(evo_tum), read_tum_rows(ours_tum)
+    common = sorted(set(evo_rows) & set(ours_rows))
+    R, shift = rz(YAW_DARPA), np.asarray(SHIFT_DARPA)  # the generator's darpa <- odom
+    diff = max(float(np.linalg.norm(R.dot(evo_rows[k]) + shift - ours_rows[k]))
+               for k in common) if common else float('nan')
+    fitted = rigid_fit_residual([evo_rows[k] for k in common],
+                                [ours_rows[k] for k in common]) if common else float('nan')
+    best_evo, best_ours = min(t_evo), min(t_ours)
+    print('  evo %s, evo_traj %s %s --save_as_tum: %.2f s (best of %d), %d poses'
+          % (version, evo_command, CHAIN, best_evo, len(t_evo), len(evo_rows)))
+    print('  subt_score export-tum --odom-only --rate %d:        %.2f s (best of %d), %d poses'
+          % (RATE_HZ, best_ours, len(t_ours), len(ours_rows)))
+    print('  evo / ours, whole processes:                  %.2fx' % (best_evo / best_ours))
+    print('  stamps in both: %d; max position difference at them '
+          '(evo carried into darpa by the generator\'s darpa <- odom): %.2g m'
+          % (len(common), diff))
+    print('  and after a rigid fit of evo\'s onto ours (frame offset taken out):     %.2g m'
+          % fitted)
+    if not (len(common) == len(evo_rows) == len(ours_rows) == expected and diff < AGREE_M):
+        print('%s: the two trajectories disagree (expected %d poses each, all within %g m)'
+              % (label, expected, AGREE_M))
+        return 1
+    return 0
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--duration', type=float, default=2000.0, help='run length, s')
@@ -111,65 +174,13 @@ def main():
         size = os.path.getsize(paths['bag']) / 1e6
         print('bench_evo: the synthetic run of bench_offline, %.0f s, %.1f MB bag'
               % (args.duration, size))
-        evo_dir = os.path.join(directory, 'evo')
-        os.mkdir(evo_dir)
-        evo_env = dict(os.environ, HOME=evo_dir, MPLBACKEND='Agg')
-        evo_cmd = [EVO_TRAJ, 'bag', paths['bag'], CHAIN, '--save_as_tum']
-        ours_tum = os.path.join(directory, 'ours.tum')
-        ours_cmd = [sys.executable, os.path.join(REPO, 'scripts', 'subt_score'), 'export-tum',
-                    '--bag', paths['bag'], '--odom-only', '--fiducials', paths['fiducials.txt'],
-                    '--artifacts', paths['artifacts'], '--rate', str(RATE_HZ), '-o', ours_tum]
-        evo_tum = os.path.join(evo_dir, 'tf_chinook_odom.chinook_base.tum')
-        t_evo, t_ours = [], []
-        for _ in range(args.repeat):  # interleaved, so both see the same machine state
-            if os.path.exists(evo_tum):  # evo would stop to ask before overwriting it
-                os.unlink(evo_tum)
-            dt, evo = timed_run(evo_cmd, evo_dir, evo_env)
-            t_evo.append(dt)
-            dt, ours = timed_run(ours_cmd, directory, None)
-            t_ours.append(dt)
-            if evo.returncode != 0 or ours.returncode != 0:
-                break
-        if ours.returncode != 0:
-            print(ours.stderr, file=sys.stderr)
-            print('bench_evo: subt_score export-tum failed (exit %d)' % ours.returncode)
-            return 1
-        version = subprocess.run([os.path.join(EVO_VENV, 'bin', 'python3'), '-c',
-                                  'import evo; print(evo.__version__)'], stdout=subprocess.PIPE,
-                                 stderr=subprocess.DEVNULL, text=True).stdout.strip()
-        if evo.returncode != 0 or not os.path.exists(evo_tum):
-            print('bench_evo: evo %s not run to the end here (exit %d): %s'
-                  % (version, evo.returncode, last_line(evo.stderr + evo.stdout)))
-            return 0
-        evo_rows, ours_rows = read_tum_rows(evo_tum), read_tum_rows(ours_tum)
-        common = sorted(set(evo_rows) & set(ours_rows))
-        R, shift = rz(YAW_DARPA), np.asarray(SHIFT_DARPA)  # the generator's darpa <- odom
-        diff = max(float(np.linalg.norm(R.dot(evo_rows[k]) + shift - ours_rows[k]))
-                   for k in common) if common else float('nan')
-        fitted = rigid_fit_residual([evo_rows[k] for k in common],
-                                    [ours_rows[k] for k in common]) if common else float('nan')
-        best_evo, best_ours = min(t_evo), min(t_ours)
-        print('  evo %s, evo_traj bag %s --save_as_tum: %.2f s (best of %d), %d poses'
-              % (version, CHAIN, best_evo, len(t_evo), len(evo_rows)))
-        print('  subt_score export-tum --odom-only --rate %d:        %.2f s (best of %d), %d poses'
-              % (RATE_HZ, best_ours, len(t_ours), len(ours_rows)))
-        print('  evo / ours, whole processes:                  %.2fx' % (best_evo / best_ours))
-        print('  stamps in both: %d; max position difference at them '
-              '(evo carried into darpa by the generator\'s darpa <- odom): %.2g m'
-              % (len(common), diff))
-        print('  and after a rigid fit of evo\'s onto ours (frame offset taken out):     %.2g m'
-              % fitted)
-        expected = int(args.duration * RATE_HZ) + 1
-        if not (len(common) == len(evo_rows) == len(ours_rows) == expected and diff < AGREE_M):
-            print('bench_evo: the two trajectories disagree (expected %d poses each, all '
-                  'within %g m)' % (expected, AGREE_M))
-            return 1
+        return compare('bag', paths['bag'], paths, directory, args.repeat,
+                       int(args.duration * RATE_HZ) + 1)
     finally:
         if args.keep:
             print('  kept %s' % directory)
         else:
             shutil.rmtree(directory, ignore_errors=True)
-    return 0
 
 
 if __name__ == '__main__':

@@ -95,21 +95,37 @@ def rosbag_tf_read(path):
     return n
 
 
+# A small go-between that forks the measured process and reports its peak RSS: Linux
+# counts a forked child's copy of its parent's memory into the child's ru_maxrss, so
+# forking from this benchmark (which holds a few clouds) would inflate the figure.
+_PEAK_RSS = """
+import os, sys
+pid = os.fork()
+if pid == 0:
+    null = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(null, 1)
+    os.execv(sys.argv[1], sys.argv[1:])
+_, status, usage = os.wait4(pid, 0)
+print(usage.ru_maxrss, os.waitstatus_to_exitcode(status))
+"""
+
+
 def cli_process(paths, bag, out):
     """The whole `subt_score score` process: (wall s, peak RSS MB, exit code)."""
     cmd = [sys.executable, os.path.join(REPO, 'scripts', 'subt_score'), 'score', '--bag', bag,
            '--odom-only', '--ground-truth', paths['gt.txt'], '--fiducials', paths['fiducials.txt'],
            '--artifacts', paths['artifacts'], '--json', os.path.join(out, 'cli.json')]
     t = time.perf_counter()
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    _, status, usage = os.wait4(proc.pid, 0)
+    proc = subprocess.run([sys.executable, '-c', _PEAK_RSS] + cmd, stdout=subprocess.PIPE,
+                          stderr=subprocess.PIPE, text=True)
     wall = time.perf_counter() - t
-    proc.returncode = os.waitstatus_to_exitcode(status)
-    err = proc.stderr.read().decode()
-    proc.stderr.close()
-    if proc.returncode != 0:
-        print(err, file=sys.stderr)
-    return wall, usage.ru_maxrss / 1024.0, proc.returncode
+    try:
+        rss_kb, rc = (int(v) for v in proc.stdout.split())
+    except ValueError:
+        rss_kb, rc = 0, proc.returncode or 1
+    if rc != 0:
+        print(proc.stderr, file=sys.stderr)
+    return wall, rss_kb / 1024.0, rc
 
 
 def drop_caches():

@@ -29,14 +29,11 @@ import sys
 import tempfile
 from pathlib import Path
 
-import numpy as np
-
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
 sys.path.insert(0, HERE)
-from bench_evo import (AGREE_M, CHAIN, EVO_TRAJ, EVO_VENV, RATE_HZ, evo_unavailable,  # noqa: E402
-                       last_line, read_tum_rows, timed_run)
-from bench_offline import SHIFT_DARPA, YAW_DARPA, rz, score_once, timed, write_run  # noqa: E402
+from bench_evo import RATE_HZ, compare, evo_unavailable  # noqa: E402
+from bench_offline import score_once, timed, write_run  # noqa: E402
 
 CONVERT = os.path.join(os.path.dirname(sys.executable), 'rosbags-convert')
 TOPICS = ('/tf', '/tf_static')
@@ -68,60 +65,6 @@ def mcap_read(path):
     return n
 
 
-def compare_with_evo(paths, copies, directory, repeat):
-    why = evo_unavailable()
-    if why:
-        print('  evo not run: %s' % why)
-        return True
-    ok = True
-    version = subprocess.run([os.path.join(EVO_VENV, 'bin', 'python3'), '-c',
-                              'import evo; print(evo.__version__)'], stdout=subprocess.PIPE,
-                             stderr=subprocess.DEVNULL, text=True).stdout.strip()
-    for name, bag in copies.items():
-        evo_dir = os.path.join(directory, 'evo_' + name)
-        os.mkdir(evo_dir)
-        evo_env = dict(os.environ, HOME=evo_dir, MPLBACKEND='Agg')
-        evo_cmd = [EVO_TRAJ, 'bag2', bag, CHAIN, '--save_as_tum']
-        evo_tum = os.path.join(evo_dir, 'tf_chinook_odom.chinook_base.tum')
-        ours_tum = os.path.join(directory, name + '.tum')
-        ours_cmd = [sys.executable, os.path.join(REPO, 'scripts', 'subt_score'), 'export-tum',
-                    '--bag', bag, '--odom-only', '--fiducials', paths['fiducials.txt'],
-                    '--artifacts', paths['artifacts'], '--rate', str(RATE_HZ), '-o', ours_tum]
-        t_evo, t_ours = [], []
-        for _ in range(repeat):  # interleaved
-            if os.path.exists(evo_tum):
-                os.unlink(evo_tum)
-            dt, evo = timed_run(evo_cmd, evo_dir, evo_env)
-            t_evo.append(dt)
-            dt, ours = timed_run(ours_cmd, directory, None)
-            t_ours.append(dt)
-            if evo.returncode != 0 or ours.returncode != 0:
-                break
-        if ours.returncode != 0:
-            print(ours.stderr, file=sys.stderr)
-            print('  subt_score export-tum failed on %s (exit %d)' % (name, ours.returncode))
-            ok = False
-            continue
-        if evo.returncode != 0 or not os.path.exists(evo_tum):
-            print('  evo %s bag2 on %s not run to the end here (exit %d): %s'
-                  % (version, name, evo.returncode, last_line(evo.stderr + evo.stdout)))
-            continue
-        evo_rows, ours_rows = read_tum_rows(evo_tum), read_tum_rows(ours_tum)
-        common = sorted(set(evo_rows) & set(ours_rows))
-        R, shift = rz(YAW_DARPA), np.asarray(SHIFT_DARPA)
-        diff = max(float(np.linalg.norm(R.dot(evo_rows[k]) + shift - ours_rows[k]))
-                   for k in common) if common else float('nan')
-        best_evo, best_ours = min(t_evo), min(t_ours)
-        print('  %-7s evo %s evo_traj bag2 %.2f s, subt_score export-tum %.2f s (best of %d): '
-              'evo takes %.2fx as long; %d and %d poses, %d stamps in both, within %.2g m'
-              % (name, version, best_evo, best_ours, len(t_ours), best_evo / best_ours,
-                 len(evo_rows), len(ours_rows), len(common), diff))
-        if not (len(common) == len(evo_rows) == len(ours_rows) and diff < AGREE_M):
-            print('  the two trajectories of %s disagree (all within %g m expected)' % (name, AGREE_M))
-            ok = False
-    return ok
-
-
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--duration', type=float, default=2000.0, help='run length, s')
@@ -142,6 +85,7 @@ def main():
         sources = dict(ros1=paths['bag'], **copies)
         mcap_file = next(str(f) for f in Path(copies['mcap']).iterdir() if f.suffix == '.mcap')
         times = {name: [] for name in sources}
+        ok = True
         reads = {'rosbags sqlite3': [], 'rosbags mcap': [], 'mcap package': []}
         for _ in range(args.repeat):  # interleaved, so all see the same machine state
             for name, bag in sources.items():
@@ -166,7 +110,14 @@ def main():
         for name, values in reads.items():
             print('  container read alone, %-16s %.3f s (best of %d)'
                   % (name + ':', min(values), len(values)))
-        ok = compare_with_evo(paths, copies, directory, max(1, args.repeat - 1))
+        why = evo_unavailable()
+        if why:
+            print('  evo not run: %s' % why)
+        for name, bag in copies.items():
+            if not why:
+                print('  %s, evo_traj bag2 beside subt_score export-tum:' % name)
+                ok = compare('bag2', bag, paths, directory, max(1, args.repeat - 1),
+                             int(args.duration * RATE_HZ) + 1, 'bench_rosbag2') == 0 and ok
     finally:
         if args.keep:
             print('  kept %s' % directory)

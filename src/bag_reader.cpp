@@ -567,10 +567,24 @@ std::vector<std::uint8_t> BagFile::decompressPrefix(const std::string& compressi
   const std::uint32_t kPiece = 256 * 1024;
   std::vector<std::uint8_t> plain(size), piece;
   std::uint64_t fed = 0, out = 0;
-  bool ended = false;
-  auto fail = [&] {
-    damaged("a " + compression + " chunk that does not decompress to its " + std::to_string(size) + " bytes" +
-            at(chunk_at));
+  bool ended = false, failed = false;
+  // Feeds the stored bytes to `step(piece, n) -> bytes out so far, or -1 on damage` until
+  // `need` bytes are out or the stored bytes end; `ended` is set by the step at the
+  // stream's end.
+  auto pump = [&](const std::function<long long(std::uint8_t*, std::uint32_t)>& step) {
+    while (out < need && fed < stored_size && !ended)
+    {
+      const std::uint32_t n = std::min<std::uint64_t>(kPiece, stored_size - fed);
+      readAt(data_at + fed, n, "chunk data", piece);
+      fed += n;
+      const long long got = step(piece.data(), n);
+      if (got < 0)
+      {
+        failed = true;
+        return;
+      }
+      out = static_cast<std::uint64_t>(got);
+    }
   };
   if (compression == "bz2")
   {
@@ -579,35 +593,29 @@ std::vector<std::uint8_t> BagFile::decompressPrefix(const std::string& compressi
       throw std::runtime_error("bz2 cannot start decompressing");
     z.next_out = reinterpret_cast<char*>(plain.data());
     z.avail_out = size;
-    int rc = BZ_OK;
-    while (out < need && fed < stored_size && rc == BZ_OK)
+    try
     {
-      const std::uint32_t n = std::min<std::uint64_t>(kPiece, stored_size - fed);
-      try
-      {
-        readAt(data_at + fed, n, "chunk data", piece);
-      }
-      catch (...)
-      {
-        BZ2_bzDecompressEnd(&z);
-        throw;
-      }
-      fed += n;
-      z.next_in = reinterpret_cast<char*>(piece.data());
-      z.avail_in = n;
-      while (z.avail_in > 0 && rc == BZ_OK && z.avail_out > 0)
-      {
-        const unsigned int before = z.avail_in + z.avail_out;
-        rc = BZ2_bzDecompress(&z);
-        if (rc == BZ_OK && z.avail_in + z.avail_out == before)
-          rc = BZ_DATA_ERROR;  // no progress: never loop on a damaged stream
-      }
-      out = size - z.avail_out;
+      pump([&](std::uint8_t* p, std::uint32_t n) -> long long {
+        z.next_in = reinterpret_cast<char*>(p);
+        z.avail_in = n;
+        while (z.avail_in > 0 && z.avail_out > 0 && !ended)
+        {
+          const unsigned int before = z.avail_in + z.avail_out;
+          const int rc = BZ2_bzDecompress(&z);
+          ended = rc == BZ_STREAM_END;
+          // an error, or no progress: never loop on a damaged stream
+          if ((rc != BZ_OK && !ended) || (rc == BZ_OK && z.avail_in + z.avail_out == before))
+            return -1;
+        }
+        return size - z.avail_out;
+      });
     }
-    ended = rc == BZ_STREAM_END;
+    catch (...)
+    {
+      BZ2_bzDecompressEnd(&z);
+      throw;
+    }
     BZ2_bzDecompressEnd(&z);
-    if (rc != BZ_OK && rc != BZ_STREAM_END)
-      fail();
   }
   else
   {
@@ -616,33 +624,29 @@ std::vector<std::uint8_t> BagFile::decompressPrefix(const std::string& compressi
       throw std::runtime_error("lz4 cannot start decompressing");
     z.output_next = reinterpret_cast<char*>(plain.data());
     z.output_left = static_cast<int>(size);
-    int rc = ROSLZ4_OK;
-    while (out < need && fed < stored_size && rc == ROSLZ4_OK)
+    try
     {
-      const std::uint32_t n = std::min<std::uint64_t>(kPiece, stored_size - fed);
-      try
-      {
-        readAt(data_at + fed, n, "chunk data", piece);
-      }
-      catch (...)
-      {
-        roslz4_decompressEnd(&z);
-        throw;
-      }
-      fed += n;
-      z.input_next = reinterpret_cast<char*>(piece.data());
-      z.input_left = static_cast<int>(n);
-      rc = roslz4_decompress(&z);
-      out = size - static_cast<std::uint32_t>(z.output_left);
+      pump([&](std::uint8_t* p, std::uint32_t n) -> long long {
+        z.input_next = reinterpret_cast<char*>(p);
+        z.input_left = static_cast<int>(n);
+        const int rc = roslz4_decompress(&z);
+        ended = rc == ROSLZ4_STREAM_END;
+        if (rc != ROSLZ4_OK && !ended)
+          return -1;
+        return size - static_cast<std::uint32_t>(z.output_left);
+      });
     }
-    ended = rc == ROSLZ4_STREAM_END;
+    catch (...)
+    {
+      roslz4_decompressEnd(&z);
+      throw;
+    }
     roslz4_decompressEnd(&z);
-    if (rc != ROSLZ4_OK && rc != ROSLZ4_STREAM_END)
-      fail();
   }
   // read to the end, the stream must have ended exactly there
-  if (out < need || (fed == stored_size && (!ended || out != size)))
-    fail();
+  if (failed || out < need || (fed == stored_size && (!ended || out != size)))
+    damaged("a " + compression + " chunk that does not decompress to its " + std::to_string(size) + " bytes" +
+            at(chunk_at));
   return plain;
 }
 
