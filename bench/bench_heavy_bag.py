@@ -10,7 +10,8 @@ as `rosbag record` writes it by default: 768 kB chunks, uncompressed. Two length
 interleaved:
 
 - offline scoring, in process (`offline.score`: read TF, align, score, length,
-  results) against the run's duration (target: >= 1000x real time warm);
+  results) against the run's duration (target: >= 1000x real time warm), wall time
+  and the process's CPU time (what a machine shared with other work skews less);
 - rosbag's own indexed Python read of `/tf` (`rosbag.Bag(path).read_messages(
   topics=['/tf'])`, opening the index included): ours must be faster;
 - the whole `subt_score score` process: wall time and peak RSS (target < 200 MB
@@ -141,26 +142,29 @@ def drop_caches():
 
 def measure(label, paths, bag, duration, directory, repeat, cold):
     size_gb = os.path.getsize(bag) / 1e9
-    ours, theirs = [], []
+    ours, theirs, cpu = [], [], []
     for _ in range(repeat):  # interleaved, so both see the same machine state
         theirs.append(timed(rosbag_tf_read, bag)[0])
+        c = time.process_time()
         dt, run = timed(score_once, dict(paths, bag=bag), directory)
+        cpu.append(time.process_time() - c)
         ours.append(dt)
-    t_ours, t_theirs = min(ours), min(theirs)
+    t_ours, t_theirs, t_cpu = min(ours), min(theirs), min(cpu)
     wall, rss, rc = cli_process(paths, bag, directory)
     r = run.results
     src = run.source
     print('  %s: %.0f s, %.2f GB, %d TF messages; %d/%d scored, rmse %.2g m'
           % (label, duration, size_gb, src.messages, r['score'], r['reports'], r['rmse']))
     print('    offline scoring, in process:        %.3f s = %.0fx real time (best of %d; '
-          'target >= 1000x)' % (t_ours, duration / t_ours, repeat))
+          'target >= 1000x); its CPU time %.3f s = %.0fx' % (t_ours, duration / t_ours, repeat,
+                                                             t_cpu, duration / t_cpu))
     print('    rosbag Python read of /tf:          %.3f s = %.0fx real time; ours takes %.2fx '
           'its time (target < 1)' % (t_theirs, duration / t_theirs, t_ours / t_theirs))
     print('    subt_score score, whole process:    %.3f s, peak RSS %.0f MB (target < 200 MB), '
           'exit %d' % (wall, rss, rc))
     print('    bytes our reader read of the bag:   %.2f MB of %.0f MB (%.3f%%)'
           % (src.bytes_read / 1e6, size_gb * 1e3, 100.0 * src.bytes_read / (size_gb * 1e9)))
-    row = {'ours': t_ours, 'rosbag': t_theirs, 'rss': rss, 'rc': rc}
+    row = {'ours': t_ours, 'cpu': t_cpu, 'rosbag': t_theirs, 'rss': rss, 'rc': rc}
     if cold:
         if drop_caches():
             t_cold_ours = timed(score_once, dict(paths, bag=bag), directory)[0]
@@ -176,7 +180,7 @@ def measure(label, paths, bag, duration, directory, repeat, cold):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-    parser.add_argument('--durations', default='60,180',
+    parser.add_argument('--durations', default='120,240',
                         help='run lengths, s, comma separated (21 MB of bag a second)')
     parser.add_argument('--repeat', type=int, default=3, help='timings per measurement')
     parser.add_argument('--no-cold', action='store_true', help='do not drop the page cache')

@@ -199,12 +199,14 @@ def main():
         size = os.path.getsize(paths['bag']) / 1e6
         print('bench_offline: synthetic run of %.0f s, %d Hz odometry + %d Hz map (stripped), '
               '%.1f MB bag, written in %.1f s' % (args.duration, ODOM_HZ, MAP_HZ, size, t_write))
-        bare, raw, scored = [], [], []
+        bare, raw, scored, cpu = [], [], [], []
         for _ in range(args.repeat):  # interleaved, so all see the same machine state
             dt, n_tf = timed(bare_read, paths['bag'])
             bare.append(dt)
             raw.append(timed(raw_read, paths['bag'])[0])
+            c = time.process_time()
             dt, run = timed(score_once, paths, directory)
+            cpu.append(time.process_time() - c)
             scored.append(dt)
         t_bare, t_raw, t_score = min(bare), min(raw), min(scored)
         cli = [sys.executable, os.path.join(REPO, 'scripts', 'subt_score'), 'score',
@@ -224,8 +226,8 @@ def main():
               % (t_raw, args.repeat, args.duration / t_raw))
         print('  offline scoring, in process:         %.3f s (best of %d)' % (t_score, args.repeat))
         print('  subt_score score, whole process:     %.3f s (exit %d)' % (t_cli, proc.returncode))
-        print('  real time / offline scoring:         %.0fx (target >= 1000x)'
-              % (args.duration / t_score))
+        print('  real time / offline scoring:         %.0fx (target >= 1000x); by its CPU time '
+              '(%.3f s): %.0fx' % (args.duration / t_score, min(cpu), args.duration / min(cpu)))
         print('  real time / subt_score process:      %.0fx' % (args.duration / t_cli))
         print('  offline scoring / bare /tf read:     %.2fx (target <= 3x)' % (t_score / t_bare))
         if proc.returncode != 0:

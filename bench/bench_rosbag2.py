@@ -7,7 +7,8 @@ converts it with `rosbags-convert` into a rosbag2 sqlite3 directory and an MCAP 
 then measures, side by side in one run and interleaved:
 
 - offline scoring, in process (`offline.score`), of the ROS 1 original and of each
-  copy, against the run's duration (target: >= 1000x real time as MCAP and sqlite3);
+  copy, against the run's duration (target: >= 1000x real time as MCAP and sqlite3),
+  wall time and the process's CPU time;
 - what reading the container alone costs: rosbags' reader of /tf and /tf_static (what
   subt_scoring reads ROS 2 bags with) and, for the MCAP file, the `mcap` package's;
 - evo (`.venv-evo`, `make evo-venv`) `evo_traj bag2 DIR /tf:chinook/odom.chinook/base
@@ -27,6 +28,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -85,11 +87,14 @@ def main():
         sources = dict(ros1=paths['bag'], **copies)
         mcap_file = next(str(f) for f in Path(copies['mcap']).iterdir() if f.suffix == '.mcap')
         times = {name: [] for name in sources}
+        cpu = {name: [] for name in sources}
         ok = True
         reads = {'rosbags sqlite3': [], 'rosbags mcap': [], 'mcap package': []}
         for _ in range(args.repeat):  # interleaved, so all see the same machine state
             for name, bag in sources.items():
+                c = time.process_time()
                 dt, run = timed(score_once, dict(paths, bag=bag), directory)
+                cpu[name].append(time.process_time() - c)
                 times[name].append(dt)
                 if name == 'ros1':
                     reference = run.results
@@ -103,10 +108,11 @@ def main():
         print('  results (every copy the same reports, statuses and positions as the ROS 1 '
               'bag): %d/%d scored, rmse %.3g m' % (r['score'], r['reports'], r['rmse']))
         for name, values in times.items():
-            best = min(values)
-            print('  offline scoring, %-7s in process: %.3f s = %.0fx real time (best of %d%s)'
-                  % (name, best, args.duration / best, len(values),
-                     '' if name == 'ros1' else '; target >= 1000x'))
+            best, best_cpu = min(values), min(cpu[name])
+            print('  offline scoring, %-7s in process: %.3f s = %.0fx real time (best of %d%s); '
+                  'its CPU time %.3f s = %.0fx' % (name, best, args.duration / best, len(values),
+                                                   '' if name == 'ros1' else '; target >= 1000x',
+                                                   best_cpu, args.duration / best_cpu))
         for name, values in reads.items():
             print('  container read alone, %-16s %.3f s (best of %d)'
                   % (name + ':', min(values), len(values)))
