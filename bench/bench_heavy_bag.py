@@ -156,8 +156,8 @@ def measure(label, paths, bag, duration, directory, repeat, cold):
     print('  %s: %.0f s, %.2f GB, %d TF messages; %d/%d scored, rmse %.2g m'
           % (label, duration, size_gb, src.messages, r['score'], r['reports'], r['rmse']))
     print('    offline scoring, in process:        %.3f s = %.0fx real time (best of %d; '
-          'target >= 1000x); its CPU time %.3f s = %.0fx' % (t_ours, duration / t_ours, repeat,
-                                                             t_cpu, duration / t_cpu))
+          'target >= 1000x); its CPU time %.3f s = %.0fx; reading the TF %.3f s of it'
+          % (t_ours, duration / t_ours, repeat, t_cpu, duration / t_cpu, run.seconds['tf']))
     print('    rosbag Python read of /tf:          %.3f s = %.0fx real time; ours takes %.2fx '
           'its time (target < 1)' % (t_theirs, duration / t_theirs, t_ours / t_theirs))
     print('    subt_score score, whole process:    %.3f s, peak RSS %.0f MB (target < 200 MB), '

@@ -564,7 +564,9 @@ std::vector<std::uint8_t> BagFile::decompressPrefix(const std::string& compressi
                                                     std::uint64_t data_at, std::uint32_t stored_size,
                                                     std::uint32_t size, std::uint32_t need) const
 {
-  const std::uint32_t kPiece = 256 * 1024;
+  // a whole 1 MB lz4 block (rosbag's) and its headers in one read: smaller pieces made
+  // a cold read of a heavy lz4 bag as slow as reading it whole
+  const std::uint32_t kPiece = (1 << 20) + 64 * 1024;
   std::vector<std::uint8_t> plain(size), piece;
   std::uint64_t fed = 0, out = 0;
   bool ended = false, failed = false;
