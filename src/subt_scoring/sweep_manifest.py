@@ -210,7 +210,8 @@ def _file(node: _Node, base, what):
 
 def read_manifest(path) -> Manifest:
     """Read and check a manifest; raises FormatError naming the line of a problem."""
-    from .tf_source import open_bag
+    from .bags import open_bag
+    from .bags.ros1 import Ros1Bag
     yaml = _yaml()
     path = os.fspath(path)
     try:
@@ -251,8 +252,11 @@ def read_manifest(path) -> Manifest:
                                   % ', '.join(names), detail='system %s names %r' % (s.name, name))
     for r in runs:
         info = open_bag(r.bag, need_tf=True)
-        r.duration_s = max(0.0, info.end_s - info.start_s)
-        r.topics = tuple(_bag_topics(r.bag))
+        if not isinstance(info, Ros1Bag):  # a ROS 2 bag scores offline, not in a cell
+            raise FormatError(r.bag, 0, 'a ROS 1 bag (each cell plays it with rosbag play)',
+                              detail='its container is %s' % info.container)
+        r.duration_s = max(0.0, (info.end_ns - info.start_ns) / 1e9)
+        r.topics = tuple(info.topics)
     manifest = Manifest(path, runs, systems)
     for r, s in manifest.cells():
         need = needed_topic(r, s)
@@ -262,11 +266,6 @@ def read_manifest(path) -> Manifest:
                               detail='%s (%s) has none: restrict the system with runs:'
                               % (r.name, r.bag))
     return manifest
-
-
-def _bag_topics(bag):
-    from . import _bag_tf
-    return _bag_tf.bag_info(bag)['topics']
 
 
 def needed_topic(run: Run, system: System):

@@ -411,3 +411,17 @@ def test_tf_of_another_type_is_refused(tmp_path):
         read_bags([mcap])
     with pytest.raises(SubtScoringError, match='no such file'):
         read_bags([str(tmp_path / 'nothing.mcap')])
+
+
+def test_a_sweep_plays_ros1_bags_only(copies, tmp_path):
+    """subt_score sweep plays each run with rosbag play: a ROS 2 bag is refused there,
+    in one line, before any cell runs."""
+    from subt_scoring.sweep_manifest import read_manifest
+    bag = str(tmp_path / 'run.mcap')
+    shutil.copy(copies['bare_mcap'], bag)
+    shutil.copy(MAIN, bag + '.artifacts')
+    path = tmp_path / 'm.yaml'
+    path.write_text('runs:\n  - bag: %s\nsystems:\n  - {name: O, system: odom_only}\n' % bag)
+    with pytest.raises(FormatError, match='run.mcap: expected a ROS 1 bag \\(each cell plays it '
+                                          'with rosbag play\\), its container is MCAP'):
+        read_manifest(str(path))
