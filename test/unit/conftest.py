@@ -10,3 +10,17 @@ try:
     import subt_scoring  # noqa: F401
 except ImportError:
     sys.path.insert(0, os.path.join(REPO, 'src'))
+
+
+def run_damage_script(script, source, work, seed, timeout=3600):
+    """Run a damaged-copies script (`script SOURCE WORK SEED COUNT`, printing how many
+    copies were read and how many refused) in a child process, so that a crash fails
+    the test instead of ending pytest: SUBT_FUZZ_EXAMPLES copies (300 in make test)."""
+    import subprocess
+    count = max(30, int(os.environ.get('SUBT_FUZZ_EXAMPLES', '300')))
+    proc = subprocess.run([sys.executable, '-c', script, source, work, str(seed), str(count)],
+                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                          timeout=timeout)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    read, refused = (int(v) for v in proc.stdout.split())
+    assert read + refused == count and refused > count // 3

@@ -25,6 +25,7 @@ import rospy
 from geometry_msgs.msg import TransformStamped
 from tf2_msgs.msg import TFMessage
 
+from conftest import run_damage_script
 from reference import expected_reports, odom_point, read_points as points
 from subt_scoring import offline
 from subt_scoring.bags import open_bag
@@ -391,13 +392,7 @@ def test_damaged_rosbag2_copies_are_refused_not_crashed_on(small_copies, storage
     bag missing: each copy is read or refused with a one-line FormatError, in a child
     process that must not crash (SUBT_FUZZ_EXAMPLES copies, 300 in make test)."""
     assert read_bags([small_copies[storage]]).messages == 22
-    count = max(30, int(os.environ.get('SUBT_FUZZ_EXAMPLES', '300')))
-    proc = subprocess.run([sys.executable, '-c', _DAMAGE_SCRIPT, small_copies[storage],
-                           str(tmp_path / 'damaged'), '11', str(count)],
-                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, timeout=3600)
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    read, refused = (int(v) for v in proc.stdout.split())
-    assert read + refused == count and refused > count // 3
+    run_damage_script(_DAMAGE_SCRIPT, small_copies[storage], str(tmp_path / 'damaged'), 11)
 
 
 def test_tf_of_another_type_is_refused(tmp_path):

@@ -7,8 +7,6 @@ on the sample run, against rosbag's compressed chunks, and against damaged bags.
 
 import math
 import os
-import subprocess
-import sys
 import textwrap
 
 import numpy as np
@@ -19,6 +17,7 @@ from geometry_msgs.msg import TransformStamped
 from std_msgs.msg import String
 from tf2_msgs.msg import TFMessage
 
+from conftest import run_damage_script
 from subt_scoring import tf_source
 from subt_scoring.errors import FormatError, SubtScoringError
 from subt_scoring.tf_source import read_bags, read_tum
@@ -269,13 +268,7 @@ def test_damaged_bags_are_refused_not_crashed_on(tmp_path, run_bag, compression)
                                                     chunk_threshold=512) as dst:
             for topic, msg, t in src.read_messages(raw=True):
                 dst.write(topic, msg, t, raw=True)
-    count = max(30, int(os.environ.get('SUBT_FUZZ_EXAMPLES', '300')))
-    proc = subprocess.run([sys.executable, '-c', _DAMAGE_SCRIPT, source,
-                           str(tmp_path / 'damaged.bag'), '7', str(count)],
-                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, timeout=600)
-    assert proc.returncode == 0, proc.stderr[-2000:]
-    read, refused = (int(v) for v in proc.stdout.split())
-    assert read + refused == count and refused > count // 3
+    run_damage_script(_DAMAGE_SCRIPT, source, str(tmp_path / 'damaged.bag'), 7)
 
 
 def test_not_a_bag(tmp_path):
