@@ -8,19 +8,25 @@ set(CMAKE_CXX_STANDARD 14)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 
 find_package(catkin REQUIRED COMPONENTS
-  roscpp std_msgs geometry_msgs tf2 tf2_ros tf2_msgs message_generation)
+  geometry_msgs message_generation roscpp roslz4 std_msgs tf2 tf2_msgs tf2_ros)
 find_package(Eigen3 REQUIRED)
 find_package(pybind11 REQUIRED)
+find_package(BZip2 REQUIRED)
+find_package(Threads REQUIRED)
 
 catkin_python_setup()
 
-add_message_files(FILES FiducialAlignment.msg AlignmentHistory.msg ArtifactReport.msg)
+add_message_files(FILES AlignmentHistory.msg ArtifactReport.msg FiducialAlignment.msg)
 add_service_files(FILES ReportArtifact.srv)
-generate_messages(DEPENDENCIES std_msgs geometry_msgs)
+generate_messages(DEPENDENCIES geometry_msgs std_msgs)
 
+# The exported include path is header-only (umeyama.h, aligner_inputs.h, bag_reader.h's
+# declarations); subt_bag_reader below is a static library internal to _bag_tf, so there
+# is no library to export.
+#catkin_lint: ignore missing_export_lib
 catkin_package(
   INCLUDE_DIRS include
-  CATKIN_DEPENDS roscpp std_msgs geometry_msgs tf2 tf2_ros message_runtime
+  CATKIN_DEPENDS geometry_msgs message_runtime roscpp std_msgs tf2 tf2_ros
   DEPENDS EIGEN3)
 
 include_directories(include ${catkin_INCLUDE_DIRS} ${EIGEN3_INCLUDE_DIR})
@@ -38,69 +44,142 @@ set_target_properties(_umeyama PROPERTIES
 
 # Offline scoring's TF buffer, read straight from bags in C++ (subt_scoring._bag_tf).
 # bag_reader: a bounds-checked reader of bag files (rosbag's trusts a damaged bag's offsets)
-find_package(BZip2 REQUIRED)
-find_library(ROSLZ4_LIBRARY roslz4)
-find_package(Threads REQUIRED)
 # tf_message: the TFMessage decoders (ROS 1 serialization and CDR)
 add_library(subt_bag_reader STATIC src/bag_reader.cpp src/tf_message.cpp)
 set_target_properties(subt_bag_reader PROPERTIES POSITION_INDEPENDENT_CODE ON)
-target_link_libraries(subt_bag_reader ${BZIP2_LIBRARIES} ${ROSLZ4_LIBRARY} Threads::Threads)
+target_link_libraries(subt_bag_reader ${BZIP2_LIBRARIES} ${roslz4_LIBRARIES} Threads::Threads)
 pybind11_add_module(_bag_tf src/bag_tf_py.cpp)
 target_link_libraries(_bag_tf PRIVATE subt_bag_reader ${catkin_LIBRARIES})
 set_target_properties(_bag_tf PROPERTIES
   LIBRARY_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_PYTHON_DESTINATION})
 
 catkin_install_python(PROGRAMS
-  scripts/scoring_node scripts/tf_filter scripts/make_sample_run scripts/subt_score
-  scripts/slam_replay scripts/coding_node scripts/make_camera_bag scripts/report_client
-  scripts/make_lidar_run scripts/kiss_icp_node scripts/genz_icp_node scripts/kiss_slam_node
-  scripts/make_team_run
+  scripts/coding_node scripts/genz_icp_node scripts/kiss_icp_node scripts/kiss_slam_node
+  scripts/make_camera_bag scripts/make_lidar_run scripts/make_sample_run scripts/make_team_run
+  scripts/report_client scripts/scoring_node scripts/slam_replay scripts/subt_score
+  scripts/tf_filter
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 # the LiDAR odometry adapters' shared rospy node, imported by each from beside it
 install(FILES scripts/lidar_odometry.py DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
-# The sample run's bag is generated, never committed: build it next to its
-# coded-artifacts file so launch files and tests find it with $(find subt_scoring).
-set(SAMPLE_BAG ${PROJECT_SOURCE_DIR}/artifacts/sample_sr.bag)
-add_custom_command(
-  OUTPUT ${SAMPLE_BAG}
-  COMMAND ${PYTHON_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/make_sample_run
-          --out-dir ${PROJECT_SOURCE_DIR}/artifacts --bag-only
-  DEPENDS ${PROJECT_SOURCE_DIR}/scripts/make_sample_run
-          ${PROJECT_SOURCE_DIR}/src/subt_scoring/sim/run.py
-  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
-  COMMENT "Generating the sample run bag")
-add_custom_target(sample_run ALL DEPENDS ${SAMPLE_BAG} ${PROJECT_NAME}_generate_messages_py)
-# Fault variants of the sample run for the faults_*.test rostests (artifacts/faults/, git-ignored).
-set(FAULT_BAG ${PROJECT_SOURCE_DIR}/artifacts/faults/sample_sr_tf.bag)
-add_custom_command(
-  OUTPUT ${FAULT_BAG}
-  COMMAND ${PYTHON_EXECUTABLE} ${PROJECT_SOURCE_DIR}/test/make_fault_bags.py
-          --out-dir ${PROJECT_SOURCE_DIR}/artifacts/faults
-  DEPENDS ${SAMPLE_BAG} ${PROJECT_SOURCE_DIR}/test/make_fault_bags.py
-  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
-  COMMENT "Generating the sample run's fault variants")
-add_custom_target(fault_bags ALL DEPENDS ${FAULT_BAG})
-
 install(TARGETS frame_aligner RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
-install(TARGETS _umeyama _bag_tf LIBRARY DESTINATION ${CATKIN_PACKAGE_PYTHON_DESTINATION})
+# pybind11_add_module defines these two; catkin_lint 1.6 does not count its targets
+#catkin_lint: ignore_once undefined_target
+install(TARGETS _bag_tf _umeyama LIBRARY DESTINATION ${CATKIN_PACKAGE_PYTHON_DESTINATION})
 install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
-install(DIRECTORY launch config ground_truth artifacts
-  DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION} PATTERN "*.bag" EXCLUDE)
+# Each directory's contents, from its real path in the private .ws/: there the entries
+# are links into the checkout, and CMake installs a link as a link (one that would point
+# nowhere). The sample bags and the fault variants the tests generate
+# (artifacts/faults/) are not installed: generate bags with make_sample_run.
+foreach(dir artifacts config ground_truth launch)
+  set(dir_path ${dir})
+  if(IS_SYMLINK "${PROJECT_SOURCE_DIR}/${dir}")
+    get_filename_component(dir_path ${PROJECT_SOURCE_DIR}/${dir} REALPATH)
+  endif()
+  install(DIRECTORY ${dir_path}/ DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}/${dir}
+    PATTERN "*.bag" EXCLUDE PATTERN "*.bag.active" EXCLUDE PATTERN "faults" EXCLUDE)
+endforeach()
+
+# ---------------------------------------------------------------------------- sample bags
+# The sample bags are generated, never committed, and never part of the default build
+# (a package build makes no sample data): each is a target outside ALL, next to its
+# committed coded-artifacts file so launch files and tests find it with
+# $(find subt_scoring). A rostest lists the bag targets it plays in DEPENDENCIES
+# (`catkin_make run_tests` makes them); `subt_scoring_bags` makes them all (make test);
+# make demo makes its own two.
+#
+#   subt_generated_bag(TARGET OUTPUT SCRIPT [ARGS arg...] [DEPENDS file-or-bag-target...])
+#
+# OUTPUT and SCRIPT are relative to the package; SCRIPT runs with the build's Python from
+# the package directory, with ARGS (give paths in them absolute: CMake deletes a custom
+# command's output when its command line changes, and the bags made before stay valid
+# only as long as it does not). DEPENDS are the sources it reads (the script itself
+# is one already) and bag targets it reads the output of.
+add_custom_target(${PROJECT_NAME}_bags)
+function(subt_generated_bag target output script)
+  cmake_parse_arguments(BAG "" "" "ARGS;DEPENDS" ${ARGN})
+  set(files ${PROJECT_SOURCE_DIR}/${script})
+  set(bag_targets ${PROJECT_NAME}_generate_messages_py)
+  foreach(dep ${BAG_DEPENDS})
+    if(TARGET ${dep})
+      get_target_property(dep_output ${dep} SUBT_BAG_OUTPUT)
+      list(APPEND files ${dep_output})
+      list(APPEND bag_targets ${dep})
+    else()
+      list(APPEND files ${PROJECT_SOURCE_DIR}/${dep})
+    endif()
+  endforeach()
+  add_custom_command(OUTPUT ${PROJECT_SOURCE_DIR}/${output}
+    COMMAND ${PYTHON_EXECUTABLE} ${PROJECT_SOURCE_DIR}/${script} ${BAG_ARGS}
+    DEPENDS ${files}
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+    COMMENT "Generating ${output}")
+  add_custom_target(${target} DEPENDS ${PROJECT_SOURCE_DIR}/${output})
+  set_target_properties(${target} PROPERTIES SUBT_BAG_OUTPUT ${PROJECT_SOURCE_DIR}/${output})
+  add_dependencies(${target} ${bag_targets})
+  add_dependencies(${PROJECT_NAME}_bags ${target})
+endfunction()
+
+set(SIM src/${PROJECT_NAME}/sim)
+# the short sample run the rostests play (2 MB, a few seconds)
+subt_generated_bag(sample_run artifacts/sample_sr.bag scripts/make_sample_run
+  ARGS --out-dir ${PROJECT_SOURCE_DIR}/artifacts --bag-only
+  DEPENDS ${SIM}/run.py)
+# fault variants of the sample run for the faults_*.test rostests (artifacts/faults/)
+subt_generated_bag(fault_bags artifacts/faults/sample_sr_tf.bag test/make_fault_bags.py
+  ARGS --out-dir ${PROJECT_SOURCE_DIR}/artifacts/faults
+  DEPENDS sample_run)
+# sr_B_loop with its SLAM-like estimate (the demo and sample_run_slam)
+subt_generated_bag(sample_run_sr_B_loop artifacts/sr_B_loop.bag scripts/make_sample_run
+  ARGS --run sr_B_loop --out-dir ${PROJECT_SOURCE_DIR}/artifacts --bag-only
+  DEPENDS ${SIM}/run.py ${SIM}/runs.py ${SIM}/course.py)
+# sr_lidar (simulated Ouster) for KISS-ICP: 140 MB, about a minute
+subt_generated_bag(sample_run_sr_lidar artifacts/sr_lidar.bag scripts/make_lidar_run
+  ARGS --out-dir ${PROJECT_SOURCE_DIR}/artifacts --bag-only
+  DEPENDS ${SIM}/lidar_run.py ${SIM}/lidar.py ${SIM}/tunnel.py ${SIM}/run.py ${SIM}/runs.py
+          ${SIM}/course.py)
+# sr_team: two robots (chinook, husky) in one run, in a few seconds
+subt_generated_bag(sample_run_sr_team artifacts/sr_team.bag scripts/make_team_run
+  ARGS --out-dir ${PROJECT_SOURCE_DIR}/artifacts --bag-only
+  DEPENDS ${SIM}/team_run.py ${SIM}/bagwriting.py ${SIM}/run.py ${SIM}/runs.py)
+# the sample run's rendered camera bag, for the coding page
+subt_generated_bag(sample_run_camera artifacts/sample_sr_camera.bag scripts/make_camera_bag
+  ARGS --out-dir ${PROJECT_SOURCE_DIR}/artifacts --run sample_sr
+  DEPENDS ${SIM}/camera.py ${SIM}/run.py)
+# one camera window in every colour and depth encoding the coding node reads, for the
+# same rostest (a few seconds)
+subt_generated_bag(sample_run_camera_encodings artifacts/sample_sr_camera_encodings.bag
+  scripts/make_camera_bag
+  ARGS --out-dir ${PROJECT_SOURCE_DIR}/artifacts --run sample_sr --encodings
+  DEPENDS ${SIM}/camera.py ${SIM}/run.py src/${PROJECT_NAME}/coding/image_codecs.py)
+
+# ---------------------------------------------------------------------------- tests
+# subt_test_scripts(file...): rostest checkers, runnable in devel space with the build's
+# Python (the relay catkin_install_python makes for scripts) but never installed.
+function(subt_test_scripts)
+  foreach(file ${ARGN})
+    get_filename_component(name ${file} NAME)
+    set(PYTHON_SCRIPT ${PROJECT_SOURCE_DIR}/${file})
+    configure_file(${catkin_EXTRAS_DIR}/templates/script.py.in
+      ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION}/${name} @ONLY)
+  endforeach()
+endfunction()
 
 if(CATKIN_ENABLE_TESTING)
+  find_package(rostest REQUIRED)
   catkin_add_gtest(test_umeyama test/test_umeyama.cpp)
   target_link_libraries(test_umeyama ${catkin_LIBRARIES})
   catkin_add_gtest(test_aligner_formats test/test_aligner_formats.cpp)
   target_link_libraries(test_aligner_formats ${catkin_LIBRARIES})
 
-  # the rostest checker runs with the workspace Python (rospy), like the nodes
-  catkin_install_python(PROGRAMS test/rostest/check_sample_run.py test/rostest/check_rviz.py test/rostest/check_kill.py
-    test/rostest/check_online_offline.py
-    DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
-  catkin_install_python(PROGRAMS test/rostest/check_sample_run_slam.py
-    DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
-  find_package(rostest REQUIRED)
+  subt_test_scripts(
+    test/rostest/check_coding_browser.py test/rostest/check_faults.py
+    test/rostest/check_kill.py test/rostest/check_lidar_odometry.py
+    test/rostest/check_live_reports.py test/rostest/check_online_offline.py
+    test/rostest/check_report_client.py test/rostest/check_rviz.py
+    test/rostest/check_sample_run.py test/rostest/check_sample_run_slam.py
+    test/rostest/check_sweep.py test/rostest/check_team_run.py)
+
   add_rostest(test/rostest/sample_run_odom_only.test DEPENDENCIES frame_aligner sample_run)
   add_rostest(test/rostest/sample_run_faults.test DEPENDENCIES frame_aligner sample_run)
   add_rostest(test/rostest/sample_run_no_map.test DEPENDENCIES frame_aligner sample_run)
@@ -108,105 +187,20 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/rostest/sample_run_kill.test DEPENDENCIES frame_aligner sample_run)
   add_rostest(test/rostest/sample_run_rate50.test DEPENDENCIES frame_aligner sample_run)
   add_rostest(test/rostest/online_offline_agree.test DEPENDENCIES frame_aligner sample_run)
-  catkin_install_python(PROGRAMS test/rostest/check_live_reports.py
-    DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
   add_rostest(test/rostest/live_reports.test DEPENDENCIES frame_aligner sample_run)
-  catkin_install_python(PROGRAMS test/rostest/check_report_client.py
-    DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
   add_rostest(test/rostest/live_report_client.test DEPENDENCIES frame_aligner sample_run)
-  catkin_install_python(PROGRAMS test/rostest/check_faults.py
-    DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
   foreach(FAULT tf outlier collinear loop)
     add_rostest(test/rostest/faults_${FAULT}.test DEPENDENCIES frame_aligner sample_run fault_bags)
   endforeach()
-  # sr_B_loop with its SLAM-like estimate: its bag is generated (when testing) for this test
-  set(SR_B_LOOP_BAG ${PROJECT_SOURCE_DIR}/artifacts/sr_B_loop.bag)
-  add_custom_command(
-    OUTPUT ${SR_B_LOOP_BAG}
-    COMMAND ${PYTHON_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/make_sample_run
-            --run sr_B_loop --out-dir ${PROJECT_SOURCE_DIR}/artifacts --bag-only
-    DEPENDS ${PROJECT_SOURCE_DIR}/scripts/make_sample_run
-            ${PROJECT_SOURCE_DIR}/src/subt_scoring/sim/run.py
-            ${PROJECT_SOURCE_DIR}/src/subt_scoring/sim/runs.py
-            ${PROJECT_SOURCE_DIR}/src/subt_scoring/sim/course.py
-    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
-    COMMENT "Generating the sr_B_loop bag")
-  add_custom_target(sample_run_sr_B_loop ALL DEPENDS ${SR_B_LOOP_BAG})
   add_rostest(test/rostest/sample_run_slam.test
     DEPENDENCIES frame_aligner sample_run sample_run_sr_B_loop)
-  # sr_lidar (simulated Ouster) with KISS-ICP as the SLAM: its bag is generated (when
-  # testing) for this test, in about a minute
-  catkin_install_python(PROGRAMS test/rostest/check_lidar_odometry.py
-    DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
-  set(SR_LIDAR_BAG ${PROJECT_SOURCE_DIR}/artifacts/sr_lidar.bag)
-  add_custom_command(
-    OUTPUT ${SR_LIDAR_BAG}
-    COMMAND ${PYTHON_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/make_lidar_run
-            --out-dir ${PROJECT_SOURCE_DIR}/artifacts --bag-only
-    DEPENDS ${PROJECT_SOURCE_DIR}/scripts/make_lidar_run
-            ${PROJECT_SOURCE_DIR}/src/subt_scoring/sim/lidar_run.py
-            ${PROJECT_SOURCE_DIR}/src/subt_scoring/sim/lidar.py
-            ${PROJECT_SOURCE_DIR}/src/subt_scoring/sim/tunnel.py
-            ${PROJECT_SOURCE_DIR}/src/subt_scoring/sim/run.py
-            ${PROJECT_SOURCE_DIR}/src/subt_scoring/sim/runs.py
-            ${PROJECT_SOURCE_DIR}/src/subt_scoring/sim/course.py
-    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
-    COMMENT "Generating the sr_lidar bag (simulated Ouster)")
-  add_custom_target(sample_run_sr_lidar ALL DEPENDS ${SR_LIDAR_BAG})
   add_rostest(test/rostest/sample_run_kiss_icp.test
     DEPENDENCIES frame_aligner sample_run_sr_lidar)
   add_rostest(test/rostest/sample_run_genz_icp.test
     DEPENDENCIES frame_aligner sample_run_sr_lidar)
-  # sr_team: two robots (chinook, husky) in one run, each with its own map, aligner and
-  # coded artifacts: its bag is generated (when testing) for this test, in a few seconds
-  catkin_install_python(PROGRAMS test/rostest/check_team_run.py
-    DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
-  set(SR_TEAM_BAG ${PROJECT_SOURCE_DIR}/artifacts/sr_team.bag)
-  add_custom_command(
-    OUTPUT ${SR_TEAM_BAG}
-    COMMAND ${PYTHON_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/make_team_run
-            --out-dir ${PROJECT_SOURCE_DIR}/artifacts --bag-only
-    DEPENDS ${PROJECT_SOURCE_DIR}/scripts/make_team_run
-            ${PROJECT_SOURCE_DIR}/src/subt_scoring/sim/team_run.py
-            ${PROJECT_SOURCE_DIR}/src/subt_scoring/sim/bagwriting.py
-            ${PROJECT_SOURCE_DIR}/src/subt_scoring/sim/run.py
-            ${PROJECT_SOURCE_DIR}/src/subt_scoring/sim/runs.py
-    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
-    COMMENT "Generating the two-robot sr_team bag")
-  add_custom_target(sample_run_sr_team ALL DEPENDS ${SR_TEAM_BAG})
   add_rostest(test/rostest/team_run.test DEPENDENCIES frame_aligner sample_run_sr_team)
   # subt_score sweep on a small manifest, with a local pool and on a local Ray instance
-  catkin_install_python(PROGRAMS test/rostest/check_sweep.py
-    DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
   add_rostest(test/rostest/sweep.test DEPENDENCIES frame_aligner sample_run)
-  # the coding page in headless Chromium: the sample run with its rendered camera bag
-  catkin_install_python(PROGRAMS test/rostest/check_coding_browser.py
-    DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
-  set(SAMPLE_CAMERA_BAG ${PROJECT_SOURCE_DIR}/artifacts/sample_sr_camera.bag)
-  add_custom_command(
-    OUTPUT ${SAMPLE_CAMERA_BAG}
-    COMMAND ${PYTHON_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/make_camera_bag
-            --out-dir ${PROJECT_SOURCE_DIR}/artifacts --run sample_sr
-    DEPENDS ${PROJECT_SOURCE_DIR}/scripts/make_camera_bag
-            ${PROJECT_SOURCE_DIR}/src/subt_scoring/sim/camera.py
-            ${PROJECT_SOURCE_DIR}/src/subt_scoring/sim/run.py
-    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
-    COMMENT "Generating the sample run's camera bag")
-  add_custom_target(sample_run_camera ALL DEPENDS ${SAMPLE_CAMERA_BAG})
-  # one camera window in every colour and depth encoding the coding node reads, for the
-  # same rostest (a few seconds)
-  set(SAMPLE_CAMERA_ENCODINGS_BAG ${PROJECT_SOURCE_DIR}/artifacts/sample_sr_camera_encodings.bag)
-  add_custom_command(
-    OUTPUT ${SAMPLE_CAMERA_ENCODINGS_BAG}
-    COMMAND ${PYTHON_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/make_camera_bag
-            --out-dir ${PROJECT_SOURCE_DIR}/artifacts --run sample_sr --encodings
-    DEPENDS ${PROJECT_SOURCE_DIR}/scripts/make_camera_bag
-            ${PROJECT_SOURCE_DIR}/src/subt_scoring/sim/camera.py
-            ${PROJECT_SOURCE_DIR}/src/subt_scoring/sim/run.py
-            ${PROJECT_SOURCE_DIR}/src/subt_scoring/coding/image_codecs.py
-    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
-    COMMENT "Generating the sample run's camera bag in every encoding")
-  add_custom_target(sample_run_camera_encodings ALL DEPENDS ${SAMPLE_CAMERA_ENCODINGS_BAG})
   add_rostest(test/rostest/coding_browser.test
     DEPENDENCIES sample_run sample_run_camera sample_run_camera_encodings)
 endif()
