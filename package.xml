@@ -14,47 +14,66 @@
 
   <buildtool_depend>catkin</buildtool_depend>
 
+  <!-- Every key is a rosdep key (Ubuntu 20.04: rosdep install resolves them). What has
+       none is pip-only and named in the README with its install line: kiss-icp, genz-icp
+       and kiss-slam (the LiDAR SLAM adapters), ray (subt_score sweep - -ray).
+       test/unit/test_package.py checks that every module
+       the nodes, the core and the tests import is declared here. -->
+  <build_depend>bzip2</build_depend>
   <build_depend>message_generation</build_depend>
-  <build_depend>eigen</build_depend>
   <build_depend>pybind11-dev</build_depend>
   <build_depend>python3-dev</build_depend>
+  <build_depend>roslz4</build_depend>
+  <!-- the exported headers (umeyama.h, aligner_inputs.h) include Eigen -->
+  <build_depend>eigen</build_depend>
+  <build_export_depend>eigen</build_export_depend>
 
+  <depend>geometry_msgs</depend>
   <depend>roscpp</depend>
   <depend>std_msgs</depend>
-  <depend>geometry_msgs</depend>
   <depend>tf2</depend>
-  <depend>tf2_ros</depend>
   <depend>tf2_msgs</depend>
-  <depend>roslz4</depend>
-  <build_depend>bzip2</build_depend>
+  <depend>tf2_ros</depend>
 
   <exec_depend>message_runtime</exec_depend>
+  <exec_depend>roslz4</exec_depend>
+  <exec_depend>bzip2</exec_depend>
   <exec_depend>rospy</exec_depend>
   <exec_depend>rosbag</exec_depend>
   <exec_depend>rosgraph</exec_depend>
-  <exec_depend>std_srvs</exec_depend>
+  <exec_depend>genpy</exec_depend>
+  <exec_depend>message_filters</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>rviz</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-yaml</exec_depend>
   <!-- record:= and subt_score sweep: rosnode stops the recorder, rospkg finds the package,
-       roslaunch runs each cell (pip-only: genz-icp, ray in requirements.txt) -->
+       roslaunch runs each cell, yaml reads the sweep's manifest -->
   <exec_depend>rosnode</exec_depend>
   <exec_depend>python3-rospkg</exec_depend>
   <exec_depend>roslaunch</exec_depend>
-  <!-- coding_node (and the LiDAR adapters): camera messages, their synchroniser,
-       JPEG/PNG/compressedDepth decoding -->
-  <exec_depend>sensor_msgs</exec_depend>
-  <exec_depend>message_filters</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <!-- coding_node, the camera bag: images, depth, JPEG/PNG/compressedDepth decoding,
+       solvePnP; tag rendering needs cv2.aruco -->
   <exec_depend>python3-opencv</exec_depend>
+  <!-- subt_score plot -->
+  <exec_depend>python3-matplotlib</exec_depend>
+  <!-- the AprilTag detector's Python binding (`from apriltag import apriltag`): on
+       Ubuntu the ROS package apriltag carries it, on Debian python3-apriltag -->
+  <exec_depend>apriltag</exec_depend>
 
   <test_depend>rostest</test_depend>
   <test_depend>rosunit</test_depend>
+  <test_depend>rosgraph_msgs</test_depend>
   <test_depend>gtest</test_depend>
+  <test_depend>python3-catkin-pkg</test_depend>
   <test_depend>python3-pytest</test_depend>
   <!-- the coding tests: cv_bridge decodes the generated camera messages independently,
        the browser rostest reads /rosout -->
   <test_depend>cv_bridge</test_depend>
-  <test_depend>rosgraph_msgs</test_depend>
+  <test_depend>python3-hypothesis</test_depend>
+  <test_depend>python3-scipy</test_depend>
+  <test_depend>python3-catkin-lint</test_depend>
 </package>
