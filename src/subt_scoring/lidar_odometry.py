@@ -47,6 +47,8 @@ class Estimator:
     """One LiDAR odometry or SLAM system: `register` each cloud in order."""
 
     name = ''
+    #: the pip requirement that installs it (pinned as in requirements*.txt)
+    requirement = ''
     #: parameters (name -> default) the node reads as ~NAME
     PARAMETERS: Dict[str, object] = {}
 
@@ -97,6 +99,7 @@ class KissIcp(Estimator):
     """KISS-ICP (pip `kiss-icp`, `kiss_icp.kiss_icp.KissICP`)."""
 
     name = 'kiss_icp'
+    requirement = 'kiss-icp==1.3.0'
     PARAMETERS = {'max_range': 60.0, 'min_range': 0.5, 'voxel_size': 0.5, 'deskew': False,
                   'max_points_per_voxel': 20, 'threads': 0}
 
@@ -121,6 +124,7 @@ class GenzIcp(Estimator):
     degenerate scenes such as corridors and tunnels."""
 
     name = 'genz_icp'
+    requirement = 'genz-icp==0.3.2'
     # GenZ-ICP's defaults but for the range (the simulated Ouster's), and fewer points
     # and iterations a scan (its defaults, 2000 and 100, took 135 ms a scan of the
     # 16-beam run here, more than the 100 ms between scans)
@@ -161,6 +165,7 @@ class KissSlam(Estimator):
     """
 
     name = 'kiss_slam'
+    requirement = 'kiss-slam==0.0.2'
     PARAMETERS = {'max_range': 60.0, 'min_range': 0.5, 'voxel_size': 0.5, 'deskew': False,
                   'splitting_distance': 30.0, 'local_map_voxel_size': 0.5,
                   'overlap_threshold': 0.4, 'inliers_threshold': 5}
@@ -198,7 +203,12 @@ ESTIMATORS = {cls.name: cls for cls in (KissIcp, GenzIcp, KissSlam)}
 def make_estimator(name, parameters=None) -> Estimator:
     if name not in ESTIMATORS:
         raise ConfigError('estimator %r is none of %s' % (name, ', '.join(sorted(ESTIMATORS))))
-    return ESTIMATORS[name](**(parameters or {}))
+    cls = ESTIMATORS[name]
+    try:
+        return cls(**(parameters or {}))
+    except ImportError as e:  # pip-only (no rosdep key installs it): say the pip line
+        raise ConfigError('%s is not installed (%s): pip install %s (see the README)'
+                          % (name, e, cls.requirement))
 
 
 # ---------------------------------------------------------------------- the track

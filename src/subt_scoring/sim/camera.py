@@ -19,7 +19,7 @@ The scene (darpa frame, metres):
   the BLACK SQUARE (the outer edge of the one-cell black border, 6 of the marker's cells;
   what AprilTag's corners and pose estimation refer to), as in the Tunnel Circuit rules.
   Around it a white quiet zone of QUIET_CELLS cells (0.0381 m each). The marker pattern
-  is cv2.aruco's DICT_APRILTAG_16h5 (`generateImageMarker`). Orientation: every tag is a
+  is cv2.aruco's DICT_APRILTAG_16h5 (`generateImageMarker`, `drawMarker` before OpenCV 4.7). Orientation: every tag is a
   vertical plane whose normal points to -x of the darpa frame (out of the gate, towards
   the robot coming in along +x; the distal tag 7 likewise faces the entrance), its top
   edge up (+z), so its image's columns run along -y and its rows along -z.
@@ -62,6 +62,7 @@ import os
 import numpy as np
 
 from ..coding import image_codecs
+from ..errors import SubtScoringError
 from . import bagwriting
 from . import run as sample_run
 
@@ -320,8 +321,14 @@ def default_scene():
 def marker_texture(tag_id, quiet_cells=QUIET_CELLS):
     """(6 + 2 q)^2 cells, 1.0 white / 0.0 black: the cv2.aruco tag16h5 marker in white."""
     import cv2
+    if not hasattr(cv2, 'aruco'):
+        raise SubtScoringError('rendering AprilTags needs cv2.aruco: OpenCV >= 4.7, or a build '
+                               'with the contrib modules such as Debian\'s and Ubuntu\'s '
+                               'python3-opencv; this is OpenCV %s' % cv2.__version__)
     d = cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_APRILTAG_16h5)
-    m = cv2.aruco.generateImageMarker(d, int(tag_id), TAG_CELLS)
+    # OpenCV 4.7 renamed drawMarker (Ubuntu 20.04's 4.2, Debian 12's 4.6) generateImageMarker
+    draw = getattr(cv2.aruco, 'generateImageMarker', None) or cv2.aruco.drawMarker
+    m = draw(d, int(tag_id), TAG_CELLS)
     tex = np.ones((TAG_CELLS + 2 * quiet_cells,) * 2)
     tex[quiet_cells:quiet_cells + TAG_CELLS, quiet_cells:quiet_cells + TAG_CELLS] = m / 255.0
     return tex
