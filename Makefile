@@ -16,11 +16,11 @@ SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 # Debian 12's own ROS Noetic packages and the tools the tests use.
 APT_PACKAGES := ros-core-dev python3-rospy python3-tf2-ros python3-rosbag python3-rostest \
   python3-roslaunch catkin rosbash tf2-tools python3-tf python3-cv-bridge python3-apriltag \
-  libeigen3-dev pybind11-dev libroslz4-dev libbz2-dev libtf2-msgs-dev python3-dev python3-visualization-msgs python3-geometry-msgs \
+  libeigen3-dev pybind11-dev libroslz4-dev libbz2-dev libtf2-msgs-dev python3-dev python3-visualization-msgs python3-geometry-msgs python3-sensor-msgs \
   python3-nav-msgs python3-std-srvs libstd-srvs-dev libtf2-ros-dev python3-nose \
   libgtest-dev libgmock-dev googletest ros-message-generation ros-message-runtime \
-  python3-venv python3-matplotlib build-essential cmake rviz xvfb xauth imagemagick \
-  chromium chromium-driver
+  python3-venv python3-matplotlib python3-opencv python3-numpy python3-scipy build-essential \
+  cmake rviz xvfb xauth imagemagick chromium chromium-driver catkin-lint
 
 # Everything ROS runs with: the workspace overlay on top of Debian's ROS.
 ROSENV := source $(WS)/devel/setup.bash &&
@@ -31,25 +31,32 @@ CATKIN_ARGS := -DPYTHON_EXECUTABLE=$(PY) -DCMAKE_BUILD_TYPE=Release -DCATKIN_ENA
 CATKIN := env -u CMAKE_PREFIX_PATH -u ROS_PACKAGE_PATH -u PYTHONPATH -u LD_LIBRARY_PATH \
   -u PKG_CONFIG_PATH -u ROSLISP_PACKAGE_DIRECTORIES -u ROS_ROOT -u ROS_ETC_DIR catkin_make
 
-.PHONY: setup system venv link build demo test unit fuzz clean help sweep
+.PHONY: setup system venv link build bags demo test unit workspace fuzz clean help sweep
 
 help:
-	@echo "make demo | make test | make build | make clean"
+	@echo "make demo | make test | make build | make bags | make clean"
+
+# Set-up steps print one line each; apt's, pip's and catkin's output goes to a log in
+# $(LOGS), whose tail and path are printed only when the step fails.
+LOGS := $(WS)/logs
+# $(STEP) "what" LOG command args...: run the command quietly, as one step
+STEP := step() { what=$$1; log=$$2; shift 2; mkdir -p "$$(dirname "$$log")"; echo "$$what"; \
+  "$$@" > "$$log" 2>&1 || { tail -n 40 "$$log"; echo "$$what: failed (log: $$log)"; return 1; }; }; step
 
 system:
 	@missing=""; for p in $(APT_PACKAGES); do \
 	  dpkg-query -W -f='$${Status}' $$p 2>/dev/null | grep -q "ok installed" || missing="$$missing $$p"; \
 	done; \
 	if [ -n "$$missing" ]; then \
-	  echo "Installing Debian packages:$$missing"; \
-	  $(SUDO) apt-get update -qq; \
-	  DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y -qq $$missing; \
+	  $(STEP) "apt: installing$$missing" $(LOGS)/apt.log sh -c "$(SUDO) apt-get update \
+	    && DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y $$missing"; \
 	fi
 
 $(VENV)/.installed: requirements.txt | system
-	/usr/bin/python3 -m venv --system-site-packages $(VENV)
-	$(PY) -m pip install -q --disable-pip-version-check -r requirements.txt
-	touch $@
+	@$(STEP) "venv: $(VENV) (requirements.txt)" $(LOGS)/venv.log sh -c \
+	  "rm -rf $(VENV) && /usr/bin/python3 -m venv --system-site-packages $(VENV) \
+	   && $(PY) -m pip install --disable-pip-version-check -r requirements.txt"
+	@touch $@
 
 venv: $(VENV)/.installed
 
@@ -57,39 +64,58 @@ setup: system venv
 
 # .ws/src/subt_scoring holds one link per top-level entry of the checkout, except
 # .ws, the venvs, .git, results and sweep outputs: a single link to the checkout would put .ws inside the
-# package, and rosrun's `find -L` would then find every executable twice.
+# package, and rosrun's `find -L` would then find every executable twice. package.xml is
+# a hard link instead: catkin_package() installs it as it finds it, and a symbolic link
+# would be installed as a link that points nowhere (every make build renews it, since git
+# replaces the file when it changes it).
 link:
 	@mkdir -p $(WS)/src
 	@[ ! -L $(WS)/src/subt_scoring ] || rm $(WS)/src/subt_scoring
 	@mkdir -p $(WS)/src/subt_scoring
 	@for f in $$(ls -A $(ROOT)); do case $$f in .ws|.venv|.venv-evo|.venv-slam|.git|results|sweep_*) ;; \
+	  package.xml) ln -f $(ROOT)/$$f $(WS)/src/subt_scoring/$$f ;; \
 	  *) ln -sfn ../../../$$f $(WS)/src/subt_scoring/$$f ;; esac; done
 	@find $(WS)/src/subt_scoring -maxdepth 1 -xtype l -delete
 
 build: setup link
-	cd $(WS) && $(CATKIN) $(CATKIN_ARGS) > $(WS)/build.log 2>&1 \
-	  || { tail -n 60 $(WS)/build.log; echo "build failed: see $(WS)/build.log"; exit 1; }
-	@echo "built: source $(WS)/devel/setup.bash"
+	@$(STEP) "build: catkin_make in $(WS) (then: source $(WS)/devel/setup.bash)" $(WS)/build.log \
+	  sh -c "cd $(WS) && $(CATKIN) $(CATKIN_ARGS)"
+
+# The sample bags are not part of the build (CMakeLists.txt: subt_generated_bag); this
+# makes every one of them (subt_scoring_bags), as make test needs.
+bags: build
+	@$(call make_bags,subt_scoring_bags)
+
+# $(call make_bags,TARGET...): one step making those bag targets of CMakeLists.txt
+make_bags = $(STEP) "bags: $(1)" $(WS)/bags.log sh -c "cd $(WS) && $(CATKIN) $(CATKIN_ARGS) $(1)"
 
 # Unit tests (no ROS master), then gtest and rostest through catkin; catkin_make
 # run_tests exits 0 even when tests fail, so catkin_test_results is the verdict.
-test: build
+test: bags
 	@rm -f $(WS)/.pytest_failed
-	cd $(WS) && $(CATKIN) run_tests $(CATKIN_ARGS) > $(WS)/run_tests.log 2>&1 \
-	  || { tail -n 80 $(WS)/run_tests.log; exit 1; }
+	@$(STEP) "test: catkin_make run_tests (gtest, rostest)" $(WS)/run_tests.log \
+	  sh -c "cd $(WS) && $(CATKIN) run_tests $(CATKIN_ARGS)"
 	$(ROSENV) $(PY) -m pytest -q test/unit \
 	  --junitxml=$(WS)/build/test_results/subt_scoring/pytest-unit.xml || touch $(WS)/.pytest_failed
+	$(ROSENV) $(PY) -m pytest -q test/workspace \
+	  --junitxml=$(WS)/build/test_results/subt_scoring/pytest-workspace.xml || touch $(WS)/.pytest_failed
 	@cd $(WS) && { catkin_test_results --verbose build/test_results > $(WS)/test_results.txt 2>&1; rc=$$?; \
 	  grep -vE "^(Skipping|$$)" $(WS)/test_results.txt | tail -n 60; \
 	  [ ! -e $(WS)/.pytest_failed ] || rc=1; \
 	  $(PY) $(ROOT)/test/summarize_results.py build/test_results || rc=1; exit $$rc; }
 
-unit: build
+unit: bags
 	$(ROSENV) $(PY) -m pytest -q test/unit
+
+# The three ways the package is built (test/workspace): the private .ws's install space,
+# and a clean clone in a temporary catkin workspace with /usr/bin/python3 and Debian's
+# packages only, built as the README says, used from devel and from its install space.
+workspace: bags
+	$(ROSENV) $(PY) -m pytest -q test/workspace
 
 # The property-based tests of the parsers and of the subt_score CLI, and the damaged
 # copies of ROS 1 and ROS 2 bags, at full strength (make test runs 300 inputs each).
-fuzz: build
+fuzz: bags
 	$(ROSENV) SUBT_FUZZ_EXAMPLES=10000 $(PY) -m pytest -q test/unit/test_fuzz_formats.py \
 	  test/unit/test_fuzz_cli.py --hypothesis-show-statistics
 	$(ROSENV) SUBT_FUZZ_EXAMPLES=10000 $(PY) -m pytest -q test/unit/test_tf_source.py \
@@ -99,24 +125,24 @@ fuzz: build
 # roslaunch, odometry only and with the run's SLAM-like estimate (slam_replay), and
 # the LiDAR run with KISS-ICP as the SLAM (and its odometry row, offline); then
 # Table I with every row. RVIZ=1 plays the SLAM run at 1x with rviz open.
-DEMO_RUN ?= sr_B_loop
+DEMO_RUN := sr_B_loop
 DEMO_BAG := $(ROOT)/artifacts/$(DEMO_RUN).bag
-
-$(DEMO_BAG): | build
-	$(ROSENV) $(PY) scripts/make_sample_run --run $(DEMO_RUN) --out-dir artifacts --bag-only
-
 # The LiDAR run, for the KISS-ICP row (a real third-party SLAM through the same pipeline).
 LIDAR_BAG := $(ROOT)/artifacts/sr_lidar.bag
-$(LIDAR_BAG): | build
-	$(ROSENV) $(PY) scripts/make_lidar_run --out-dir artifacts --bag-only
+
+# The demo's two bags, by their targets in CMakeLists.txt (regenerated when their
+# generator changes).
+.PHONY: demo-bags
+demo-bags: build
+	@$(call make_bags,sample_run_$(DEMO_RUN) sample_run_sr_lidar)
 
 ifeq ($(RVIZ),1)
-demo: build $(DEMO_BAG)
+demo: demo-bags
 	mkdir -p $(RESULTS)
 	$(ROSENV) roslaunch subt_scoring score.launch bag:=$(DEMO_BAG) slam:=replay rate:=1 rviz:=true \
 	  algorithm:=SLAM-like results:=$(RESULTS)/$(DEMO_RUN)_slam.json
 else
-demo: build $(DEMO_BAG) $(LIDAR_BAG)
+demo: demo-bags
 	mkdir -p $(RESULTS)
 	$(ROSENV) roslaunch subt_scoring score.launch bag:=$(DEMO_BAG) odom_only:=true rate:=$(RATE) \
 	  algorithm:=Odometry results:=$(RESULTS)/$(DEMO_RUN)_odometry.json > $(RESULTS)/demo_odometry.log 2>&1 \
@@ -152,9 +178,11 @@ endif
 JOBS ?= 2
 EX_BAG := $(ROOT)/artifacts/ex_B_drifts.bag
 $(EX_BAG): | build
-	$(ROSENV) $(PY) scripts/make_sample_run --run ex_B_drifts --out-dir artifacts --bag-only
+	@$(STEP) "bags: artifacts/ex_B_drifts.bag" $(WS)/bags.log bash -c "$(ROSENV) \
+	  $(PY) scripts/make_sample_run --run ex_B_drifts --out-dir artifacts --bag-only"
 
-sweep: build $(DEMO_BAG) $(LIDAR_BAG) $(EX_BAG)
+sweep: build $(EX_BAG)
+	@$(call make_bags,sample_run sample_run_sr_B_loop sample_run_sr_lidar)
 	$(ROSENV) $(PY) scripts/subt_score sweep examples/sweep.yaml --jobs $(JOBS) --out $(RESULTS)/sweep
 
 clean:
@@ -192,5 +220,5 @@ slam-venv: | system
 # Benchmarks: every plain script under bench/, run with the workspace sourced; each
 # prints its measurements side by side. Non-zero when one of them fails.
 .PHONY: bench
-bench: build evo-venv
+bench: bags evo-venv
 	@rc=0; for f in bench/*.py; do echo "== $$f"; $(ROSENV) $(PY) $$f || rc=1; done; exit $$rc
