@@ -18,7 +18,7 @@
    the generator's truth).
 
 Run it with the private .ws/ built and sourced (make test, make workspace). It builds
-the package once from scratch: about 2 minutes on an idle 2-core machine.
+the package once from scratch: about 2 minutes of CPU time.
 """
 
 import json
