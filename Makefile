@@ -54,7 +54,7 @@ system:
 
 $(VENV)/.installed: requirements.txt | system
 	@$(STEP) "venv: $(VENV) (requirements.txt)" $(LOGS)/venv.log sh -c \
-	  "rm -rf $(VENV) && /usr/bin/python3 -m venv --system-site-packages $(VENV) \
+	  "/usr/bin/python3 -m venv --system-site-packages $(VENV) \
 	   && $(PY) -m pip install --disable-pip-version-check -r requirements.txt"
 	@touch $@
 

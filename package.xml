@@ -16,7 +16,7 @@
 
   <!-- Every key is a rosdep key (Ubuntu 20.04: rosdep install resolves them). What has
        none is pip-only and named in the README with its install line: kiss-icp, genz-icp
-       and kiss-slam (the LiDAR SLAM adapters), ray (subt_score sweep - -ray).
+       and kiss-slam (the LiDAR SLAM adapters), ray (the Ray back end of subt_score sweep).
        test/unit/test_package.py checks that every module
        the nodes, the core and the tests import is declared here. -->
   <build_depend>bzip2</build_depend>

@@ -35,9 +35,11 @@ SYSTEM_KEYS = {
     'scipy': 'python3-scipy',
     'yaml': 'python3-yaml',
 }
-# Modules with no rosdep key: the pip requirement (as pinned in requirements.txt) that
-# the README gives with its install line.
-PIP_ONLY = {'kiss_icp': 'kiss-icp==1.3.0'}
+# Modules with no rosdep key: the pip requirement (as pinned in requirements.txt, or
+# requirements-slam.txt for KISS-SLAM's own venv) that the README gives with its install
+# line.
+PIP_ONLY = {'genz_icp': 'genz-icp==0.3.2', 'kiss_icp': 'kiss-icp==1.3.0',
+            'kiss_slam': 'kiss-slam==0.0.2', 'ray': 'ray==2.61.0'}
 
 
 def python_sources():
@@ -69,10 +71,12 @@ def imported_modules(path):
 
 
 def local_modules():
-    """This package and the tests' own helper modules (checking, reference, ...)."""
+    """This package, the nodes' shared module (lidar_odometry) and the tests' own helper
+    modules (checking, reference, ...), imported from beside the importer."""
     names = {PACKAGE}
-    for dirpath, _, filenames in os.walk(os.path.join(ROOT, 'test')):
-        names.update(n[:-3] for n in filenames if n.endswith('.py'))
+    for top in ('scripts', 'test'):
+        for dirpath, _, filenames in os.walk(os.path.join(ROOT, top)):
+            names.update(n[:-3] for n in filenames if n.endswith('.py'))
     return names
 
 
@@ -132,10 +136,12 @@ def test_the_scan_sees_the_ros_and_system_imports():
 def test_pip_only_modules_are_in_the_readme_with_their_install_line():
     with open(os.path.join(ROOT, 'README.md'), encoding='utf-8') as f:
         readme = f.read()
-    with open(os.path.join(ROOT, 'requirements.txt')) as f:
-        pinned = {line.split('#')[0].strip() for line in f}
+    pinned = set()
+    for name in ('requirements.txt', 'requirements-slam.txt'):
+        with open(os.path.join(ROOT, name)) as f:
+            pinned.update(line.split('#')[0].strip() for line in f)
     for module, requirement in PIP_ONLY.items():
-        assert requirement in pinned, '%s is not pinned as %s in requirements.txt' % (
+        assert requirement in pinned, '%s is not pinned as %s in requirements*.txt' % (
             module, requirement)
         assert re.search(r'pip install [^\n`]*%s' % re.escape(requirement), readme), (
             'README.md has no `pip install ... %s` line for %s' % (requirement, module))
