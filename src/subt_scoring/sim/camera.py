@@ -19,10 +19,11 @@ The scene (darpa frame, metres):
   the BLACK SQUARE (the outer edge of the one-cell black border, 6 of the marker's cells;
   what AprilTag's corners and pose estimation refer to), as in the Tunnel Circuit rules.
   Around it a white quiet zone of QUIET_CELLS cells (0.0381 m each). The marker pattern
-  is cv2.aruco's DICT_APRILTAG_16h5 (`generateImageMarker`, `drawMarker` before OpenCV 4.7). Orientation: every tag is a
-  vertical plane whose normal points to -x of the darpa frame (out of the gate, towards
-  the robot coming in along +x; the distal tag 7 likewise faces the entrance), its top
-  edge up (+z), so its image's columns run along -y and its rows along -z.
+  is cv2.aruco's DICT_APRILTAG_16h5 (`generateImageMarker`; `drawMarker` before OpenCV
+  4.7). Orientation: every tag is a vertical plane whose normal points to -x of the darpa
+  frame (out of the gate, towards the robot coming in along +x; the distal tag 7 likewise
+  faces the entrance), its top edge up (+z), so its image's columns run along -y and its
+  rows along -z.
 - the gate: two posts and a beam just behind tags 4, 6 and 5; a small stand behind tag 7.
 - the configuration-B artifacts (run.GT_SR_B) as coloured boxes (a sphere for the
   survivor) of 0.3-0.6 m centred on their surveyed positions.
