@@ -22,10 +22,13 @@ from catkin_pkg.package import parse_package
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), '..', '..'))
 PACKAGE = 'subt_scoring'
 
-# Python modules that are not ROS packages: the rosdep key that provides each.
+# Python modules that rospack does not know as ROS packages: the rosdep key of each.
 SYSTEM_KEYS = {
     'apriltag': 'apriltag',  # the binding; Ubuntu: the ROS package apriltag, Debian: python3-apriltag
     'catkin_pkg': 'python3-catkin-pkg',
+    # a ROS package, but Debian installs its package.xml (which rospack finds) only with
+    # libcv-bridge-dev, not with the Python module's python3-cv-bridge
+    'cv_bridge': 'cv_bridge',
     'cv2': 'python3-opencv',
     'hypothesis': 'python3-hypothesis',
     'matplotlib': 'python3-matplotlib',
