@@ -42,7 +42,10 @@ SYSTEM_KEYS = {
 # requirements-slam.txt for KISS-SLAM's own venv) that the README gives with its install
 # line.
 PIP_ONLY = {'genz_icp': 'genz-icp==0.3.2', 'kiss_icp': 'kiss-icp==1.3.0',
-            'kiss_slam': 'kiss-slam==0.0.2', 'ray': 'ray==2.61.0'}
+            'kiss_slam': 'kiss-slam==0.0.2', 'ray': 'ray==2.61.0', 'rosbags': 'rosbags==0.11.9'}
+# pip-only and imported by tests alone: pinned in requirements.txt, which the README says
+# to install for the tests
+PIP_TEST_ONLY = {'mcap': 'mcap==1.6.0'}
 
 
 def python_sources():
@@ -105,6 +108,8 @@ def undeclared_imports():
         for module in sorted(set(imported_modules(path))):
             if module in sys.stdlib_module_names or module in local or module in PIP_ONLY:
                 continue
+            if module in PIP_TEST_ONLY and tier == 'test':
+                continue
             if module in ros:
                 key = module
             elif module in SYSTEM_KEYS:
@@ -143,9 +148,11 @@ def test_pip_only_modules_are_in_the_readme_with_their_install_line():
     for name in ('requirements.txt', 'requirements-slam.txt'):
         with open(os.path.join(ROOT, name)) as f:
             pinned.update(line.split('#')[0].strip() for line in f)
-    for module, requirement in PIP_ONLY.items():
+    for module, requirement in list(PIP_ONLY.items()) + list(PIP_TEST_ONLY.items()):
         assert requirement in pinned, '%s is not pinned as %s in requirements*.txt' % (
             module, requirement)
+    assert 'pip install -r requirements.txt' in readme
+    for module, requirement in PIP_ONLY.items():
         assert re.search(r'pip install [^\n`]*%s' % re.escape(requirement), readme), (
             'README.md has no `pip install ... %s` line for %s' % (requirement, module))
 

@@ -82,6 +82,11 @@ class Rosbag2Bag(Bag):
         except FileNotFoundError as e:  # a file of the bag removed meanwhile
             self.close()
             raise no_such_file(e.filename or self.path) from None
+        except ImportError as e:  # rosbags is pip-only: no rosdep key installs it
+            self.close()
+            raise SubtScoringError('%s: reading a ROS 2 bag needs the pip package rosbags (pip '
+                                   'install rosbags==0.11.9, see the README): %s'
+                                   % (self.path, e)) from None
         except Exception as e:  # rosbags on damaged bytes: ReaderError, struct, zstd, apsw...
             self.close()
             raise FormatError(self.path, 0, self._expected,
