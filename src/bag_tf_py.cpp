@@ -18,13 +18,17 @@
 //     .messages, .stats() -> dict: messages, transforms, stripped, first_ns, last_ns
 //         (record times; -1 if none), bytes_read, reads (of a ROS 1 bag's file)
 //   BagTf(cache_time_s)
-//     .add(load, authority, keep_earlier=False) -> load.stats() and `repeated`, the load
-//         emptied; keep_earlier: a transform whose child frame an earlier bag gave a
-//         parent is left out (counted in `repeated`): a recording repeats the run's own TF
+//     .add(load, authority, keep_earlier=False) -> load.stats(), `repeated` and
+//         `repeated_stamps`, the load emptied; keep_earlier: a transform whose child frame
+//         an earlier bag gave a parent is left out (counted in `repeated`): a recording
+//         repeats the run's own TF; a sample whose stamp its child already has is counted
+//         in `repeated_stamps`, per link in repeated_stamps(), not inserted (tf_rules.h)
 //     .add_static_identity(parent, child, authority)
 //     .has_frame(frame) -> bool
 //     .edges() -> [(parent, child, is_static, numpy int64 stamps_ns)], for TF-gap checks
-//     .lookup(target, source, stamp_ns) -> ((x, y, z, qx, qy, qz, qw), "") or (None, reason)
+//     .repeated_stamps() -> [("parent -> child", n)]: samples not inserted, their stamp repeated
+//     .lookup(target, source, stamp_ns, at_edge=False) -> ((x, y, z, qx, qy, qz, qw), "") or
+//         (None, reason); at_edge: the edge rule (tf_rules.h) when tf2 alone cannot
 //     .matrix(target, source, stamp_ns) -> (numpy (4, 4), "") or (None, reason)
 //   BagTfError (subclass of ValueError): a record that is not a TFMessage, a bag that
 //     cannot be read; its message is "what was expected\nwhat was found", naming the
@@ -43,6 +47,7 @@
 #include <ros/time.h>
 #include <subt_scoring/bag_reader.h>
 #include <subt_scoring/tf_message.h>
+#include <subt_scoring/tf_rules.h>
 #include <tf2/buffer_core.h>
 #include <tf2/exceptions.h>
 #include <tf2_msgs/TFMessage.h>
@@ -336,7 +341,9 @@ public:
   // Puts a bag's decoded TF into tf2, in record-time order as rosbag plays it (a stable
   // sort: ties keep the order of the file), every stamp through double seconds as
   // tf2_py passes it; with keep_earlier, not the transforms of a child frame an earlier
-  // bag gave a parent. The load is emptied. Returns its stats() and `repeated`.
+  // bag gave a parent; never a sample whose stamp its child already has (counted per
+  // link, tf_rules.h: tf2 would print two lines for it). The load is emptied. Returns
+  // its stats(), `repeated` and `repeated_stamps`.
   py::dict add(TfLoad& load, const std::string& authority, bool keep_earlier)
   {
     const std::set<std::uint32_t> earlier_children = children_;
@@ -349,7 +356,7 @@ public:
     std::stable_sort(entries.begin(), entries.end(),
                      [](const TfLoad::Entry& a, const TfLoad::Entry& b) { return a.record_ns < b.record_ns; });
     geometry_msgs::TransformStamped ts;
-    long long repeated = 0;
+    long long repeated = 0, repeated_stamps = 0;
     for (const TfLoad::Entry& e : entries)
     {
       const std::uint32_t parent = ids[e.parent], child = ids[e.child];
@@ -359,6 +366,12 @@ public:
         continue;
       }
       ts.header.stamp = viaSeconds(e.sec, e.nsec);
+      if (!e.is_static &&
+          repeats_.check(names_[parent], names_[child], ts.header.stamp) != subt_scoring::TfRepeats::kNew)
+      {
+        ++repeated_stamps;
+        continue;
+      }
       ts.header.frame_id = names_[parent];
       ts.child_frame_id = names_[child];
       ts.transform.translation.x = e.v[0];
@@ -375,8 +388,9 @@ public:
       if (!e.is_static)
         edge.stamps.push_back(static_cast<std::int64_t>(e.sec) * 1000000000 + e.nsec);
     }
-    out["transforms"] = static_cast<long long>(entries.size()) - repeated;
+    out["transforms"] = static_cast<long long>(entries.size()) - repeated - repeated_stamps;
     out["repeated"] = repeated;
+    out["repeated_stamps"] = repeated_stamps;
     std::vector<TfLoad::Entry>().swap(entries);
     return out;
   }
@@ -414,13 +428,25 @@ public:
     return core_._frameExists(frame);
   }
 
-  // ((x, y, z, qx, qy, qz, qw) of source in target at the stamp, "") or (None, reason):
-  // tf2's canTransform wording first, as the node's TfLookup gives it.
-  py::tuple lookup(const std::string& target, const std::string& source, std::int64_t stamp_ns) const
+  // [("parent -> child", samples not inserted because their stamp repeated)]
+  py::list repeated_stamps() const
   {
-    const ros::Time t = viaSeconds(stamp_ns);
+    py::list out;
+    for (const auto& kv : repeats_.counts())
+      out.append(py::make_tuple(printable(kv.first), kv.second));
+    return out;
+  }
+
+  // ((x, y, z, qx, qy, qz, qw) of source in target at the stamp, "") or (None, reason):
+  // tf2's canTransform wording first, as the node's TfLookup gives it. `at_edge`: a
+  // stamp at most 1 us outside the chain's samples is looked up at their end.
+  py::tuple lookup(const std::string& target, const std::string& source, std::int64_t stamp_ns,
+                   bool at_edge) const
+  {
+    ros::Time t = viaSeconds(stamp_ns);
     std::string error;
-    if (!core_.canTransform(target, source, t, &error))
+    if (!core_.canTransform(target, source, t, &error) &&
+        !(at_edge && subt_scoring::edgeStamp(core_, target, source, t, subt_scoring::kEdgeToleranceNs, &t)))
       return py::make_tuple(py::none(), printable(strip(error)));
     try
     {
@@ -482,6 +508,7 @@ private:
   }
 
   tf2::BufferCore core_;
+  subt_scoring::TfRepeats repeats_;
   std::vector<std::string> names_;  // every frame name read, by id
   std::unordered_map<std::string, std::uint32_t> ids_;
   std::map<std::pair<std::uint32_t, std::uint32_t>, Edge> edges_;  // (parent id, child id)
@@ -515,6 +542,9 @@ PYBIND11_MODULE(_bag_tf, m)
            py::arg("authority"))
       .def("has_frame", &BagTf::hasFrame, py::arg("frame"))
       .def("edges", &BagTf::edges, "[(parent, child, is_static, stamps_ns)] of the transforms read")
-      .def("lookup", &BagTf::lookup, py::arg("target"), py::arg("source"), py::arg("stamp_ns"))
+      .def("repeated_stamps", &BagTf::repeated_stamps,
+           "[(\"parent -> child\", n)] of samples whose stamp repeated")
+      .def("lookup", &BagTf::lookup, py::arg("target"), py::arg("source"), py::arg("stamp_ns"),
+           py::arg("at_edge") = false)
       .def("matrix", &BagTf::matrix, py::arg("target"), py::arg("source"), py::arg("stamp_ns"));
 }

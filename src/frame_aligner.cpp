@@ -8,6 +8,13 @@
 // each fiducial held, and the step is appended to the latched ~alignment_history;
 // a valid step is also broadcast as the static TF darpa -> map.
 //
+// TF comes in through the node's own listener (onTf) with the package's TF rules
+// (include/subt_scoring/tf_rules.h): a sample whose stamp its child already has is
+// counted per link, not given to tf2 (which would print two lines for each), and an
+// observation TF has passed by ~tf_timeout is placed with the edge rule (at most 1 us
+// outside the chain's samples is at their end). "TF has passed" is the newest stamp
+// received, not the clock: TF that lags the clock (fast playback) is waited for.
+//
 // Parameters (private): see AlignerConfig / loadConfig below.
 #include <ros/ros.h>
 #include <geometry_msgs/TransformStamped.h>
@@ -16,16 +23,18 @@
 #include <tf2/LinearMath/Vector3.h>
 #include <tf2/exceptions.h>
 #include <tf2_ros/buffer.h>
+#include <tf2_msgs/TFMessage.h>
 #include <tf2_ros/static_transform_broadcaster.h>
-#include <tf2_ros/transform_listener.h>
 
 #include <subt_scoring/AlignmentHistory.h>
 #include <subt_scoring/FiducialAlignment.h>
 #include <subt_scoring/aligner_inputs.h>
+#include <subt_scoring/tf_rules.h>
 #include <subt_scoring/umeyama.h>
 
 #include <Eigen/Geometry>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <iomanip>
@@ -168,8 +177,13 @@ public:
   FrameAligner(ros::NodeHandle& nh, ros::NodeHandle& pnh, AlignerConfig config)
     : config_(std::move(config))
     , tf_buffer_(ros::Duration(config_.tf_timeout + 30.0))  // keep TF at least as long as we may wait on it
-    , tf_listener_(tf_buffer_)                               // before ~alignment_history: see below
+    , repeats_(static_cast<std::int64_t>((config_.tf_timeout + 30.0) * 1e9))
   {
+    // before ~alignment_history: see below
+    tf_sub_ = nh.subscribe<tf2_msgs::TFMessage>(
+        "/tf", 10000, [this](const ros::MessageEvent<tf2_msgs::TFMessage const>& e) { onTf(e, false); });
+    tf_static_sub_ = nh.subscribe<tf2_msgs::TFMessage>(
+        "/tf_static", 100, [this](const ros::MessageEvent<tf2_msgs::TFMessage const>& e) { onTf(e, true); });
     for (const SurveyedFiducial& f : config_.survey.fiducials)
       surveyed_names_ += (surveyed_names_.empty() ? "" : ", ") + f.label;
     // Other nodes take this publisher's existence as "the aligner is ready", so the
@@ -194,6 +208,52 @@ private:
     Eigen::Vector3d map_point;
     Eigen::Vector3d darpa_point;
   };
+
+  // tf2_ros's listener's job, with the TF rules: each sample to the buffer once.
+  void onTf(const ros::MessageEvent<tf2_msgs::TFMessage const>& event, bool is_static)
+  {
+    const ros::Time now = ros::Time::now();
+    if (now < last_tf_update_)
+    {
+      ROS_WARN("frame_aligner: ROS time jumped back: clearing the TF buffer");
+      tf_buffer_.clear();
+      repeats_.clear();
+      latest_tf_ = ros::Time();
+    }
+    last_tf_update_ = now;
+    const std::string authority = event.getPublisherName();
+    for (const geometry_msgs::TransformStamped& t : event.getMessage()->transforms)
+    {
+      if (!is_static)
+      {
+        // tf2 strips a leading slash from the frame ids it stores
+        const auto verdict = repeats_.check(stripSlash(t.header.frame_id), stripSlash(t.child_frame_id),
+                                            t.header.stamp);
+        if (verdict == TfRepeats::kFirstRepeat)
+          ROS_WARN("frame_aligner: TF %s -> %s repeats a stamp it already has (first at t=%s): repeats "
+                   "are counted, not read again (scoring_node says how many)",
+                   stripSlash(t.header.frame_id).c_str(), stripSlash(t.child_frame_id).c_str(),
+                   stampText(t.header.stamp).c_str());
+        if (verdict != TfRepeats::kNew)
+          continue;
+        latest_tf_ = std::max(latest_tf_, t.header.stamp);
+      }
+      try
+      {
+        tf_buffer_.setTransform(t, authority, is_static);
+      }
+      catch (const tf2::TransformException& e)
+      {
+        ROS_WARN_THROTTLE(10.0, "frame_aligner: TF %s -> %s not taken: %s", t.header.frame_id.c_str(),
+                          t.child_frame_id.c_str(), e.what());
+      }
+    }
+  }
+
+  static std::string stripSlash(const std::string& frame)
+  {
+    return frame.substr(std::min(frame.find_first_not_of('/'), frame.size()));
+  }
 
   void onTimer(const ros::WallTimerEvent&)
   {
@@ -238,12 +298,18 @@ private:
     }
 
     std::string tf_error;
-    if (tf_buffer_.canTransform(config_.map_frame, frame, stamp, &tf_error))
+    // TF's own time: the newest stamp received, or the clock if that is older
+    const ros::Time tf_now = std::min(now, latest_tf_);
+    const bool passed = tf_now > stamp + ros::Duration(config_.tf_timeout);
+    ros::Time at = stamp;
+    if (tf_buffer_.canTransform(config_.map_frame, frame, stamp, &tf_error) ||
+        (passed && edgeStamp(tf_buffer_, config_.map_frame, frame, stamp, kEdgeToleranceNs, &at)))
     {
       try
       {
-        // At exactly the observation's stamp, never the latest transform.
-        const geometry_msgs::TransformStamped tf = tf_buffer_.lookupTransform(config_.map_frame, frame, stamp);
+        // At exactly the observation's stamp (or, by the edge rule, the end sample within
+        // 1 us of it), never the latest transform.
+        const geometry_msgs::TransformStamped tf = tf_buffer_.lookupTransform(config_.map_frame, frame, at);
         const tf2::Transform map_from_frame(
             tf2::Quaternion(tf.transform.rotation.x, tf.transform.rotation.y, tf.transform.rotation.z,
                             tf.transform.rotation.w),
@@ -260,11 +326,11 @@ private:
     }
 
     const double waited_wall = (ros::WallTime::now() - passed_wall).toSec();
-    if ((now - stamp).toSec() > config_.tf_timeout && waited_wall >= config_.tf_wall_timeout)
+    if (passed && waited_wall >= config_.tf_wall_timeout)
     {
       std::ostringstream reason;
       reason << "no transform from " << frame << " to " << config_.map_frame << " at stamp " << stampText(stamp)
-             << " within " << config_.tf_timeout << " s ROS time and " << config_.tf_wall_timeout
+             << " within " << config_.tf_timeout << " s of TF time and " << config_.tf_wall_timeout
              << " s wall time: " << (tf_error.empty() ? "(tf2 gave no error message)" : tf_error);
       step(obs, stamp, false, reason.str());
       return true;
@@ -402,7 +468,10 @@ private:
   const AlignerConfig config_;
   std::string surveyed_names_;
   tf2_ros::Buffer tf_buffer_;
-  tf2_ros::TransformListener tf_listener_;
+  TfRepeats repeats_;
+  ros::Subscriber tf_sub_, tf_static_sub_;
+  ros::Time latest_tf_;       // the newest stamp of a dynamic transform received
+  ros::Time last_tf_update_;  // the clock at the last TF message (for jumps back)
   std::unique_ptr<tf2_ros::StaticTransformBroadcaster> static_broadcaster_;
   ros::Publisher history_pub_;
   ros::WallTimer timer_;

@@ -15,6 +15,11 @@ in the strip list is dropped, exactly as the `tf_filter` node does it
 A TUM trajectory (`t x y z qx qy qz qw` a line) gives the pose of one frame in the
 map frame; poses between two lines are interpolated (position linearly, rotation
 by slerp), and nothing is extrapolated.
+
+Both apply the package's TF rules (`tf_rules`; for bags in C++, `tf_rules.h`): a sample
+whose stamp its child already has is counted per link, not read again
+(`BagTf.repeated_stamps`),
+and a lookup `at_edge` at most 1 us outside the samples is made at the end sample.
 """
 
 import bisect
@@ -32,6 +37,7 @@ from .errors import FormatError, SubtScoringError
 from .formats import format_stamp, parse_stamp_ns
 from .geometry import matrix_to_quaternion, transform_matrix
 from .tf_gaps import TfGaps
+from .tf_rules import EDGE_TOLERANCE_NS
 
 
 log = logging.getLogger(__name__)
@@ -106,12 +112,20 @@ class BagTf:
             gaps.add_many(parent, child, stamps.tolist(), static)
         return gaps
 
-    def lookup(self, target_frame):
-        """`lookup(frame, stamp_ns) -> (T_target_frame 4x4 or None, error)`, as the node's."""
+    @property
+    def repeated_stamps(self):
+        """{"parent -> child": samples not read because their child already had a sample
+        at that stamp} (tf_rules: counted, where tf2 would print two lines each)."""
+        return dict(self.core.repeated_stamps())
+
+    def lookup(self, target_frame, at_edge=False):
+        """`lookup(frame, stamp_ns) -> (T_target_frame 4x4 or None, error)`, as the node's.
+        `at_edge`: with the edge rule (a stamp at most 1 us outside the chain's samples
+        is looked up at their end; `tf_rules`)."""
         core = self.core
 
         def lookup(frame, stamp_ns):
-            pose, reason = core.lookup(target_frame, frame, stamp_ns)
+            pose, reason = core.lookup(target_frame, frame, stamp_ns, at_edge)
             if pose is None:
                 return None, reason
             return transform_matrix(pose[:3], pose[3:]), ''
@@ -209,9 +223,14 @@ class TumTrajectory:
     def span_text(self):
         return '[%s, %s]' % (format_stamp(self.first_ns), format_stamp(self.last_ns))
 
-    def pose(self, stamp_ns):
-        """(T_parent_frame 4x4 or None, reason) at `stamp_ns`."""
+    def pose(self, stamp_ns, tolerance_ns=0):
+        """(T_parent_frame 4x4 or None, reason) at `stamp_ns`; a stamp at most
+        `tolerance_ns` outside the lines is at the first or last one (the edge rule)."""
         stamps = self.stamps_ns
+        if stamps[0] - tolerance_ns <= stamp_ns < stamps[0]:
+            stamp_ns = stamps[0]
+        elif stamps[-1] < stamp_ns <= stamps[-1] + tolerance_ns:
+            stamp_ns = stamps[-1]
         if stamp_ns < stamps[0] or stamp_ns > stamps[-1]:
             return None, ('t=%s is outside the time span %s of the trajectory %s'
                           % (format_stamp(stamp_ns), self.span_text(), self.path))
@@ -224,19 +243,23 @@ class TumTrajectory:
         q = _slerp(self.quaternions[i - 1], self.quaternions[i], r)
         return transform_matrix(p, q), ''
 
+    repeated = {}  # a trajectory file's lines are in strictly increasing time
+
     def gaps(self) -> TfGaps:
         """The trajectory's lines as the samples of one transform."""
         gaps = TfGaps()
         gaps.add_many(self.parent_frame, self.frame, self.stamps_ns)
         return gaps
 
-    def lookup(self, target_frame):
+    def lookup(self, target_frame, at_edge=False):
         """`lookup(frame, stamp_ns)` like `BagTf.lookup`: only this trajectory's frame."""
+        tolerance = EDGE_TOLERANCE_NS if at_edge else 0
+
         def lookup(frame, stamp_ns):
             if target_frame != self.parent_frame or frame != self.frame:
                 return None, ('the trajectory %s gives only %s in %s, not %s in %s'
                               % (self.path, self.frame, self.parent_frame, frame, target_frame))
-            return self.pose(stamp_ns)
+            return self.pose(stamp_ns, tolerance)
         return lookup
 
     def position_lookup(self, target_frame, frame):

@@ -1,0 +1,139 @@
+// The rules every TF buffer of the package applies on top of tf2, in C++: the offline
+// reader (src/bag_tf_py.cpp, subt_scoring._bag_tf) and frame_aligner's listener. The
+// scoring node's rospy side has the same rules in src/subt_scoring/tf_rules.py.
+//
+// - TfRepeats: a transform whose child already has a sample at that stamp is counted
+//   per link and not handed to tf2. tf2 ignores it anyway, but prints two lines
+//   (TF_REPEATED_DATA) for every one; two publishers of one transform, or a node on sim
+//   time publishing faster than /clock advances, make thousands in one bag.
+// - edgeStamp: a lookup at most `tolerance` (the coded-artifacts file's 1 us) outside
+//   the samples of the chain is made at the end sample. The file keeps microseconds, TF
+//   nanoseconds: a report at a run's last TF sample is otherwise "extrapolation
+//   0.000000001s into the future".
+#ifndef SUBT_SCORING_TF_RULES_H
+#define SUBT_SCORING_TF_RULES_H
+
+#include <ros/time.h>
+#include <tf2/buffer_core.h>
+
+#include <cstdint>
+#include <set>
+#include <string>
+#include <unordered_map>
+#include <utility>
+#include <vector>
+
+namespace subt_scoring
+{
+
+// The coded-artifacts file's resolution (%.6f seconds): the edge rule's tolerance.
+const std::int64_t kEdgeToleranceNs = 1000;
+
+class TfRepeats
+{
+public:
+  enum Verdict
+  {
+    kNew,           // a sample tf2 does not hold: insert it
+    kRepeat,        // a stamp its child already has: skip it (counted)
+    kFirstRepeat,   // the same, the first time for its link (say so once)
+  };
+
+  // `window_ns` > 0: stamps older than the newest of a child by more than that are
+  // forgotten (a buffer that keeps only so much TF: frame_aligner's); 0 keeps all.
+  explicit TfRepeats(std::int64_t window_ns = 0) : window_ns_(window_ns)
+  {
+  }
+
+  // `stamp` as tf2 stores it (after the conversion the caller's tf2 binding makes).
+  Verdict check(const std::string& parent, const std::string& child, const ros::Time& stamp)
+  {
+    std::set<std::uint64_t>& stamps = stamps_[child];
+    const std::uint64_t ns = stamp.toNSec();
+    if (!stamps.insert(ns).second)
+    {
+      const std::string link = parent + " -> " + child;
+      auto it = index_.find(link);
+      if (it == index_.end())
+      {
+        index_[link] = counts_.size();
+        counts_.emplace_back(link, 1);
+        return kFirstRepeat;
+      }
+      ++counts_[it->second].second;
+      return kRepeat;
+    }
+    if (window_ns_ > 0)
+    {
+      const std::uint64_t newest = *stamps.rbegin();
+      if (newest > static_cast<std::uint64_t>(window_ns_))
+        stamps.erase(stamps.begin(), stamps.lower_bound(newest - window_ns_));
+    }
+    return kNew;
+  }
+
+  // ("parent -> child", repeated samples) per link, in the order they first repeated.
+  const std::vector<std::pair<std::string, long long>>& counts() const
+  {
+    return counts_;
+  }
+
+  void clear()
+  {
+    stamps_.clear();
+    counts_.clear();
+    index_.clear();
+  }
+
+private:
+  std::int64_t window_ns_;
+  std::unordered_map<std::string, std::set<std::uint64_t>> stamps_;  // child -> stamps (ns)
+  std::vector<std::pair<std::string, long long>> counts_;
+  std::unordered_map<std::string, std::size_t> index_;  // link -> its entry in counts_
+};
+
+// The stamp to look `source` up in `target` at: `stamp` itself when tf2 can, else the
+// end of the chain's samples when it lies within `tolerance_ns` of `stamp` (after the
+// last sample, or before the first), found by bisection to the nanosecond. False when
+// neither: tf2's own error then says why.
+inline bool edgeStamp(const tf2::BufferCore& core, const std::string& target, const std::string& source,
+                      const ros::Time& stamp, std::int64_t tolerance_ns, ros::Time* at)
+{
+  auto can = [&](std::int64_t ns) { return core.canTransform(target, source, ros::Time().fromNSec(ns)); };
+  const std::int64_t t = static_cast<std::int64_t>(stamp.toNSec());
+  if (can(t))
+  {
+    *at = stamp;
+    return true;
+  }
+  std::int64_t lo, hi;
+  if (t - tolerance_ns >= 0 && can(t - tolerance_ns))  // the samples end in [t - tol, t)
+  {
+    lo = t - tolerance_ns;
+    hi = t;
+    while (hi - lo > 1)
+    {
+      const std::int64_t mid = lo + (hi - lo) / 2;
+      (can(mid) ? lo : hi) = mid;
+    }
+    *at = ros::Time().fromNSec(lo);
+    return true;
+  }
+  if (can(t + tolerance_ns))  // they begin in (t, t + tol]
+  {
+    lo = t;
+    hi = t + tolerance_ns;
+    while (hi - lo > 1)
+    {
+      const std::int64_t mid = lo + (hi - lo) / 2;
+      (can(mid) ? hi : lo) = mid;
+    }
+    *at = ros::Time().fromNSec(hi);
+    return true;
+  }
+  return false;
+}
+
+}  // namespace subt_scoring
+
+#endif  // SUBT_SCORING_TF_RULES_H
