@@ -25,8 +25,17 @@
   <arg name="results" default="$(eval env('PWD') + '/results/' + bag.split('/')[-1].rsplit('.bag', 1)[0] + '.json')"/>
   <arg name="rmse_file" default=""/>
   <arg name="map_frame" default="map"/>
-  <arg name="report_frame" default="$(arg robot)/base"/>
+  <!-- the robot's own frames, e.g. odom and base_link for a ROS robot: its odometry frame
+       (odom_only's identity map -> odom_frame; the run length is measured in it) and its
+       body frame (whose travelled distance is the run length) -->
+  <arg name="odom_frame" default="$(arg robot)/odom"/>
+  <arg name="base_frame" default="$(arg robot)/base"/>
+  <arg name="report_frame" default="$(arg base_frame)"/>
   <arg name="odom_only" default="false"/>
+  <!-- true: the bag's own map -> odom_frame (the localization it recorded) is the system
+       under test: nothing of it is stripped and no SLAM node is started (the online twin
+       of subt_score score -\-slam-bag) -->
+  <arg name="bag_map" default="false"/>
   <arg name="algorithm" default="$(eval 'Odometry' if str(odom_only).lower() == 'true' else 'SLAM')"/>
   <arg name="mode" default="paper"/>
   <arg name="threshold" default="5.0"/>
@@ -87,18 +96,22 @@
 
   <node unless="$(eval len(robots.split()) > 1)" pkg="subt_scoring" type="tf_filter" name="tf_filter">
     <param name="robot" value="$(arg robot)"/>
-    <rosparam param="frames" subst_value="true">[$(arg map_frame), $(arg robot)/map]</rosparam>
+    <param name="map_frame" value="$(arg map_frame)"/>
+    <param name="odom_frame" value="$(arg odom_frame)"/>
+    <param name="bag_map" value="$(arg bag_map)"/>
   </node>
 
-  <node if="$(eval str(odom_only).lower() == 'true' and len(robots.split()) &lt; 2)" pkg="tf2_ros"
-        type="static_transform_publisher" name="odom_only_map"
-        args="0 0 0 0 0 0 1 $(arg map_frame) $(arg robot)/odom"/>
+  <!-- (with bag_map the bag supplies map -> odom_frame: scoring_node refuses odom_only) -->
+  <node if="$(eval str(odom_only).lower() == 'true' and str(bag_map).lower() != 'true' and len(robots.split()) &lt; 2)"
+        pkg="tf2_ros" type="static_transform_publisher" name="odom_only_map"
+        args="0 0 0 0 0 0 1 $(arg map_frame) $(arg odom_frame)"/>
 
   <!-- several robots: every robot's map and the plain map are stripped; per robot its
        aligner (and with odom_only its identity map), launch/include/team_robot.launch -->
   <group if="$(eval len(robots.split()) > 1)">
     <node pkg="subt_scoring" type="tf_filter" name="tf_filter">
       <param name="robots" value="$(arg robots)"/>
+      <param name="bag_map" value="$(arg bag_map)"/>
     </node>
     <include file="$(find subt_scoring)/launch/include/team_robot.launch">
       <arg name="robots" value="$(arg robots)"/>
@@ -113,13 +126,16 @@
   </group>
 
   <!-- (single-robot adapters: with several robots, start one SLAM per robot yourself) -->
-  <node if="$(eval slam == 'replay' and len(robots.split()) &lt; 2)" pkg="subt_scoring"
-        type="slam_replay" name="slam_replay"/>
+  <!-- (and with bag_map, none: the bag's own map is the system under test) -->
+  <node if="$(eval slam == 'replay' and len(robots.split()) &lt; 2 and str(bag_map).lower() != 'true')"
+        pkg="subt_scoring" type="slam_replay" name="slam_replay"/>
   <!-- kiss_icp, genz_icp, kiss_slam: the LiDAR odometry adapters (scripts/lidar_odometry.py) -->
-  <node if="$(eval slam in lidar_slams.split() and len(robots.split()) &lt; 2)" pkg="subt_scoring"
-        type="$(arg slam)_node" name="$(arg slam)_node" output="screen">
+  <node if="$(eval slam in lidar_slams.split() and len(robots.split()) &lt; 2 and str(bag_map).lower() != 'true')"
+        pkg="subt_scoring" type="$(arg slam)_node" name="$(arg slam)_node" output="screen">
     <param name="robot" value="$(arg robot)"/>
     <param name="map_frame" value="$(arg map_frame)"/>
+    <param name="odom_frame" value="$(arg odom_frame)"/>
+    <param name="base_frame" value="$(arg base_frame)"/>
     <param name="cloud_topic" value="$(arg slam_input)"/>
   </node>
 
@@ -152,8 +168,12 @@
     <param name="rmse_file" value="$(arg rmse_file)"/>
     <param name="algorithm" value="$(arg algorithm)"/>
     <param name="map_frame" value="$(arg map_frame)"/>
+    <param name="odom_frame" value="$(arg odom_frame)"/>
+    <param name="base_frame" value="$(arg base_frame)"/>
     <param name="report_frame" value="$(arg report_frame)"/>
-    <param name="length_frame" value="$(arg robot)/odom"/>
+    <param name="bag_map" value="$(arg bag_map)"/>
+    <param name="odom_only" value="$(arg odom_only)"/>
+    <param name="slam" value="$(arg slam)"/>
     <param name="mode" value="$(arg mode)"/>
     <param name="threshold" value="$(arg threshold)"/>
     <rosparam param="thresholds" subst_value="true">[$(arg thresholds)]</rosparam>
@@ -164,6 +184,9 @@
     <param name="live_report_limit" value="$(arg live_report_limit)"/>
     <param name="alignment_topic" value="/frame_aligner/alignment_history"/>
     <param name="player_node" value="/player"/>
+    <!-- the bag's own TF tells what must reach the node (lost TF is reported) -->
+    <param name="bag" value="$(arg bag)"/>
+    <param name="rate" value="$(arg rate)"/>
     <param name="unpause_player" value="true"/>
     <param name="exit_when_done" value="$(arg exit_when_done)"/>
     <!-- draws the course's drifts (approximate, src/subt_scoring/sim/course.py) in rviz -->

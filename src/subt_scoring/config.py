@@ -5,6 +5,7 @@ its arguments; both call `validate()`, which raises ConfigError naming every
 problem at once.
 """
 
+import dataclasses
 import os
 import re
 from dataclasses import dataclass, field
@@ -38,8 +39,11 @@ class ScoringConfig:
     algorithm: str = 'SLAM'           # Table I's Algorithm column
     map_frame: str = 'map'
     darpa_frame: str = 'darpa'
-    report_frame: str = 'chinook/base'    # whose travelled distance is the run length
-    length_frame: str = 'chinook/odom'    # frame the distance is measured in
+    # the robot's own frames (any robot's: `odom`, `base_link`): odometry and body
+    odom_frame: str = 'chinook/odom'      # odometry: odom_only's identity map -> odom_frame
+    base_frame: str = 'chinook/base'      # body: its travelled distance is the run length
+    report_frame: str = ''                # whose travelled distance is the run length ('': base_frame)
+    length_frame: str = ''                # frame the distance is measured in ('': odom_frame)
     length_sample_period: float = 0.1     # s of ROS time between length samples
     threshold: float = 5.0            # m
     thresholds: List[float] = field(default_factory=list)  # extra thresholds counted beside it, m
@@ -58,6 +62,21 @@ class ScoringConfig:
     artifacts_pattern: str = ''
     team_mode: str = 'unique'         # the team row's mode (DARPA: each artifact once)
     problems: List[str] = field(default_factory=list, repr=False)
+
+    def __post_init__(self):
+        self.report_frame = self.report_frame or self.base_frame
+        self.length_frame = self.length_frame or self.odom_frame
+
+    @classmethod
+    def defaults(cls):
+        """{field: its declared default} (`report_frame` and `length_frame` are '':
+        they follow `base_frame` and `odom_frame` unless set)."""
+        out = {}
+        for f in dataclasses.fields(cls):
+            if f.name != 'problems':
+                out[f.name] = f.default_factory() if f.default_factory is not dataclasses.MISSING \
+                    else f.default
+        return out
 
     def derived_rmse_file(self):
         if self.rmse_file:
@@ -112,12 +131,16 @@ class ScoringConfig:
                 problems.append('%s: must be > 0, got %r' % (name, getattr(self, name)))
         if not (isinstance(self.max_tf_gap, (int, float)) and self.max_tf_gap >= 0):
             problems.append('max_tf_gap: must be >= 0 s (0: no check), got %r' % (self.max_tf_gap,))
-        for name in ('map_frame', 'darpa_frame', 'report_frame', 'length_frame'):
+        for name in ('map_frame', 'darpa_frame', 'odom_frame', 'base_frame', 'report_frame',
+                     'length_frame'):
             problem = frame_problem(name, getattr(self, name))
             if problem:
                 problems.append(problem)
         if self.map_frame == self.darpa_frame:
             problems.append('map_frame and darpa_frame are both %r' % self.map_frame)
+        if self.map_frame == self.odom_frame:
+            problems.append('map_frame and odom_frame are both %r (the map frame is the one '
+                            'aligned to darpa, above the odometry)' % self.map_frame)
         if problems:
             raise ConfigError('invalid scoring configuration: ' + '; '.join(problems))
         return self
@@ -150,6 +173,27 @@ class ScoringConfig:
 
 
 _ROBOT_NAME = re.compile(r'^[A-Za-z_][A-Za-z0-9_]*$')
+
+
+def default_strip_frames(map_frame='map', odom_frames='chinook/odom'):
+    """The frames whose transforms are stripped from a recorded run's TF (by tf_filter
+    online, by the offline reader from `--bag` bags): the map frame, whose transform the
+    system under test supplies, and for each robot's odometry frame `<prefix>/odom` the
+    robot's own `<prefix>/map` (the SubT bags' recording team's map). A robot with
+    unprefixed frames (`odom`) strips the map frame only. `odom_frames`: one frame or a
+    list (a team). With `bag_map` (the bag's own map is the system under test) nothing
+    is stripped: see `strip_frames`."""
+    frames = [map_frame]
+    for odom in [odom_frames] if isinstance(odom_frames, str) else odom_frames:
+        prefix = odom.rpartition('/')[0]
+        if prefix and prefix + '/map' not in frames:
+            frames.append(prefix + '/map')
+    return frames
+
+
+def strip_frames(map_frame, odom_frames, bag_map=False):
+    """`default_strip_frames`, or none with `bag_map`."""
+    return [] if bag_map else default_strip_frames(map_frame, odom_frames)
 
 
 def split_robots(robots):

@@ -36,7 +36,7 @@ import numpy as np
 
 from .alignment import AlignmentStep, align_fiducials
 from .atomic import write_text_atomic
-from .config import ScoringConfig, frame_problem
+from .config import ScoringConfig, default_strip_frames, frame_problem
 from .errors import AlignmentError, ConfigError, SubtScoringError
 from .formats import (CodedReport, fiducial_id, format_stamp, format_timeseries_row,
                       read_coded_artifacts, read_fiducials, read_ground_truth, timeseries_header)
@@ -47,6 +47,7 @@ from .session import Decision, report_point
 from .team import (RobotScoring, build_team_results, robot_config, team_run_name, team_score,
                    team_timeseries_rows)
 from .tf_gaps import gap_checked
+from .tf_rules import repeat_text
 from .tf_source import Progress, format_tum_line, read_bags, read_path, read_tum
 
 log = logging.getLogger(__name__)
@@ -63,7 +64,8 @@ class TfOptions:
     `bags`: the recorded run (its `strip` frames removed, as tf_filter does);
     `slam_bags`: a recorded SLAM output, used as it is; `trajectory`: a TUM file of
     the report frame in the map frame, instead of any bag. `odom_only` adds the
-    identity map -> <robot>/odom. `strip` defaults to [map_frame, <robot>/map].
+    identity map -> `odom_frame` (default `<robot>/odom`). `strip` defaults to
+    `config.default_strip_frames(map_frame, odom_frame)`: [map_frame, <robot>/map].
     """
     bags: Sequence[str] = ()
     slam_bags: Sequence[str] = ()
@@ -73,11 +75,20 @@ class TfOptions:
     strip: Optional[Sequence[str]] = None
     posterior: Optional[str] = None        # TUM file: the SLAM's final trajectory of the report frame
     posterior_topic: Optional[str] = None  # or a nav_msgs/Path topic in the bags (last message)
+    odom_frame: Optional[str] = None       # the robot's odometry frame ('': <robot>/odom)
+
+    @property
+    def odom(self):
+        return self.odom_frame or self.robot + '/odom'
 
     def strip_frames(self, map_frame):
         if self.strip is not None:
             return list(self.strip)
-        return [map_frame, self.robot + '/map']
+        return default_strip_frames(map_frame, self.odom)
+
+    def identity(self, map_frame):
+        """(map_frame, odometry frame) of the odometry-only identity, or None."""
+        return (map_frame, self.odom) if self.odom_only else None
 
     def problems(self):
         out = []
@@ -107,6 +118,8 @@ class TfOptions:
             out.append('--posterior-topic reads the bags: give --bag or --slam-bag')
         if frame_problem('robot', self.robot):
             out.append('robot: %r is not a frame prefix' % self.robot)
+        if self.odom_frame is not None and frame_problem('odom_frame', self.odom_frame):
+            out.append(frame_problem('odom_frame', self.odom_frame))
         return out
 
 
@@ -154,9 +167,8 @@ def load_tf(cfg: ScoringConfig, tf: TfOptions, progress: Optional[Progress] = No
     """The run's TF source: a `tf_source.BagTf` or a `tf_source.TumTrajectory`."""
     if tf.trajectory:
         return read_tum(tf.trajectory, cfg.report_frame, cfg.map_frame)
-    identity = (cfg.map_frame, tf.robot + '/odom') if tf.odom_only else None
-    return read_bags(tf.bags, tf.slam_bags, tf.strip_frames(cfg.map_frame), identity,
-                     cfg.tf_cache_time, progress)
+    return read_bags(tf.bags, tf.slam_bags, tf.strip_frames(cfg.map_frame),
+                     tf.identity(cfg.map_frame), cfg.tf_cache_time, progress)
 
 
 def load_posterior(cfg: ScoringConfig, tf: TfOptions):
@@ -180,13 +192,15 @@ def aligner_steps(reports: Sequence[CodedReport], surveyed: Dict[str, Sequence[f
                   lookup, map_frame='map', fiducials_path='the fiducials file',
                   aligner: Optional[AlignerOptions] = None, use_optical_frame_report=False,
                   horizon_ns=None, tf_timeout_ns=None,
-                  min_fiducials=MIN_FIDUCIALS) -> List[AlignmentStep]:
+                  min_fiducials=MIN_FIDUCIALS, edge_lookup=None) -> List[AlignmentStep]:
     """The frame aligner's history for these coded lines, as the node publishes it.
 
     `surveyed`: fiducial label -> darpa position, in the fiducials file's order.
     `lookup(frame, stamp_ns) -> (T_map_frame or None, error)`. Observations stamped
     after `horizon_ns` (the run's end) are never processed; with `tf_timeout_ns`, an
     observation without TF within that much of the horizon stops the history there.
+    `edge_lookup`: the same with the edge rule, tried when `lookup` cannot place an
+    observation TF has passed (the node's aligner tries it once TF is `tf_timeout` past).
     """
     aligner = aligner or AlignerOptions()
     observations = sorted((r for r in reports if r.is_fiducial),
@@ -210,6 +224,9 @@ def aligner_steps(reports: Sequence[CodedReport], surveyed: Dict[str, Sequence[f
                     log.warning('%s at t=%s: no TF by the end of the run; the aligner stops '
                                 'there as the node would', obs.label, format_stamp(obs.stamp_ns))
                     break
+                if edge_lookup is not None:
+                    T = edge_lookup(frame, obs.stamp_ns)[0]
+            if T is None:
                 why = 'no transform from %s to %s at stamp %s: %s' % (
                     frame, map_frame, _stamp_text(obs.stamp_ns), error or 'no data')
             else:
@@ -261,6 +278,7 @@ def _score_robot(cfg: ScoringConfig, tf: TfOptions, aligner: AlignerOptions, sou
     scoring node would make it: (RobotScoring, aligner steps, decisions, time series).
     `gaps` is the run's `source.gaps()`, made once for all robots."""
     map_lookup = source.lookup(cfg.map_frame)
+    edge_lookup = source.lookup(cfg.map_frame, at_edge=True)
     is_bag = not tf.trajectory
     if is_bag and not source.has_frame(cfg.map_frame):
         log.warning('no %s frame in the TF read (after stripping %s): nothing can be placed; '
@@ -269,15 +287,17 @@ def _score_robot(cfg: ScoringConfig, tf: TfOptions, aligner: AlignerOptions, sou
     steps = aligner_steps(reports, surveyed, map_lookup, cfg.map_frame, cfg.fiducials,
                           aligner, cfg.use_optical_frame_report,
                           horizon_ns=source.last_ns if is_bag else None,
-                          tf_timeout_ns=int(cfg.tf_timeout * 1e9) if is_bag else None)
+                          tf_timeout_ns=int(cfg.tf_timeout * 1e9) if is_bag else None,
+                          edge_lookup=edge_lookup)
     robot = RobotScoring(name, cfg, ground_truth, reports)
     robot.session.set_alignment_steps(steps, len(steps))
     end_ns = max([source.last_ns] + [r.stamp_ns for r in reports])
     # reports are not placed across TF gaps (tf_gaps.py); the aligner's fiducials, as
     # frame_aligner places them, are
     report_lookup = gap_checked(map_lookup, gaps, cfg.map_frame, cfg.max_tf_gap)
-    decisions = robot.session.advance(end_ns + int(cfg.tf_timeout * 1e9) + 1, time.time(),
-                                      report_lookup, final=True)
+    decisions = robot.session.advance(
+        end_ns + int(cfg.tf_timeout * 1e9) + 1, time.time(), report_lookup, final=True,
+        edge_lookup=gap_checked(edge_lookup, gaps, cfg.map_frame, cfg.max_tf_gap))
     # The node writes a time-series row as each report is decided, with the statistics
     # and the relative metric up to it; the same rows here, decided all at once.
     timeseries = []
@@ -291,8 +311,12 @@ def _score_robot(cfg: ScoringConfig, tf: TfOptions, aligner: AlignerOptions, sou
             timeseries.append(row)
     length_frame = cfg.map_frame if tf.trajectory else cfg.length_frame
     length_lookup = source.position_lookup(length_frame, cfg.report_frame)
+    robot.meter.length_frame = length_frame
     robot.meter.advance(source.first_ns, length_lookup)
     robot.meter.advance(source.last_ns, length_lookup)
+    if robot.meter.length_m is None:
+        log.warning('%srun length unknown: %s', name + ': ' if name else '',
+                    robot.meter.length_reason)
     return robot, steps, decisions, timeseries
 
 
@@ -329,7 +353,7 @@ def score(cfg: ScoringConfig, tf: TfOptions, aligner: Optional[AlignerOptions] =
     else:
         # the final timeline with the SLAM's final trajectory: fiducials and reports
         # placed with it, the alignment from all fiducials placed so
-        post_lookup = posterior.lookup(cfg.map_frame)
+        post_lookup = posterior.lookup(cfg.map_frame, at_edge=True)  # all of it is final
         post_steps = aligner_steps(reports, surveyed, post_lookup, cfg.map_frame, cfg.fiducials,
                                    aligner, cfg.use_optical_frame_report)
         alignment = next((s.alignment for s in reversed(post_steps) if s.alignment), None)
@@ -337,10 +361,20 @@ def score(cfg: ScoringConfig, tf: TfOptions, aligner: Optional[AlignerOptions] =
     relative_rmse = robot.relative_rmse
     results = build_results(run, robot.scorer, alignment, robot.meter.duration_s,
                             robot.meter.length_m, relative_rmse,
-                            final=(final, alignment, relative_rmse))
+                            final=(final, alignment, relative_rmse),
+                            length_reason=robot.meter.length_reason, tf=tf_report(source))
     t4 = time.perf_counter()
     return OfflineRun(cfg, results, steps, decisions, robot.scorer, timeseries, source,
                       {'inputs': t1 - t0, 'tf': t2 - t1, 'score': t3 - t2, 'results': t4 - t3})
+
+
+def tf_report(source):
+    """The results' keys on the TF read (`tf_repeated`, `tf_dropped`: offline every
+    message is read), and one warning line per link whose stamps repeated."""
+    repeated = source.repeated
+    for link, count in repeated.items():
+        log.warning(repeat_text(link, count))
+    return {'tf_repeated': repeated, 'tf_dropped': False}
 
 
 def team_tf_problems(tf: TfOptions):
@@ -363,7 +397,7 @@ def score_team(cfg: ScoringConfig, tf: TfOptions, aligner: Optional[AlignerOptio
     """
     aligner = aligner or AlignerOptions()
     names = [n for n, _ in cfg.robot_artifacts()]
-    strip = ['map'] + [n + '/map' for n in names]
+    strip = default_strip_frames('map', [n + '/odom' for n in names])
     tf = TfOptions(bags=tf.bags, slam_bags=tf.slam_bags, trajectory=tf.trajectory,
                    robot=names[0] if names else tf.robot, odom_only=tf.odom_only, strip=strip,
                    posterior=tf.posterior, posterior_topic=tf.posterior_topic)
@@ -394,7 +428,7 @@ def score_team(cfg: ScoringConfig, tf: TfOptions, aligner: Optional[AlignerOptio
     t3 = time.perf_counter()
     robots = [p[0] for p in passes]
     results = build_team_results(team_run_name(cfg), robots, cfg.threshold, cfg.team_mode,
-                                 cfg.report_limit, cfg.thresholds)
+                                 cfg.report_limit, cfg.thresholds, tf=tf_report(source))
     team = team_score([(r.name, r.scorer.results) for r in robots], ground_truth,
                       cfg.threshold, cfg.team_mode, cfg.report_limit, cfg.thresholds)
     t4 = time.perf_counter()
@@ -493,17 +527,19 @@ def export_tum(tf: TfOptions, fiducials, artifacts, out, frame='chinook/base', r
     # inf gave a zero step, 1e-300 an infinite one
     if not (rate > 0 and 1e9 / rate >= 1 and 1e9 / rate < 2 ** 63):
         problems.append('rate: must be a number of Hz > 0 and <= 1e9, got %r' % rate)
+    if not problems and map_frame == tf.odom:
+        problems.append('map_frame and odom_frame are both %r' % map_frame)
     if problems:
         raise ConfigError('invalid export options: ' + '; '.join(problems))
     surveyed = {p.label: p.position for p in read_fiducials(fiducials)}
     reports = read_coded_artifacts(artifacts)
     cfg = ScoringConfig()
-    source = read_bags(tf.bags, tf.slam_bags, tf.strip_frames(map_frame),
-                       (map_frame, tf.robot + '/odom') if tf.odom_only else None,
+    source = read_bags(tf.bags, tf.slam_bags, tf.strip_frames(map_frame), tf.identity(map_frame),
                        cfg.tf_cache_time, progress)
     steps = aligner_steps(reports, surveyed, source.lookup(map_frame), map_frame, fiducials,
                           aligner, use_optical_frame_report,
-                          horizon_ns=source.last_ns, tf_timeout_ns=int(cfg.tf_timeout * 1e9))
+                          horizon_ns=source.last_ns, tf_timeout_ns=int(cfg.tf_timeout * 1e9),
+                          edge_lookup=source.lookup(map_frame, at_edge=True))
     valid = [s for s in steps if s.alignment is not None]
     if not valid:
         why = steps[-1].reason if steps else 'it has no fiducial line'

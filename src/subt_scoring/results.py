@@ -61,10 +61,13 @@ def _timeline(scorer: Scorer, alignment: Optional[Alignment], relative_rmse):
 
 
 def build_results(run, scorer: Scorer, alignment: Optional[Alignment], duration_s, length_m,
-                  relative_rmse=None, final=None):
+                  relative_rmse=None, final=None, length_reason=None, tf=None):
     """The results dictionary, key order as the contract gives it, then the extensions.
 
     `final`: (Scorer, Alignment, relative_rmse) of the final timeline, or None.
+    `length_m` None (the length frames never appeared) goes with its `length_reason`;
+    `tf`: what the TF source says about itself (`tf_repeated`, `tf_dropped`, ...),
+    keys added as they are.
     """
     causal = _timeline(scorer, alignment, relative_rmse)
     out = {'run': run}
@@ -74,12 +77,14 @@ def build_results(run, scorer: Scorer, alignment: Optional[Alignment], duration_
     out['mode'] = scorer.mode
     out['threshold'] = scorer.threshold
     out['duration_s'] = float(duration_s)
-    out['length_m'] = float(length_m)
+    out['length_m'] = None if length_m is None else float(length_m)
     out['alignment'] = causal['alignment']
     out['reports_detail'] = causal['reports_detail']
     out['thresholds'] = causal['thresholds']
     out['duplicates'] = scorer.summary()['duplicates']
     out['report_limit'] = scorer.report_limit or None
+    out['length_reason'] = None if length_m is not None else (length_reason or 'not measured')
+    out.update(tf or {})
     if final is not None:
         out['final'] = _timeline(*final)
     return out
@@ -147,7 +152,7 @@ def results_problem(data) -> Optional[str]:
     if not isinstance(data, dict):
         return 'expected an object, got %s' % type(data).__name__
     checks = [('run', lambda v: isinstance(v, str), 'a string'),
-              ('length_m', _is_number, 'a number'),
+              ('length_m', lambda v: v is None or _is_number(v), 'null or a number'),
               ('reports', lambda v: _is_int(v) and v >= 0, 'an integer >= 0')]
     checks += [(k, lambda v: _is_int(v) and v >= 0, 'an integer >= 0')
                for k in ('score', 'score_2d')]
@@ -198,7 +203,7 @@ def _metres(value):
 
 
 def _rows(results: dict, algorithm: str, run: str):
-    length = '%.0f' % results['length_m']
+    length = '-' if results['length_m'] is None else '%.0f' % results['length_m']
     n = results['reports']
     return [
         [run, length, algorithm, '%d/%d' % (results['score'], n),

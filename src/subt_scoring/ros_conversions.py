@@ -1,4 +1,8 @@
-"""The one module of the core that touches ROS messages: conversions both ways."""
+"""The one module of the core that touches ROS messages: conversions both ways, and
+tf2's rospy listener and lookups with the package's TF rules (`tf_rules`)."""
+
+import threading
+import time
 
 import numpy as np
 import rospy
@@ -9,6 +13,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from .alignment import Alignment, AlignmentStep
 from .geometry import matrix_to_quaternion, transform_matrix
+from .tf_rules import FIRST_REPEAT, NEW, TfRepeats, edge_stamp, tf2_stamp_ns
 
 _KINDS = {'sphere': Marker.SPHERE, 'cube': Marker.CUBE, 'text': Marker.TEXT_VIEW_FACING,
           'lines': Marker.LINE_LIST}
@@ -81,18 +86,26 @@ def strip_frames(tf_message, frames):
 
 
 class TfLookup:
-    """`lookup(frame, stamp_ns)` into a target frame from a tf2_ros.Buffer, exactly at the stamp."""
+    """`lookup(frame, stamp_ns)` into a target frame from a tf2_ros.Buffer, exactly at the
+    stamp; `at_edge`: with the edge rule (`tf_rules.edge_stamp`: at most 1 us outside the
+    chain's samples is at their end)."""
 
-    def __init__(self, buffer, target_frame):
+    def __init__(self, buffer, target_frame, at_edge=False):
         self.buffer = buffer
         self.target_frame = target_frame
+        self.at_edge = at_edge
 
     def __call__(self, frame, stamp_ns):
         import tf2_ros
         t = ns_to_time(stamp_ns)
         ok, error = self.buffer.can_transform(self.target_frame, frame, t, return_debug_tuple=True)
         if not ok:
-            return None, error.strip()
+            at = edge_stamp(lambda ns: self.buffer.can_transform(self.target_frame, frame,
+                                                                 ns_to_time(ns)),
+                            stamp_ns) if self.at_edge else None
+            if at is None:
+                return None, error.strip()
+            t = ns_to_time(at)
         try:
             msg = self.buffer.lookup_transform(self.target_frame, frame, t)
         except tf2_ros.TransformException as e:
@@ -120,3 +133,76 @@ def path_message(samples, frame_id):
         pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = (float(c) for c in p)
         out.poses.append(pose)
     return out
+
+
+class TfListener:
+    """tf2_ros.TransformListener's job with the package's TF rules, for a node's buffer.
+
+    Every transform of /tf and /tf_static goes to the buffer once: a sample whose child
+    already has one at that stamp is counted per link (`repeats.counts`) and skipped,
+    where tf2 would print two lines for it; `on_first_repeat(link, stamp_text)` is
+    called the first time a link repeats (the node says so once). Before the buffer
+    gets a sample, `gaps` (a tf_gaps.TfGaps, optional) notes its stamp, so a lookup that
+    succeeds is checked against the samples it used. The listener also keeps what the
+    node needs to tell TF that lags or stops from TF that ended: `latest_ns`, the
+    newest stamp of a dynamic transform received, and `last_new_wall`, the wall time of
+    the last sample that was not a repeat. As tf2_ros's listener, a jump back of ROS
+    time clears the buffer (and the counts of that pass).
+    """
+
+    def __init__(self, buffer, gaps=None, on_first_repeat=None):
+        from tf2_msgs.msg import TFMessage
+        self.buffer = buffer
+        self.gaps = gaps
+        self.on_first_repeat = on_first_repeat
+        self.repeats = TfRepeats()
+        self.latest_ns = 0
+        self.last_new_wall = None
+        self.received = 0                 # samples handed to the buffer
+        self._lock = threading.Lock()
+        self._last_update = rospy.Time.now()
+        self.tf_sub = rospy.Subscriber('/tf', TFMessage, self.callback, queue_size=None)
+        self.tf_static_sub = rospy.Subscriber('/tf_static', TFMessage, self.static_callback,
+                                              queue_size=None)
+
+    def _check_for_reset(self):
+        now = rospy.Time.now()
+        if now < self._last_update:
+            rospy.logwarn('Detected jump back in time of %fs. Clearing TF buffer.'
+                          % (self._last_update - now).to_sec())
+            self.buffer.clear()
+            self.repeats.clear()
+            self.latest_ns = 0
+        self._last_update = now
+
+    def callback(self, data):
+        self._add(data, static=False)
+
+    def static_callback(self, data):
+        self._add(data, static=True)
+
+    def _add(self, data, static):
+        who = data._connection_header.get('callerid', 'default_authority')
+        with self._lock:
+            self._check_for_reset()
+            for t in data.transforms:
+                parent, child = t.header.frame_id.lstrip('/'), t.child_frame_id.lstrip('/')
+                stamp = t.header.stamp
+                if not static:
+                    verdict = self.repeats.check(parent, child,
+                                                 tf2_stamp_ns(stamp.secs, stamp.nsecs))
+                    if verdict != NEW:
+                        if verdict == FIRST_REPEAT and self.on_first_repeat is not None:
+                            self.on_first_repeat('%s -> %s' % (parent, child),
+                                                 '%d.%09d' % (stamp.secs, stamp.nsecs))
+                        continue
+                    stamp_ns = time_to_ns(stamp)
+                    self.latest_ns = max(self.latest_ns, stamp_ns)
+                if self.gaps is not None:
+                    self.gaps.add(parent, child, 0 if static else stamp_ns, static=static)
+                self.received += 1
+                self.last_new_wall = time.time()
+                if static:
+                    self.buffer.set_transform_static(t, who)
+                else:
+                    self.buffer.set_transform(t, who)

@@ -10,7 +10,11 @@ report whose inputs are complete and leaves the rest waiting:
 - it waits until TF covers its stamp (map <- report frame). A report whose inputs
   never arrive is given up once ROS time is `tf_timeout` past its stamp AND
   `wall_timeout` wall seconds have passed since it fell due (so the verdict does not
-  depend on the playback rate or on machine load), or when the run has ended.
+  depend on the playback rate or on machine load), or when the run has ended. "ROS
+  time" is the older of the clock and the TF the node has received (`tf_now_ns`): TF
+  that lags the clock (playback faster than the graph carries it) is waited for;
+- a report given up is tried once more with the edge rule (`edge_lookup`: a stamp at
+  most 1 us outside the chain's samples is looked up at their end, `tf_rules`).
 
 Fiducial lines are followed the same way, only to draw where they were observed.
 Nothing here imports ROS: the node passes `lookup(frame, stamp_ns)` returning
@@ -95,11 +99,16 @@ class ScoringSession:
                 return step.alignment
         return None
 
-    def advance(self, now_ns, wall_now, lookup: Lookup, final=False) -> List[Decision]:
+    def advance(self, now_ns, wall_now, lookup: Lookup, final=False,
+                tf_now_ns: Optional[int] = None,
+                edge_lookup: Optional[Lookup] = None) -> List[Decision]:
         """Decide every report whose turn has come; returns them in stamp order.
 
         `final` (the run has ended) decides everything left with what is known.
+        `tf_now_ns`: the latest stamp TF has delivered (None: the clock's `now_ns`);
+        `edge_lookup`: the lookup with the edge rule, tried when a report is given up.
         """
+        horizon = now_ns if tf_now_ns is None else min(now_ns, tf_now_ns)
         decided = []
         while self._queue:
             item = self._queue[0]
@@ -114,9 +123,9 @@ class ScoringSession:
                 break
             if item.due_wall is None:
                 item.due_wall = wall_now
-            expired = final or (now_ns > r.stamp_ns + self.tf_timeout_ns
+            expired = final or (horizon > r.stamp_ns + self.tf_timeout_ns
                                 and wall_now - item.due_wall >= self.wall_timeout)
-            decision = self._decide(r, lookup, expired)
+            decision = self._decide(r, lookup, expired, edge_lookup)
             if decision is None:
                 break
             decided.append(decision)
@@ -178,7 +187,8 @@ class ScoringSession:
                                     apply_transform(alignment.T_darpa_map, p_map))
         return scorer
 
-    def _decide(self, r: CodedReport, lookup: Lookup, expired) -> Optional[Decision]:
+    def _decide(self, r: CodedReport, lookup: Lookup, expired,
+                edge_lookup: Optional[Lookup] = None) -> Optional[Decision]:
         frame, point = report_point(r, self.use_optical_frame_report)
         k = self.steps_needed(r.stamp_ns)
         if not r.is_fiducial and k > len(self.steps) and not expired:
@@ -186,6 +196,8 @@ class ScoringSession:
         T, error = lookup(frame, r.stamp_ns)
         if T is None and not expired:
             return None
+        if T is None and edge_lookup is not None:
+            T = edge_lookup(frame, r.stamp_ns)[0]
         stamp_text = '%.6f' % (r.stamp_ns / 1e9)
         if T is None:
             reason = 'no transform %s <- %s at t=%s: %s' % (self.map_frame, frame, stamp_text,
@@ -217,17 +229,24 @@ class RunMeter:
 
     The report frame's position in `length_frame` (odometry, so the length is the
     same whatever SLAM runs) is sampled on a fixed grid of ROS stamps, every
-    `period_ns`, so the figure does not depend on the playback rate.
+    `period_ns`, so the figure does not depend on the playback rate. When TF never
+    places the frame at any sample (frames that never appear: a robot whose frames are
+    not the ones named), `length_m` is None and `length_reason` says why, never a
+    silent 0.
     """
 
-    def __init__(self, period_ns, tf_timeout_ns):
+    def __init__(self, period_ns, tf_timeout_ns, frame='', length_frame=''):
         self.period_ns = int(period_ns)
         self.tf_timeout_ns = int(tf_timeout_ns)
+        self.frame = frame
+        self.length_frame = length_frame
         self.first_ns = None
         self.last_ns = None
         self._next_ns = None
         self.positions: List[np.ndarray] = []
-        self.length_m = 0.0
+        self._length_m = 0.0
+        self.missed = 0          # samples TF never placed
+        self.last_error = ''     # tf2's word on the last of them
 
     @property
     def duration_s(self):
@@ -235,19 +254,44 @@ class RunMeter:
             return 0.0
         return (self.last_ns - self.first_ns) / 1e9
 
-    def advance(self, now_ns, lookup: Callable[[int], Tuple[Optional[np.ndarray], str]]):
+    @property
+    def length_m(self) -> Optional[float]:
+        """Metres travelled, or None when no sample could be placed."""
+        return self._length_m if self.positions else None
+
+    @property
+    def length_reason(self) -> Optional[str]:
+        """Why there is no length (None when there is one)."""
+        if self.positions:
+            return None
+        what = '%s in %s' % (self.frame, self.length_frame) if self.frame else 'the frame'
+        if not self.missed:
+            return 'no length sample of %s was taken (the run has no TF time)' % what
+        return ('TF never placed %s at any of the %d length samples (every %g s): %s; '
+                'set base_frame and odom_frame to the robot\'s frames'
+                % (what, self.missed, self.period_ns / 1e9, self.last_error or 'no data'))
+
+    def advance(self, now_ns, lookup: Callable[[int], Tuple[Optional[np.ndarray], str]],
+                tf_now_ns: Optional[int] = None):
+        """Sample up to ROS time `now_ns`. A sample TF cannot place waits until TF time
+        (`tf_now_ns`, the latest stamp TF has delivered; default `now_ns`) is
+        `tf_timeout` past it, so TF that lags the clock is waited for."""
         if now_ns <= 0:
             return
         if self.first_ns is None:
             self.first_ns = self._next_ns = now_ns
         self.last_ns = max(self.last_ns or now_ns, now_ns)
+        horizon = now_ns if tf_now_ns is None else min(now_ns, tf_now_ns)
         while self._next_ns <= now_ns:
-            T, _ = lookup(self._next_ns)
-            if T is None and now_ns - self._next_ns <= self.tf_timeout_ns:
+            T, error = lookup(self._next_ns)
+            if T is None and horizon - self._next_ns <= self.tf_timeout_ns:
                 break  # TF may still arrive for this stamp
             if T is not None:
                 p = np.asarray(T)[:3, 3].copy()
                 if self.positions:
-                    self.length_m += float(np.linalg.norm(p - self.positions[-1]))
+                    self._length_m += float(np.linalg.norm(p - self.positions[-1]))
                 self.positions.append(p)
+            else:
+                self.missed += 1
+                self.last_error = error
             self._next_ns += self.period_ns

@@ -50,7 +50,8 @@ class RobotScoring:
         self.session = ScoringSession(self.scorer, reports, cfg.map_frame,
                                       cfg.use_optical_frame_report, cfg.tf_timeout,
                                       cfg.tf_wall_timeout)
-        self.meter = RunMeter(cfg.length_sample_period * 1e9, cfg.tf_timeout * 1e9)
+        self.meter = RunMeter(cfg.length_sample_period * 1e9, cfg.tf_timeout * 1e9,
+                              cfg.report_frame, cfg.length_frame)
         self.relative = None  # the relative metric over the reports so far
 
     @property
@@ -75,15 +76,17 @@ class RobotScoring:
             alignment = self.session.latest_alignment()
         return self.session.rescore(self.cfg.scorer(self.ground_truth), alignment, lookup)
 
-    def results(self, run, alignment=None, final: Optional[Scorer] = None):
-        """The robot's results dictionary (the single-robot contract) with `final`."""
+    def results(self, run, alignment=None, final: Optional[Scorer] = None, tf=None):
+        """The robot's results dictionary (the single-robot contract) with `final`;
+        `tf`: the TF source's own keys (see `results.build_results`)."""
         latest = self.session.latest_alignment()
         alignment = latest if alignment is None else alignment
         if final is None:
             final = self.final(alignment)
         return build_results(run, self.scorer, latest, self.meter.duration_s,
                              self.meter.length_m, self.relative_rmse,
-                             final=(final, alignment, self.relative_rmse))
+                             final=(final, alignment, self.relative_rmse),
+                             length_reason=self.meter.length_reason, tf=tf)
 
 
 class TeamScore:
@@ -152,7 +155,7 @@ def _team_timeline(team: TeamScore, alignments: Dict[str, object]):
 
 
 def build_team_results(run, robots: Sequence[RobotScoring], threshold=5.0, team_mode='unique',
-                       report_limit=0, thresholds=(), robot_results=None, finals=None):
+                       report_limit=0, thresholds=(), robot_results=None, finals=None, tf=None):
     """The team's results dictionary.
 
     The top level has the single-robot contract's summary keys for the team (`mode` is
@@ -163,7 +166,8 @@ def build_team_results(run, robots: Sequence[RobotScoring], threshold=5.0, team_
     `artifacts`) and `final` (the team's final timeline, from the robots' finals).
 
     `robot_results`: {name: results dict} already built (else built here);
-    `finals`: {name: final Scorer} already computed (else computed here).
+    `finals`: {name: final Scorer} already computed (else computed here); `tf`: the TF
+    source's own keys (`tf_repeated`, `tf_dropped`, ...), added after `length_reason`.
     """
     names = [r.name for r in robots]
     gt = robots[0].ground_truth
@@ -190,12 +194,16 @@ def build_team_results(run, robots: Sequence[RobotScoring], threshold=5.0, team_
     out['mode'] = team_mode
     out['threshold'] = float(threshold)
     out['duration_s'] = max(float(r.meter.duration_s) for r in robots)
-    out['length_m'] = sum(float(r.meter.length_m) for r in robots)
+    unmeasured = [r for r in robots if r.meter.length_m is None]
+    out['length_m'] = None if unmeasured else sum(float(r.meter.length_m) for r in robots)
     out['alignment'] = causal['alignment']
     out['reports_detail'] = causal['reports_detail']
     out['thresholds'] = causal['thresholds']
     out['duplicates'] = team.scorer.summary()['duplicates']
     out['report_limit'] = int(report_limit) or None
+    out['length_reason'] = '; '.join('%s: %s' % (r.name, r.meter.length_reason)
+                                     for r in unmeasured) or None
+    out.update(tf or {})
     out['team'] = {'robots': names, 'mode': team_mode, 'report_limit': int(report_limit) or None,
                    'contributed': team.contributions(names)}
     out['robots'] = blocks
@@ -230,6 +238,7 @@ def robot_config(cfg: ScoringConfig, name, artifacts) -> ScoringConfig:
     time series `<results>.<name>.rmse.txt`."""
     base = cfg.results[:-5] if cfg.results.endswith('.json') else cfg.results
     return dataclasses.replace(cfg, artifacts=artifacts, map_frame=name + '/map',
+                               odom_frame=name + '/odom', base_frame=name + '/base',
                                report_frame=name + '/base', length_frame=name + '/odom',
                                report_limit=0, rmse_file='%s.%s.rmse.txt' % (base, name),
                                robots=[], problems=[])

@@ -61,6 +61,18 @@ class TfGaps:
             merged.update(int(s) for s in stamps_ns)
             self._stamps[child] = sorted(merged)
 
+    def samples(self):
+        """{child: (parent, its dynamic transform's stamps, sorted ns)} of every dynamic
+        transform noted (a copy)."""
+        with self._lock:
+            return {child: (self._parent[child], list(stamps))
+                    for child, stamps in self._stamps.items() if child not in self._static}
+
+    def count(self, child):
+        """How many distinct stamps the dynamic transform of `child` has."""
+        with self._lock:
+            return len(self._stamps.get(_frame(child), ()))
+
     def _up(self, frame):
         """frame, its parent, its parent's parent, ... (stopping at a loop)."""
         chain, seen = [frame], {frame}

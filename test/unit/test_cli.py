@@ -222,7 +222,7 @@ def scored_results(tmp_path_factory):
 @pytest.mark.parametrize('edit, fragment', [
     (lambda r: {}, "no 'run'"),
     (lambda r: [r], 'expected an object, got list'),
-    (lambda r: dict(r, length_m=None), "'length_m' is null, expected a number"),
+    (lambda r: dict(r, length_m='far'), "'length_m' is \"far\", expected null or a number"),
     (lambda r: {k: v for k, v in r.items() if k != 'max_error_2d'}, "no 'max_error_2d'"),
     (lambda r: dict(r, score='5'), "'score' is \"5\", expected an integer >= 0"),
     (lambda r: dict(r, score=float('nan')), "'score' is NaN, expected an integer >= 0"),

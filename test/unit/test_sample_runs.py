@@ -100,7 +100,8 @@ def test_generation_reproduces_committed_files(generated, name, suffix):
 def test_list_and_default_run(tmp_path):
     out = subprocess.run([sys.executable, SCRIPT, '--list'], check=True, capture_output=True,
                          text=True).stdout
-    assert [l.split()[0] for l in out.splitlines()] == ['sample_sr', 'sr_B_loop', 'ex_B_drifts']
+    assert [l.split()[0] for l in out.splitlines()] == ['sample_sr', 'sr_B_loop', 'ex_B_drifts',
+                                                      'ros_robot']
     r = subprocess.run([sys.executable, SCRIPT, '--run', 'nope', '--out-dir', str(tmp_path)],
                        capture_output=True, text=True)
     assert r.returncode != 0

@@ -103,7 +103,9 @@ def test_results_contract_keys_and_order(tmp_path):
                               'score_2d', 'rmse_2d', 'min_error_2d', 'max_error_2d',
                               'relative_rmse', 'mode', 'threshold', 'duration_s', 'length_m',
                               'alignment', 'reports_detail']
-    assert list(res)[17:] == ['thresholds', 'duplicates', 'report_limit']  # extensions after
+    assert list(res)[17:] == ['thresholds', 'duplicates', 'report_limit',
+                              'length_reason']  # extensions after
+    assert res['length_reason'] is None
     assert res['alignment'] == {'fiducials': [], 'T_darpa_map': None, 'rms_residual': None}
     detail = res['reports_detail']
     assert [d['time'] for d in detail] == [1.0, 2.0]        # stamp order

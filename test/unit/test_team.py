@@ -145,7 +145,8 @@ def robot_scoring(name, dx, reports, cfg):
     r.session._fiducial_stamps = [0]  # the step is valid from t = 0
     for d in r.session.advance(100 * S, 0.0, lambda frame, stamp: (np.eye(4), ''), final=True):
         r.record(d)
-    r.meter.length_m, r.meter.first_ns, r.meter.last_ns = 10.0 * (1 + dx), 0, 50 * S
+    r.meter.positions = [np.zeros(3)]  # as if measured: 10 (1 + dx) m
+    r.meter._length_m, r.meter.first_ns, r.meter.last_ns = 10.0 * (1 + dx), 0, 50 * S
     return r
 
 
