@@ -48,6 +48,23 @@ def slam_point(e):
     return T[:3, :3].dot(e['point_report']) + T[:3, 3]
 
 
+def placed_in_map(T_base_report=None, slam=False):
+    """`place(e)` for `expected_reports`: a truth line's point in the map frame, the
+    point being in a report frame `T_base_report` (4x4, default identity) above the
+    odometry's base frame; map = odom (odometry only) or, with `slam`, the run's own
+    SLAM-like map (its `T_map_odom_slam`)."""
+    M = np.eye(4) if T_base_report is None else np.asarray(T_base_report, float)
+
+    def place(e):
+        if e['T_odom_base'] is None:
+            return None
+        T = np.array(e['T_odom_base']).dot(M)
+        if slam:
+            T = np.array(e['T_map_odom_slam']).dot(T)
+        return T[:3, :3].dot(e['point_report']) + T[:3, 3]
+    return place
+
+
 def expected_reports(truth_lines, gt, surveyed, place=odom_point, threshold=THRESHOLD):
     """[(stamp_ns, label, status, position or None, error, error_2d)] in stamp order.
 

@@ -64,7 +64,7 @@ class TfOptions:
     `bags`: the recorded run (its `strip` frames removed, as tf_filter does);
     `slam_bags`: a recorded SLAM output, used as it is; `trajectory`: a TUM file of
     the report frame in the map frame, instead of any bag. `odom_only` adds the
-    identity map -> `odom_frame` (default `<robot>/odom`). `strip` defaults to
+    identity map -> the configuration's odom_frame. `strip` defaults to
     `config.default_strip_frames(map_frame, odom_frame)`: [map_frame, <robot>/map].
     """
     bags: Sequence[str] = ()
@@ -75,20 +75,15 @@ class TfOptions:
     strip: Optional[Sequence[str]] = None
     posterior: Optional[str] = None        # TUM file: the SLAM's final trajectory of the report frame
     posterior_topic: Optional[str] = None  # or a nav_msgs/Path topic in the bags (last message)
-    odom_frame: Optional[str] = None       # the robot's odometry frame ('': <robot>/odom)
 
-    @property
-    def odom(self):
-        return self.odom_frame or self.robot + '/odom'
-
-    def strip_frames(self, map_frame):
+    def strip_frames(self, map_frame, odom_frame):
         if self.strip is not None:
             return list(self.strip)
-        return default_strip_frames(map_frame, self.odom)
+        return default_strip_frames(map_frame, odom_frame)
 
-    def identity(self, map_frame):
-        """(map_frame, odometry frame) of the odometry-only identity, or None."""
-        return (map_frame, self.odom) if self.odom_only else None
+    def identity(self, map_frame, odom_frame):
+        """(map_frame, odom_frame): the odometry-only identity, or None."""
+        return (map_frame, odom_frame) if self.odom_only else None
 
     def problems(self):
         out = []
@@ -118,8 +113,6 @@ class TfOptions:
             out.append('--posterior-topic reads the bags: give --bag or --slam-bag')
         if frame_problem('robot', self.robot):
             out.append('robot: %r is not a frame prefix' % self.robot)
-        if self.odom_frame is not None and frame_problem('odom_frame', self.odom_frame):
-            out.append(frame_problem('odom_frame', self.odom_frame))
         return out
 
 
@@ -167,8 +160,8 @@ def load_tf(cfg: ScoringConfig, tf: TfOptions, progress: Optional[Progress] = No
     """The run's TF source: a `tf_source.BagTf` or a `tf_source.TumTrajectory`."""
     if tf.trajectory:
         return read_tum(tf.trajectory, cfg.report_frame, cfg.map_frame)
-    return read_bags(tf.bags, tf.slam_bags, tf.strip_frames(cfg.map_frame),
-                     tf.identity(cfg.map_frame), cfg.tf_cache_time, progress)
+    return read_bags(tf.bags, tf.slam_bags, tf.strip_frames(cfg.map_frame, cfg.odom_frame),
+                     tf.identity(cfg.map_frame, cfg.odom_frame), cfg.tf_cache_time, progress)
 
 
 def load_posterior(cfg: ScoringConfig, tf: TfOptions):
@@ -283,7 +276,7 @@ def _score_robot(cfg: ScoringConfig, tf: TfOptions, aligner: AlignerOptions, sou
     if is_bag and not source.has_frame(cfg.map_frame):
         log.warning('no %s frame in the TF read (after stripping %s): nothing can be placed; '
                     'give --odom-only or a --slam-bag with %s', cfg.map_frame,
-                    ', '.join(tf.strip_frames(cfg.map_frame)), cfg.map_frame)
+                    ', '.join(tf.strip_frames(cfg.map_frame, cfg.odom_frame)), cfg.map_frame)
     steps = aligner_steps(reports, surveyed, map_lookup, cfg.map_frame, cfg.fiducials,
                           aligner, cfg.use_optical_frame_report,
                           horizon_ns=source.last_ns if is_bag else None,
@@ -502,8 +495,10 @@ class Export:
 
 def export_tum(tf: TfOptions, fiducials, artifacts, out, frame='chinook/base', rate=10.0,
                map_frame='map', aligner: Optional[AlignerOptions] = None,
-               use_optical_frame_report=False, progress: Optional[Progress] = None) -> Export:
+               use_optical_frame_report=False, progress: Optional[Progress] = None,
+               odom_frame=None) -> Export:
     """The darpa-frame trajectory of `frame` as a TUM file, for evo and other tools.
+    `odom_frame` (default `<robot>/odom`): the odometry-only identity's child.
 
     darpa <- frame at every 1/rate s of the run = the final alignment (from every
     fiducial, the aligner's last valid step) x map <- frame from TF. Samples where TF
@@ -518,7 +513,8 @@ def export_tum(tf: TfOptions, fiducials, artifacts, out, frame='chinook/base', r
             problems.append('%s: a file is required' % name)
         elif not os.path.isfile(path):
             problems.append('%s: no such file %s' % (name, path))
-    for name, value in (('map_frame', map_frame), ('frame', frame)):
+    odom_frame = odom_frame or tf.robot + '/odom'
+    for name, value in (('map_frame', map_frame), ('frame', frame), ('odom_frame', odom_frame)):
         if frame_problem(name, value):
             problems.append(frame_problem(name, value))
     if not out:
@@ -527,15 +523,15 @@ def export_tum(tf: TfOptions, fiducials, artifacts, out, frame='chinook/base', r
     # inf gave a zero step, 1e-300 an infinite one
     if not (rate > 0 and 1e9 / rate >= 1 and 1e9 / rate < 2 ** 63):
         problems.append('rate: must be a number of Hz > 0 and <= 1e9, got %r' % rate)
-    if not problems and map_frame == tf.odom:
+    if not problems and map_frame == odom_frame:
         problems.append('map_frame and odom_frame are both %r' % map_frame)
     if problems:
         raise ConfigError('invalid export options: ' + '; '.join(problems))
     surveyed = {p.label: p.position for p in read_fiducials(fiducials)}
     reports = read_coded_artifacts(artifacts)
     cfg = ScoringConfig()
-    source = read_bags(tf.bags, tf.slam_bags, tf.strip_frames(map_frame), tf.identity(map_frame),
-                       cfg.tf_cache_time, progress)
+    source = read_bags(tf.bags, tf.slam_bags, tf.strip_frames(map_frame, odom_frame),
+                       tf.identity(map_frame, odom_frame), cfg.tf_cache_time, progress)
     steps = aligner_steps(reports, surveyed, source.lookup(map_frame), map_frame, fiducials,
                           aligner, use_optical_frame_report,
                           horizon_ns=source.last_ns, tf_timeout_ns=int(cfg.tf_timeout * 1e9),

@@ -293,5 +293,5 @@ class RunMeter:
                 self.positions.append(p)
             else:
                 self.missed += 1
-                self.last_error = error
+                self.last_error = (error or '').strip()
             self._next_ns += self.period_ns

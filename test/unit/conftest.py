@@ -24,3 +24,18 @@ def run_damage_script(script, source, work, seed, timeout=3600):
     assert proc.returncode == 0, proc.stderr[-3000:]
     read, refused = (int(v) for v in proc.stdout.split())
     assert read + refused == count and refused > count // 3
+
+
+import pytest  # noqa: E402
+
+
+@pytest.fixture(scope='session')
+def ros_robot_run(tmp_path_factory):
+    """The `ros_robot` run (a ROS robot's frames, sim.ros_run), generated once per
+    session: (RosRobotRun, {'bag', 'artifacts', 'truth'}: paths, the truth document)."""
+    import json
+    from subt_scoring.sim import ros_run
+    r = ros_run.RosRobotRun()
+    paths = r.write(str(tmp_path_factory.mktemp('ros_robot')))
+    with open(paths['truth']) as f:
+        return r, paths, json.load(f)

@@ -1,0 +1,181 @@
+"""The TF rules (repeated stamps, the 1 us edge rule) in every TF source, without a master.
+
+Each rule is checked against tf2 itself: the offline reader's C++ buffer
+(`subt_scoring._bag_tf`, include/subt_scoring/tf_rules.h), the rospy side's
+`tf_rules` with tf2_py's BufferCore (what the scoring node's listener fills), and TUM
+trajectories. Stamps are made the way the issue describes them: the bag's TF through
+`Time.from_sec`, the coded-artifacts file's times as `%.6f` writes them.
+"""
+
+import subprocess
+import sys
+
+import genpy
+import numpy as np
+import pytest
+import rosbag
+import rospy
+import tf2_py
+from geometry_msgs.msg import TransformStamped
+from tf2_msgs.msg import TFMessage
+
+from subt_scoring import tf_rules
+from subt_scoring.formats import parse_stamp_ns
+from subt_scoring.ros_conversions import TfLookup
+from subt_scoring.tf_rules import EDGE_TOLERANCE_NS, TfRepeats, edge_stamp, tf2_stamp_ns
+from subt_scoring.tf_source import read_bags, read_tum
+
+S = 1000000000
+
+
+def tf(stamp, parent, child, x=0.0):
+    t = TransformStamped()
+    t.header.stamp = stamp
+    t.header.frame_id, t.child_frame_id = parent, child
+    t.transform.translation.x = x
+    t.transform.rotation.w = 1.0
+    return t
+
+
+def from_sec(seconds):
+    """A stamp as a rospy node makes it from float seconds (truncated to the ns)."""
+    return genpy.Time.from_sec(seconds)
+
+
+def file_ns(seconds):
+    """The coded-artifacts file's time of `seconds`: '%.6f', read back exactly."""
+    return parse_stamp_ns('%.6f' % seconds)
+
+
+# 50 Hz odometry from 1817.9000004 s (0.4 us past the microsecond the file writes) to
+# from_sec(1818.32) = 1818.319999999 s
+FIRST_S, LAST_S = 1817.9000004, 1818.32
+STAMPS = [from_sec(FIRST_S + k * 0.02) for k in range(21)] + [from_sec(LAST_S)]
+
+
+def test_the_stamps_are_what_the_issue_describes():
+    assert from_sec(1818.32).to_nsec() == 1818319999999
+    assert file_ns(1818.32) == 1818320000000            # 1 ns past the last sample
+    assert 399 <= STAMPS[0].to_nsec() - file_ns(FIRST_S) <= 400  # 0.4 us before the first
+
+
+def test_tf2_stamp_is_what_tf2_py_stores():
+    core = tf2_py.BufferCore(rospy.Duration(100.0))
+    rng = np.random.RandomState(3)
+    for secs, nsecs in [(1818, 319999999), (1566248111, 460000000), (1566248111, 460000001),
+                        (0, 999999999)] + [(int(s), int(n)) for s, n in zip(
+                            rng.randint(0, 2 ** 31, 200), rng.randint(0, S, 200))]:
+        core.clear()
+        core.set_transform(tf(rospy.Time(secs, nsecs), 'a', 'b'), 'test')
+        stored = core.lookup_transform_core('a', 'b', rospy.Time(0)).header.stamp
+        assert tf2_stamp_ns(secs, nsecs) == stored.to_nsec(), (secs, nsecs)
+
+
+def test_repeats_are_counted_per_link_once_each():
+    r = TfRepeats()
+    assert r.check('odom', 'base', 5) == tf_rules.NEW
+    assert r.check('odom', 'base', 6) == tf_rules.NEW
+    assert r.check('odom', 'base', 5) == tf_rules.FIRST_REPEAT
+    assert r.check('odom', 'base', 5) == tf_rules.REPEAT
+    assert r.check('map', 'odom', 5) == tf_rules.NEW      # another child: its own stamps
+    assert r.check('odom2', 'base', 6) == tf_rules.FIRST_REPEAT  # tf2 keys on the child
+    assert r.counts == {'odom -> base': 2, 'odom2 -> base': 1}
+
+
+def core_with(stamps):
+    core = tf2_py.BufferCore(rospy.Duration(100.0))
+    for s in stamps:
+        core.set_transform(tf(s, 'odom', 'base', s.to_sec() - FIRST_S), 'test')
+    return core
+
+
+def can_in(core):
+    return lambda ns: core.can_transform_core('odom', 'base', rospy.Time(ns // S, ns % S))[0]
+
+
+@pytest.mark.parametrize('stamp_ns, expected', [
+    (file_ns(LAST_S), from_sec(LAST_S).to_nsec()),           # 1 ns after the last sample
+    (file_ns(FIRST_S), STAMPS[0].to_nsec()),                 # 0.4 us before the first
+    (STAMPS[5].to_nsec() + 7, STAMPS[5].to_nsec() + 7),      # inside: itself
+    (from_sec(LAST_S).to_nsec() + EDGE_TOLERANCE_NS, from_sec(LAST_S).to_nsec()),
+    (STAMPS[0].to_nsec() - EDGE_TOLERANCE_NS, STAMPS[0].to_nsec()),
+    (from_sec(LAST_S).to_nsec() + EDGE_TOLERANCE_NS + 1, None),   # further out: refused
+    (STAMPS[0].to_nsec() - 2000, None),
+])
+def test_edge_stamp_with_tf2(stamp_ns, expected):
+    assert edge_stamp(can_in(core_with(STAMPS)), stamp_ns) == expected
+
+
+def test_offline_reader_applies_both_rules(tmp_path):
+    # the same bag twice in one read would be refused by the CLI; here: every sample
+    # written twice, as two publishers do
+    twice = str(tmp_path / 'twice.bag')
+    with rosbag.Bag(twice, 'w') as bag:
+        for stamp in STAMPS:
+            for _ in range(2):
+                bag.write('/tf', TFMessage([tf(stamp, 'odom', 'base', stamp.to_sec() - FIRST_S)]),
+                          stamp)
+    source = read_bags([twice], strip=())
+    assert source.repeated == {'odom -> base': len(STAMPS)}
+    plain, edge = source.lookup('odom'), source.lookup('odom', at_edge=True)
+    for stamp_ns, x in [(file_ns(LAST_S), LAST_S - FIRST_S), (file_ns(FIRST_S), 0.0)]:
+        T, reason = plain('base', stamp_ns)
+        assert T is None and 'extrapolation' in reason
+        T, reason = edge('base', stamp_ns)
+        assert reason == '' and T[0, 3] == pytest.approx(x, abs=1e-9)
+    T, reason = edge('base', from_sec(LAST_S).to_nsec() + 2000)
+    assert T is None and 'extrapolation 0.000002' in reason
+
+
+def test_reader_prints_nothing_for_repeats(tmp_path):
+    """tf2 would print two lines per repeat; the reader prints none (a child process, so
+    stderr is its own)."""
+    path = str(tmp_path / 'twice.bag')
+    with rosbag.Bag(path, 'w') as bag:
+        for stamp in STAMPS:
+            for _ in range(3):
+                bag.write('/tf', TFMessage([tf(stamp, 'odom', 'base')]), stamp)
+    code = ('import sys; from subt_scoring.tf_source import read_bags; '
+            'print(read_bags([sys.argv[1]], strip=()).repeated)')
+    out = subprocess.run([sys.executable, '-c', code, path], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "{'odom -> base': %d}" % (2 * len(STAMPS))
+    assert 'TF_REPEATED_DATA' not in out.stderr and out.stderr == ''
+
+
+class _Buffer:
+    """tf2_py's BufferCore behind tf2_ros.Buffer's two calls TfLookup makes."""
+
+    def __init__(self, core):
+        self.core = core
+
+    def can_transform(self, target, source, t, return_debug_tuple=False):
+        ok, error = self.core.can_transform_core(target, source, t)
+        return (ok, error) if return_debug_tuple else ok
+
+    def lookup_transform(self, target, source, t):
+        return self.core.lookup_transform_core(target, source, t)
+
+
+def test_node_lookup_applies_the_edge_rule_only_when_asked():
+    buffer = _Buffer(core_with(STAMPS))
+    plain, edge = TfLookup(buffer, 'odom'), TfLookup(buffer, 'odom', at_edge=True)
+    T, reason = plain('base', file_ns(LAST_S))
+    assert T is None and 'extrapolation 0.000000001s into the future' in reason
+    T, reason = edge('base', file_ns(LAST_S))
+    assert reason == '' and T[0, 3] == pytest.approx(LAST_S - FIRST_S, abs=1e-9)
+    T, reason = edge('base', file_ns(FIRST_S))
+    assert reason == '' and T[0, 3] == pytest.approx(0.0, abs=1e-9)
+    T, reason = edge('base', file_ns(FIRST_S) - 1000)
+    assert T is None and 'past' in reason
+
+
+def test_tum_trajectory_edges(tmp_path):
+    path = tmp_path / 't.tum'
+    path.write_text('1.000000400 0 0 0 0 0 0 1\n2.000000000 1 0 0 0 0 0 1\n')
+    traj = read_tum(str(path), 'base', 'map')
+    plain, edge = traj.lookup('map'), traj.lookup('map', at_edge=True)
+    assert plain('base', 1 * S)[0] is None
+    assert edge('base', 1 * S)[0][0, 3] == 0.0
+    assert edge('base', 2 * S + 1000)[0][0, 3] == 1.0
+    assert edge('base', 2 * S + 1001)[0] is None
