@@ -221,7 +221,7 @@ private:
       latest_tf_ = ros::Time();
     }
     last_tf_update_ = now;
-    const std::string authority = event.getPublisherName();
+    const std::string authority = event.getPublisherName();  // the callerid of the connection
     for (const geometry_msgs::TransformStamped& t : event.getMessage()->transforms)
     {
       if (!is_static)
@@ -234,6 +234,10 @@ private:
                    "are counted, not read again (scoring_node says how many)",
                    stripSlash(t.header.frame_id).c_str(), stripSlash(t.child_frame_id).c_str(),
                    stampText(t.header.stamp).c_str());
+        if (verdict == TfRepeats::kOld)
+          ROS_WARN_THROTTLE(10.0, "frame_aligner: TF %s -> %s at t=%s is older than the %.0f s kept: ignored",
+                            stripSlash(t.header.frame_id).c_str(), stripSlash(t.child_frame_id).c_str(),
+                            stampText(t.header.stamp).c_str(), config_.tf_timeout + 30.0);
         if (verdict != TfRepeats::kNew)
           continue;
         latest_tf_ = std::max(latest_tf_, t.header.stamp);

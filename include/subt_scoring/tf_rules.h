@@ -5,7 +5,9 @@
 // - TfRepeats: a transform whose child already has a sample at that stamp is counted
 //   per link and not handed to tf2. tf2 ignores it anyway, but prints two lines
 //   (TF_REPEATED_DATA) for every one; two publishers of one transform, or a node on sim
-//   time publishing faster than /clock advances, make thousands in one bag.
+//   time publishing faster than /clock advances, make thousands in one bag. With a
+//   window (a buffer that keeps only so much), a sample older than it is skipped too
+//   (tf2's TF_OLD_DATA, per sample, e.g. a looped bag's second pass behind the first).
 // - edgeStamp: a lookup at most `tolerance` (the coded-artifacts file's 1 us) outside
 //   the samples of the chain is made at the end sample. The file keeps microseconds, TF
 //   nanoseconds: a report at a run's last TF sample is otherwise "extrapolation
@@ -37,6 +39,7 @@ public:
     kNew,           // a sample tf2 does not hold: insert it
     kRepeat,        // a stamp its child already has: skip it (counted)
     kFirstRepeat,   // the same, the first time for its link (say so once)
+    kOld,           // older than the window the buffer keeps: skip it (tf2: TF_OLD_DATA)
   };
 
   // `window_ns` > 0: stamps older than the newest of a child by more than that are
@@ -50,6 +53,8 @@ public:
   {
     std::set<std::uint64_t>& stamps = stamps_[child];
     const std::uint64_t ns = stamp.toNSec();
+    if (window_ns_ > 0 && !stamps.empty() && ns + static_cast<std::uint64_t>(window_ns_) < *stamps.rbegin())
+      return kOld;
     if (!stamps.insert(ns).second)
     {
       const std::string link = parent + " -> " + child;
