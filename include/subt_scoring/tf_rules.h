@@ -19,6 +19,7 @@
 #include <tf2/buffer_core.h>
 
 #include <cstdint>
+#include <cstdlib>
 #include <set>
 #include <string>
 #include <unordered_map>
@@ -111,29 +112,18 @@ inline bool edgeStamp(const tf2::BufferCore& core, const std::string& target, co
     *at = stamp;
     return true;
   }
-  std::int64_t lo, hi;
-  if (t - tolerance_ns >= 0 && can(t - tolerance_ns))  // the samples end in [t - tol, t)
+  for (const std::int64_t start : { t - tolerance_ns, t + tolerance_ns })  // the last, the first
   {
-    lo = t - tolerance_ns;
-    hi = t;
-    while (hi - lo > 1)
+    if (start < 0 || !can(start))
+      continue;
+    // the samples are an interval: bisect between the covered `inside` and `t`
+    std::int64_t inside = start, outside = t;
+    while (std::abs(outside - inside) > 1)
     {
-      const std::int64_t mid = lo + (hi - lo) / 2;
-      (can(mid) ? lo : hi) = mid;
+      const std::int64_t mid = inside + (outside - inside) / 2;
+      (can(mid) ? inside : outside) = mid;
     }
-    *at = ros::Time().fromNSec(lo);
-    return true;
-  }
-  if (can(t + tolerance_ns))  // they begin in (t, t + tol]
-  {
-    lo = t;
-    hi = t + tolerance_ns;
-    while (hi - lo > 1)
-    {
-      const std::int64_t mid = lo + (hi - lo) / 2;
-      (can(mid) ? hi : lo) = mid;
-    }
-    *at = ros::Time().fromNSec(hi);
+    *at = ros::Time().fromNSec(static_cast<std::uint64_t>(inside));
     return true;
   }
   return false;

@@ -364,7 +364,7 @@ def score(cfg: ScoringConfig, tf: TfOptions, aligner: Optional[AlignerOptions] =
 def tf_report(source):
     """The results' keys on the TF read (`tf_repeated`, `tf_dropped`: offline every
     message is read), and one warning line per link whose stamps repeated."""
-    repeated = source.repeated
+    repeated = source.repeated_stamps
     for link, count in repeated.items():
         log.warning(repeat_text(link, count))
     return {'tf_repeated': repeated, 'tf_dropped': False}

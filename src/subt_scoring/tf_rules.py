@@ -86,22 +86,19 @@ def edge_stamp(can: Callable[[int], bool], stamp_ns, tolerance_ns=EDGE_TOLERANCE
     """
     if can(stamp_ns):
         return stamp_ns
-    if stamp_ns - tolerance_ns >= 0 and can(stamp_ns - tolerance_ns):
-        lo, hi = stamp_ns - tolerance_ns, stamp_ns   # the samples end in [lo, hi)
-        while hi - lo > 1:
-            mid = (lo + hi) // 2
-            if can(mid):
-                lo = mid
-            else:
-                hi = mid
-        return lo
-    if can(stamp_ns + tolerance_ns):
-        lo, hi = stamp_ns, stamp_ns + tolerance_ns   # they begin in (lo, hi]
-        while hi - lo > 1:
-            mid = (lo + hi) // 2
-            if can(mid):
-                hi = mid
-            else:
-                lo = mid
-        return hi
+    for inside in (stamp_ns - tolerance_ns, stamp_ns + tolerance_ns):  # the last, the first
+        if inside >= 0 and can(inside):
+            return _boundary(can, inside, stamp_ns)
     return None
+
+
+def _boundary(can, inside, outside):
+    """The covered stamp next to the uncovered ones, between `inside` (covered) and
+    `outside` (not), on either side of it: the samples are an interval."""
+    while abs(outside - inside) > 1:
+        mid = (inside + outside) // 2
+        if can(mid):
+            inside = mid
+        else:
+            outside = mid
+    return inside

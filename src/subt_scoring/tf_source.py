@@ -243,7 +243,7 @@ class TumTrajectory:
         q = _slerp(self.quaternions[i - 1], self.quaternions[i], r)
         return transform_matrix(p, q), ''
 
-    repeated = {}  # a trajectory file's lines are in strictly increasing time
+    repeated_stamps = {}  # a trajectory file's lines are in strictly increasing time
 
     def gaps(self) -> TfGaps:
         """The trajectory's lines as the samples of one transform."""

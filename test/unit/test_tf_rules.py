@@ -116,7 +116,7 @@ def test_offline_reader_applies_both_rules(tmp_path):
                 bag.write('/tf', TFMessage([tf(stamp, 'odom', 'base', stamp.to_sec() - FIRST_S)]),
                           stamp)
     source = read_bags([twice], strip=())
-    assert source.repeated == {'odom -> base': len(STAMPS)}
+    assert source.repeated_stamps == {'odom -> base': len(STAMPS)}
     plain, edge = source.lookup('odom'), source.lookup('odom', at_edge=True)
     for stamp_ns, x in [(file_ns(LAST_S), LAST_S - FIRST_S), (file_ns(FIRST_S), 0.0)]:
         T, reason = plain('base', stamp_ns)
@@ -136,7 +136,7 @@ def test_reader_prints_nothing_for_repeats(tmp_path):
             for _ in range(3):
                 bag.write('/tf', TFMessage([tf(stamp, 'odom', 'base')]), stamp)
     code = ('import sys; from subt_scoring.tf_source import read_bags; '
-            'print(read_bags([sys.argv[1]], strip=()).repeated)')
+            'print(read_bags([sys.argv[1]], strip=()).repeated_stamps)')
     out = subprocess.run([sys.executable, '-c', code, path], capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "{'odom -> base': %d}" % (2 * len(STAMPS))

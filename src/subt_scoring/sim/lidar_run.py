@@ -64,17 +64,9 @@ class LidarRun(runs.CourseRun):
     """The run in memory (poses, odometry, coded lines); `write` casts the scans."""
 
     def __init__(self, seed=1):            # pylint: disable=super-init-not-called
-        self.spec = spec = SPEC
         self.name = NAME
-        self.seed = seed
-        self.model = base.OdometryModel(**spec.odometry)
+        self._drive(SPEC, seed)
         self.drifts = course.SR_DRIFTS
-        self.states = runs.simulate_route(spec)
-        self.poses = runs.true_poses(self.states, spec.floor)
-        self.n = len(self.poses)
-        self.odom_tq, self.odom = base.integrate_odometry(self.poses, self.model,
-                                                          seed + spec.seed_offset)
-        self.T_darpa_odom = self.poses[0]
         self.first_ns = self._stamp(0)
         self.last_ns = self._stamp(self.n - 1)
         self.tunnel = tunnel_mod.sr_tunnel(seed)

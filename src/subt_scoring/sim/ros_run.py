@@ -74,18 +74,11 @@ class RosRobotRun(runs.CourseRun):
     with ROS frames and real-robot stamps); `write` puts it on disk."""
 
     def __init__(self, seed=1):   # pylint: disable=super-init-not-called
-        self.spec = spec = SPEC
         self.name = NAME
-        self.seed = seed
-        self.model = base.OdometryModel(**spec.odometry)
+        self._drive(SPEC, seed)
+        spec = self.spec
         self.slam_model = runs.SlamModel()
         self.drifts = course.SR_DRIFTS
-        self.states = runs.simulate_route(spec)
-        self.poses = runs.true_poses(self.states, spec.floor)
-        self.n = len(self.poses)
-        self.odom_tq, self.odom = base.integrate_odometry(self.poses, self.model,
-                                                          seed + spec.seed_offset)
-        self.T_darpa_odom = self.poses[0]
         extra = np.random.RandomState(seed + spec.seed_offset).randint(0, 1000, self.n)
         extra[0], extra[-1] = FIRST_EXTRA_NS, LAST_EXTRA_NS
         self.extra_ns = [int(e) for e in extra]

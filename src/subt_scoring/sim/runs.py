@@ -344,24 +344,30 @@ class CourseRun:
     def __init__(self, name, seed=1, odometry=None, slam=None):
         if name not in RUNS:
             raise KeyError('unknown run %r (known: %s)' % (name, ', '.join(NAMES)))
-        self.spec = spec = RUNS[name]
         self.name = name
-        self.seed = seed
-        self.model = odometry or base.OdometryModel(**spec.odometry)
+        self._drive(RUNS[name], seed, odometry)
+        spec = self.spec
         self.slam_model = slam or SlamModel()
         self.drifts = course.DRIFTS[spec.course]
-        self.states = simulate_route(spec)
-        self.poses = true_poses(self.states, spec.floor)
-        self.n = len(self.poses)
-        self.odom_tq, self.odom = base.integrate_odometry(self.poses, self.model,
-                                                          seed + spec.seed_offset)
-        self.T_darpa_odom = self.poses[0]
         self.first_ns = self._stamp(0)
         self.last_ns = self._stamp(self.n - 1)
         self.slam_tq, self.slam, self.closures, self.slam_base = slam_estimate(
             self.poses, self.T_darpa_odom, self.odom, self.slam_model, seed + spec.seed_offset)
         self.path = posterior_path(self.poses, self.T_darpa_odom, self.slam_model)
         self._plan()
+
+    def _drive(self, spec: RunSpec, seed, odometry=None, states=None):
+        """The run's route (`states`, default simulated from `spec`), its true poses and
+        its drifting odometry: what every generated run built on this one shares."""
+        self.spec = spec
+        self.seed = seed
+        self.model = odometry or base.OdometryModel(**spec.odometry)
+        self.states = simulate_route(spec) if states is None else states
+        self.poses = true_poses(self.states, spec.floor)
+        self.n = len(self.poses)
+        self.odom_tq, self.odom = base.integrate_odometry(self.poses, self.model,
+                                                          seed + spec.seed_offset)
+        self.T_darpa_odom = self.poses[0]
 
     def _stamp(self, k):
         return self.spec.t0_ns + k * base.DT_NS

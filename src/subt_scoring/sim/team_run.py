@@ -101,18 +101,10 @@ class TeamRobot(runs.CourseRun):
 
     def __init__(self, robot, states, seed):   # pylint: disable=super-init-not-called
         self.robot = robot
-        self.spec = spec = SPECS[robot]
         self.name = NAME + '.' + robot
-        self.seed = seed
         self.frames = frames(robot)
-        self.model = base.OdometryModel(**spec.odometry)
+        self._drive(SPECS[robot], seed, states=states)
         self.drifts = course.SR_DRIFTS
-        self.states = states
-        self.poses = runs.true_poses(states, spec.floor)
-        self.n = len(self.poses)
-        self.odom_tq, self.odom = base.integrate_odometry(self.poses, self.model,
-                                                          seed + spec.seed_offset)
-        self.T_darpa_odom = self.poses[0]
         self.first_ns = self._stamp(0)
         self.last_ns = self._stamp(self.n - 1)
         self._plan()
