@@ -278,16 +278,19 @@ private:
     while (next_ < passed_)
     {
       const CodedReport& obs = config_.observations[next_];
-      if (!process(obs, stampOf(obs), now, first_passed_wall_[next_]))
+      if (!process(obs, stampOf(obs), now, &first_passed_wall_[next_]))
         return;  // its TF may still come
       ++next_;
+      head_chain_ = ros::Time();
     }
   }
 
   static ros::Time stampOf(const CodedReport& obs) { return ros::Time(obs.time.sec, obs.time.nsec); }
 
   // Returns false while the observation must wait for its TF.
-  bool process(const CodedReport& obs, const ros::Time& stamp, const ros::Time& now, const ros::WallTime& passed_wall)
+  // `waiting_since`: when ROS time first passed its stamp, moved on whenever its chain
+  // gets newer TF (a SLAM that lags the bag is waited for).
+  bool process(const CodedReport& obs, const ros::Time& stamp, const ros::Time& now, ros::WallTime* waiting_since)
   {
     const std::string& frame = config_.use_optical_frame_report ? obs.image_frame : obs.report_frame;
     const Eigen::Vector3d& point = config_.use_optical_frame_report ? obs.image_point : obs.report_point;
@@ -329,7 +332,17 @@ private:
       }
     }
 
-    const double waited_wall = (ros::WallTime::now() - passed_wall).toSec();
+    ros::Time chain;
+    std::string ignored;
+    if (tf_buffer_._getLatestCommonTime(tf_buffer_._lookupFrameNumber(config_.map_frame),
+                                        tf_buffer_._lookupFrameNumber(frame), chain, &ignored) == 0 &&
+        chain != head_chain_)
+    {
+      if (!head_chain_.isZero())
+        *waiting_since = ros::WallTime::now();
+      head_chain_ = chain;
+    }
+    const double waited_wall = (ros::WallTime::now() - *waiting_since).toSec();
     if (passed && waited_wall >= config_.tf_wall_timeout)
     {
       std::ostringstream reason;
@@ -462,6 +475,7 @@ private:
 
   void startOver()
   {
+    head_chain_ = ros::Time();
     sightings_.clear();
     history_.steps.clear();
     next_ = 0;
@@ -485,6 +499,7 @@ private:
   std::size_t next_ = 0;                      // next observation to process
   std::size_t passed_ = 0;                    // observations whose stamp ROS time has passed
   std::vector<ros::WallTime> first_passed_wall_;  // per observation: when ROS time first passed its stamp
+  ros::Time head_chain_;  // the latest TF the next observation's chain had, when last seen
   ros::Time last_now_;
 };
 

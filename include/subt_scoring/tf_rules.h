@@ -20,7 +20,8 @@
 
 #include <cstdint>
 #include <cstdlib>
-#include <set>
+#include <algorithm>
+#include <deque>
 #include <string>
 #include <unordered_map>
 #include <utility>
@@ -52,29 +53,22 @@ public:
   // `stamp` as tf2 stores it (after the conversion the caller's tf2 binding makes).
   Verdict check(const std::string& parent, const std::string& child, const ros::Time& stamp)
   {
-    std::set<std::uint64_t>& stamps = stamps_[child];
+    std::deque<std::uint64_t>& stamps = stamps_[child];  // sorted; mostly appended to
     const std::uint64_t ns = stamp.toNSec();
-    if (window_ns_ > 0 && !stamps.empty() && ns + static_cast<std::uint64_t>(window_ns_) < *stamps.rbegin())
+    if (window_ns_ > 0 && !stamps.empty() && ns + static_cast<std::uint64_t>(window_ns_) < stamps.back())
       return kOld;
-    if (!stamps.insert(ns).second)
+    if (stamps.empty() || ns > stamps.back())
+      stamps.push_back(ns);
+    else
     {
-      const std::string link = parent + " -> " + child;
-      auto it = index_.find(link);
-      if (it == index_.end())
-      {
-        index_[link] = counts_.size();
-        counts_.emplace_back(link, 1);
-        return kFirstRepeat;
-      }
-      ++counts_[it->second].second;
-      return kRepeat;
+      const auto at = std::lower_bound(stamps.begin(), stamps.end(), ns);
+      if (at != stamps.end() && *at == ns)
+        return repeat(parent + " -> " + child);
+      stamps.insert(at, ns);
     }
     if (window_ns_ > 0)
-    {
-      const std::uint64_t newest = *stamps.rbegin();
-      if (newest > static_cast<std::uint64_t>(window_ns_))
-        stamps.erase(stamps.begin(), stamps.lower_bound(newest - window_ns_));
-    }
+      while (stamps.front() + static_cast<std::uint64_t>(window_ns_) < stamps.back())
+        stamps.pop_front();
     return kNew;
   }
 
@@ -92,8 +86,21 @@ public:
   }
 
 private:
+  Verdict repeat(const std::string& link)
+  {
+    auto it = index_.find(link);
+    if (it == index_.end())
+    {
+      index_[link] = counts_.size();
+      counts_.emplace_back(link, 1);
+      return kFirstRepeat;
+    }
+    ++counts_[it->second].second;
+    return kRepeat;
+  }
+
   std::int64_t window_ns_;
-  std::unordered_map<std::string, std::set<std::uint64_t>> stamps_;  // child -> stamps (ns)
+  std::unordered_map<std::string, std::deque<std::uint64_t>> stamps_;  // child -> sorted stamps (ns)
   std::vector<std::pair<std::string, long long>> counts_;
   std::unordered_map<std::string, std::size_t> index_;  // link -> its entry in counts_
 };

@@ -112,6 +112,15 @@ class TfLookup:
             return None, str(e)
         return transform_to_matrix(msg.transform), ''
 
+    def latest(self, frame):
+        """The latest stamp (ns) TF can place `frame` at in the target frame, or None (no
+        chain yet): how far a chain's TF has come."""
+        import tf2_ros
+        try:
+            return time_to_ns(self.buffer.get_latest_common_time(self.target_frame, frame))
+        except tf2_ros.TransformException:
+            return None
+
 
 def path_message(samples, frame_id):
     """[(stamp_ns, position (3) or pose (4x4))] -> nav_msgs/Path in `frame_id` (a bare
@@ -146,7 +155,7 @@ class TfListener:
     succeeds is checked against the samples it used. The listener also keeps what the
     node needs to tell TF that lags or stops from TF that ended: `latest_ns`, the
     newest stamp of a dynamic transform received, and `last_new_wall`, the wall time of
-    the last sample that was not a repeat. As tf2_ros's listener, a jump back of ROS
+    the last dynamic sample that was not a repeat. As tf2_ros's listener, a jump back of ROS
     time clears the buffer (and the counts of that pass).
     """
 
@@ -198,10 +207,10 @@ class TfListener:
                         continue
                     stamp_ns = time_to_ns(stamp)
                     self.latest_ns = max(self.latest_ns, stamp_ns)
+                    self.last_new_wall = time.time()
                 if self.gaps is not None:
                     self.gaps.add(parent, child, 0 if static else stamp_ns, static=static)
                 self.received += 1
-                self.last_new_wall = time.time()
                 if static:
                     self.buffer.set_transform_static(t, who)
                 else:

@@ -12,7 +12,9 @@ report whose inputs are complete and leaves the rest waiting:
   `wall_timeout` wall seconds have passed since it fell due (so the verdict does not
   depend on the playback rate or on machine load), or when the run has ended. "ROS
   time" is the older of the clock and the TF the node has received (`tf_now_ns`): TF
-  that lags the clock (playback faster than the graph carries it) is waited for;
+  that lags the clock (playback faster than the graph carries it) is waited for; and
+  while the report's own chain still gets newer TF (`chain_time`: a SLAM that lags
+  the bag), the wall seconds count from its last progress;
 - a report given up is tried once more with the edge rule (`edge_lookup`: a stamp at
   most 1 us outside the chain's samples is looked up at their end, `tf_rules`).
 
@@ -46,6 +48,8 @@ def report_point(report: CodedReport, use_optical_frame_report=False):
 class _Pending:
     report: CodedReport
     due_wall: Optional[float] = None
+    chain_ns: Optional[int] = None       # the latest TF its chain had, when last seen
+    waited_wall: Optional[float] = None  # since when it waits with no new TF for its chain
 
 
 @dataclass
@@ -100,13 +104,15 @@ class ScoringSession:
         return None
 
     def advance(self, now_ns, wall_now, lookup: Lookup, final=False,
-                tf_now_ns: Optional[int] = None,
-                edge_lookup: Optional[Lookup] = None) -> List[Decision]:
+                tf_now_ns: Optional[int] = None, edge_lookup: Optional[Lookup] = None,
+                chain_time: Optional[Callable[[str], Optional[int]]] = None) -> List[Decision]:
         """Decide every report whose turn has come; returns them in stamp order.
 
         `final` (the run has ended) decides everything left with what is known.
         `tf_now_ns`: the latest stamp TF has delivered (None: the clock's `now_ns`);
-        `edge_lookup`: the lookup with the edge rule, tried when a report is given up.
+        `edge_lookup`: the lookup with the edge rule, tried when a report is given up;
+        `chain_time(frame)`: the latest stamp (ns, or None) TF can place `frame` at in
+        the map frame, so a report waits while its chain still advances.
         """
         horizon = now_ns if tf_now_ns is None else min(now_ns, tf_now_ns)
         decided = []
@@ -122,9 +128,15 @@ class ScoringSession:
             if now_ns < r.stamp_ns and not final:
                 break
             if item.due_wall is None:
-                item.due_wall = wall_now
+                item.due_wall = item.waited_wall = wall_now
+            if chain_time is not None and not final:
+                chain_ns = chain_time(report_point(r, self.use_optical_frame_report)[0])
+                if chain_ns != item.chain_ns:
+                    if item.chain_ns is not None:
+                        item.waited_wall = wall_now  # newer TF for its chain: still coming
+                    item.chain_ns = chain_ns
             expired = final or (horizon > r.stamp_ns + self.tf_timeout_ns
-                                and wall_now - item.due_wall >= self.wall_timeout)
+                                and wall_now - item.waited_wall >= self.wall_timeout)
             decision = self._decide(r, lookup, expired, edge_lookup)
             if decision is None:
                 break

@@ -11,7 +11,7 @@ bag holds after the strip rule (read with the offline reader into a `TfGaps`), a
 compares it with what the node's listener received:
 
 - `ended()`: the run is over only once the player has gone AND TF has stopped coming
-  (no new sample for `quiet_s` wall seconds, or every sample of the bag arrived); TF
+  (no new sample for `quiet_s` wall seconds: the bag's, or a SLAM's lagging it); TF
   still arriving after the player has gone is a backlog, waited for (at most
   `max_backlog_s`);
 - `report()`: `tf_dropped` (true when samples of the bag never arrived; null when the
@@ -48,19 +48,14 @@ class TfDelivery:
     def bag_samples(self):
         return None if self.expected is None else sum(len(s) for _, s in self.expected.values())
 
-    def complete(self, received: TfGaps):
-        """Every sample of the bag arrived (by count: cheap enough for every loop)."""
-        return self.expected is not None and all(
-            received.count(child) >= len(stamps) for child, (_, stamps) in self.expected.items())
-
-    def ended(self, player_gone_wall, last_new_wall, wall_now, received: TfGaps):
+    def ended(self, player_gone_wall, last_new_wall, wall_now):
         """True once the player has gone (`player_gone_wall`, None while it plays) and TF
         has stopped arriving; also sets `backlog` (TF still coming after the player)."""
         self.player_gone_wall = player_gone_wall
         if player_gone_wall is None or wall_now - player_gone_wall <= self.quiet_s:
             return False
-        if self.complete(received):
-            return True
+        # (every sample of the bag may have arrived while a SLAM's TF, lagging, still
+        # comes: only TF that has stopped ends the run)
         last = max(player_gone_wall, last_new_wall or 0.0)
         if wall_now - last > self.quiet_s:
             return True

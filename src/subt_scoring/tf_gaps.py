@@ -68,11 +68,6 @@ class TfGaps:
             return {child: (self._parent[child], list(stamps))
                     for child, stamps in self._stamps.items() if child not in self._static}
 
-    def count(self, child):
-        """How many distinct stamps the dynamic transform of `child` has."""
-        with self._lock:
-            return len(self._stamps.get(_frame(child), ()))
-
     def _up(self, frame):
         """frame, its parent, its parent's parent, ... (stopping at a loop)."""
         chain, seen = [frame], {frame}

@@ -178,3 +178,28 @@ def test_relative_metric_over_the_placed_reports_in_decision_order():
     assert rel.rmse == pytest.approx(0.0, abs=1e-9) and rel.assignment == [0, 1, 2]
     assert [label for label, _ in s.positions_map(upto=reports[1])] == ['backpack', 'drill']
     assert s.relative(upto=reports[0]).rmse == pytest.approx(0.0, abs=1e-12)
+
+
+def test_tf_that_lags_the_clock_or_still_comes_for_the_chain_is_waited_for():
+    """TF's own time (the newest stamp received) rules the give-up, and a chain that still
+    gets newer TF (a SLAM lagging the bag) restarts the wall-time wait; the edge rule is
+    the last resort of a report given up."""
+    s = session([rep('backpack', 10)])
+    s.set_alignment_steps([])
+    tf = Tf()
+    tf.until = 9 * S
+    chain = {'ns': 9 * S}
+    go = lambda wall, tf_now, **kw: s.advance(30 * S, wall, tf, tf_now_ns=tf_now,
+                                              chain_time=lambda frame: chain['ns'], **kw)
+    # the clock is 20 s past, but TF has only come to 9 s: wait, whatever the wall time
+    assert go(0.0, 9 * S) == [] and go(100.0, 9 * S) == []
+    # TF passes it by 6 s, but its chain is still coming (9.5, then 9.9 s): keep waiting
+    chain['ns'] = int(9.5 * S)
+    assert go(100.0, 16 * S) == [] and go(101.9, 16 * S) == []
+    chain['ns'] = int(9.9 * S)
+    assert go(101.9, 16 * S) == [] and go(103.8, 16 * S) == []
+    # it has stopped: 2 wall s after its last progress the report is given up, with the
+    # edge rule tried first
+    out = go(103.95, 16 * S, edge_lookup=lambda frame, stamp_ns: (shift(9.9), ''))
+    assert [d.result.status for d in out] == ['unaligned']   # placed (by the edge), no fit
+    assert out[0].position_map == pytest.approx((10.9, 0, 0))

@@ -26,7 +26,6 @@ BAG = {('chinook/odom', 'chinook/base'): [T0 + k * S // 50 for k in range(500)],
 def test_nothing_lost():
     d = TfDelivery(gaps(BAG), rate=50.0)
     received = gaps(BAG)
-    assert d.complete(received)
     dropped, block, line = d.report(received, None)
     assert dropped is False and line is None
     assert block['missing'] == {} and block['bag_samples'] == 600 and block['received'] == 600
@@ -39,7 +38,6 @@ def test_samples_lost_in_the_middle_and_at_the_end():
     got[('chinook/odom', 'chinook/base')] = odom[:100] + odom[150:400]  # 50 + 100 lost
     d = TfDelivery(gaps(BAG), rate=200.0)
     received = gaps(got)
-    assert not d.complete(received)
     dropped, block, line = d.report(received, None)
     assert dropped is True
     m = block['missing']['chinook/odom -> chinook/base']
@@ -54,22 +52,20 @@ def test_samples_lost_in_the_middle_and_at_the_end():
 
 def test_the_run_ends_once_the_player_has_gone_and_tf_has_stopped():
     d = TfDelivery(gaps(BAG), rate=200.0, quiet_s=2.0, max_backlog_s=60.0)
-    partial = gaps({k: v[:10] for k, v in BAG.items()})
-    assert not d.ended(None, 100.0, 101.0, partial)          # the player plays
-    assert not d.ended(100.0, 100.5, 101.0, partial)         # gone, just now
-    assert not d.ended(100.0, 103.0, 104.0, partial)         # TF still arriving: a backlog
-    assert d.backlog_s(103.0) == 3.0
-    assert d.ended(100.0, 103.0, 105.5, partial)             # quiet for 2 s: over
+    assert not d.ended(None, 100.0, 101.0)          # the player plays
+    assert not d.ended(100.0, 100.5, 101.0)         # gone, just now
+    assert not d.ended(100.0, 103.0, 104.0)         # TF still arriving: a backlog (the
+    assert d.backlog_s(103.0) == 3.0                # bag's, or a lagging SLAM's)
+    assert d.ended(100.0, 103.0, 105.5)             # quiet for 2 s: over
     assert not d.gave_up
-    assert d.ended(100.0, 100.1, 102.5, gaps(BAG))           # everything arrived
-    assert d.ended(100.0, 159.9, 160.5, partial) and d.gave_up  # the backlog wait is up
+    assert d.ended(100.0, 159.9, 160.5) and d.gave_up  # the backlog wait is up
 
 
 def test_unknown_bag_reports_null_and_still_waits_for_a_backlog():
     d = TfDelivery(None, rate=None)
     received = gaps(BAG)
-    assert not d.ended(100.0, 102.5, 103.0, received)
-    assert d.ended(100.0, 102.5, 104.6, received)
+    assert not d.ended(100.0, 102.5, 103.0)
+    assert d.ended(100.0, 102.5, 104.6)
     dropped, block, line = d.report(received, 102.5)
     assert dropped is None and line is None and block['missing'] is None
     assert block['backlog_s'] == 2.5 and 'waited for' in block['hint']
