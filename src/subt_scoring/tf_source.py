@@ -16,10 +16,10 @@ A TUM trajectory (`t x y z qx qy qz qw` a line) gives the pose of one frame in t
 map frame; poses between two lines are interpolated (position linearly, rotation
 by slerp), and nothing is extrapolated.
 
-Both apply the package's TF rules (`tf_rules`; for bags in C++, `tf_rules.h`): a sample
-whose stamp its child already has is counted per link, not read again
-(`BagTf.repeated_stamps`),
-and a lookup `at_edge` at most 1 us outside the samples is made at the end sample.
+Both apply the package's TF rules (`tf_rules`; for bags in C++, `tf_rules.h`, at the one
+insertion `BagTf.add`, so every container gets them): a sample whose stamp its child
+already has is counted per link, not read again (`BagTf.repeated_stamps`), and a lookup
+`at_edge` at most 1 us outside the samples is made at the end sample.
 """
 
 import bisect
