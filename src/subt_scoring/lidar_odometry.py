@@ -19,8 +19,15 @@ is the one node in `scripts/lidar_odometry.py`) has the same shape:
    corrections on TF stay what was known at each stamp (the causal timeline).
 
 The pip packages are imported by their estimator only, when it is made.
+
+Threads: every estimator runs on one thread by default (`threads` 1). With more, the
+systems' TBB parallel sums add in a different order each run, and the last-bit
+differences grow over a run: GenZ-ICP on sr_lidar scored RMSE 0.11 m one run and
+0.91 m the next with automatic threads; with one thread every run gives the same
+poses, bit for bit.
 """
 
+import os
 from dataclasses import dataclass, field
 from typing import Dict, List, Optional, Sequence, Tuple
 
@@ -95,13 +102,27 @@ def _set_kiss_odometry(data, mapping, p):
     mapping.voxel_size = p['voxel_size']
 
 
+def _run_on_cpus(n):
+    """Restrict this process to `n` of the CPUs it may use (0: leave it as it is).
+
+    For GenZ-ICP 0.3.2, whose Python wrapper drops its `max_num_threads`: its TBB sizes
+    its thread pool from the process's CPU affinity when it first runs, so this is how
+    its thread count is set. Which CPUs: `n` in a row from one chosen by the process id,
+    so that two such nodes on one machine do not both take the first.
+    """
+    cpus = sorted(os.sched_getaffinity(0))
+    if 0 < n < len(cpus):
+        start = os.getpid() % len(cpus)
+        os.sched_setaffinity(0, (cpus + cpus)[start:start + n])
+
+
 class KissIcp(Estimator):
     """KISS-ICP (pip `kiss-icp`, `kiss_icp.kiss_icp.KissICP`)."""
 
     name = 'kiss_icp'
     requirement = 'kiss-icp==1.3.0'
     PARAMETERS = {'max_range': 60.0, 'min_range': 0.5, 'voxel_size': 0.5, 'deskew': False,
-                  'max_points_per_voxel': 20, 'threads': 0}
+                  'max_points_per_voxel': 20, 'threads': 1}
 
     def __init__(self, **parameters):
         from kiss_icp.config import KISSConfig
@@ -121,7 +142,13 @@ class KissIcp(Estimator):
 class GenzIcp(Estimator):
     """GenZ-ICP (pip `genz-icp`, `genz_icp.genz_icp.GenZICP`): KISS-ICP's pipeline with
     point-to-plane and point-to-point residuals weighted by the scene's planarity, for
-    degenerate scenes such as corridors and tunnels."""
+    degenerate scenes such as corridors and tunnels.
+
+    `threads` > 0 restricts the whole process to that many CPUs (`_run_on_cpus`), before
+    GenZ-ICP's TBB first runs. Only the first GenZ-ICP made in a process is
+    reproducible: GenZ-ICP 0.3.2 keeps state across instances (a second one on the same
+    clouds gives other poses), so a node makes exactly one.
+    """
 
     name = 'genz_icp'
     requirement = 'genz-icp==0.3.2'
@@ -130,13 +157,14 @@ class GenzIcp(Estimator):
     # 16-beam run here, more than the 100 ms between scans)
     PARAMETERS = {'max_range': 60.0, 'min_range': 0.5, 'voxel_size': 0.5, 'deskew': False,
                   'planarity_threshold': 0.2, 'desired_num_voxelized_points': 500,
-                  'max_points_per_voxel': 1, 'max_num_iterations': 10, 'threads': 0}
+                  'max_points_per_voxel': 1, 'max_num_iterations': 10, 'threads': 1}
 
     def __init__(self, **parameters):
         from genz_icp.config.config import (AdaptiveThresholdConfig, DataConfig,
                                             MappingConfig, RegistrationConfig)
         from genz_icp.genz_icp import GenZICP
         p = _checked(parameters, self.PARAMETERS, self.name)
+        _run_on_cpus(p['threads'])
 
         class Config:  # the shape GenZICP reads (its own parser adds only file handling)
             data = DataConfig(max_range=p['max_range'], min_range=p['min_range'],
@@ -145,8 +173,7 @@ class GenzIcp(Estimator):
                                     planarity_threshold=p['planarity_threshold'],
                                     desired_num_voxelized_points=p['desired_num_voxelized_points'],
                                     max_points_per_voxel=p['max_points_per_voxel'])
-            registration = RegistrationConfig(max_num_iterations=p['max_num_iterations'],
-                                              max_num_threads=p['threads'])
+            registration = RegistrationConfig(max_num_iterations=p['max_num_iterations'])
             adaptive_threshold = AdaptiveThresholdConfig()
         self.genz = GenZICP(Config)
 
@@ -168,7 +195,7 @@ class KissSlam(Estimator):
     requirement = 'kiss-slam==0.0.2'
     PARAMETERS = {'max_range': 60.0, 'min_range': 0.5, 'voxel_size': 0.5, 'deskew': False,
                   'splitting_distance': 30.0, 'local_map_voxel_size': 0.5,
-                  'overlap_threshold': 0.4, 'inliers_threshold': 5}
+                  'overlap_threshold': 0.4, 'inliers_threshold': 5, 'threads': 1}
 
     def __init__(self, **parameters):
         from kiss_slam.config import KissSLAMConfig
@@ -181,6 +208,7 @@ class KissSlam(Estimator):
         config.loop_closer.overlap_threshold = p['overlap_threshold']
         config.loop_closer.detector.inliers_threshold = p['inliers_threshold']
         config.occupancy_mapper.max_range = p['max_range']
+        config.odometry.registration.max_num_threads = p['threads']
         self.slam = System(config)
 
     @property

@@ -1,6 +1,10 @@
 """The LiDAR odometry adapters' ROS-free core: the frame algebra every adapter shares,
 the parameter checks, and the third-party estimators on a scene with a known motion."""
 
+import os
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
@@ -58,23 +62,65 @@ def room(rng):
     return np.vstack(pts)
 
 
-@pytest.mark.parametrize('name', ['kiss_icp', 'genz_icp'])
-def test_the_estimator_recovers_a_known_motion(name):
+STEP = pose(0.15, 0.05, 0.0, 0.01)
+
+
+def drive(estimator, clouds=12):
+    """Register `clouds` noisy views of the room along a known motion; returns (every
+    pose the estimator gave, the last view's true pose in the first view's frame)."""
     rng = np.random.RandomState(3)
     world = room(rng)
-    estimator = make_estimator(name, {'max_range': 30.0})
-    step = pose(0.15, 0.05, 0.0, 0.01)
-    T = pose(0.0, 0.0, 1.5, 0.0)
-    first = T
-    for _ in range(12):
+    T = first = pose(0.0, 0.0, 1.5, 0.0)
+    poses = []
+    for _ in range(clouds):
         local = (np.linalg.inv(T) @ np.c_[world, np.ones(len(world))].T).T[:, :3]
         local += rng.normal(0, 0.005, local.shape)
-        P = estimator.register(local)
-        T = T @ step
-    true = np.linalg.inv(first) @ T @ np.linalg.inv(step)   # the last registered cloud's pose
+        poses.append(estimator.register(local))
+        T = T @ STEP
+    return poses, np.linalg.inv(first) @ T @ np.linalg.inv(STEP)
+
+
+@pytest.fixture
+def cpus():
+    """GenZ-ICP's `threads` restricts the process's CPUs: give them back after the test."""
+    before = os.sched_getaffinity(0)
+    yield before
+    os.sched_setaffinity(0, before)
+
+
+@pytest.mark.parametrize('name', ['kiss_icp', 'genz_icp'])
+def test_the_estimator_recovers_a_known_motion(name, cpus):
+    poses, true = drive(make_estimator(name, {'max_range': 30.0}))
+    P = poses[-1]
     # 1.7 m and 6.3 deg travelled: within 10 cm (GenZ-ICP, with its 10 iterations a
     # scan, was 5.3 cm off here) and half a degree
     assert np.linalg.norm(P[:3, 3] - true[:3, 3]) < 0.10, (P, true)
     yaw = lambda M: np.arctan2(M[1, 0], M[0, 0])
     assert abs(yaw(P) - yaw(true)) < np.radians(0.5)
     assert set(ESTIMATORS) == {'kiss_icp', 'genz_icp', 'kiss_slam'}
+
+
+def test_genz_icp_threads_are_the_process_cpus(cpus):
+    make_estimator('genz_icp', {'threads': 1})
+    assert len(os.sched_getaffinity(0)) == 1 and os.sched_getaffinity(0) <= cpus
+
+
+DRIVE_IN_A_PROCESS = """
+import hashlib, sys
+import numpy as np
+sys.path[:0] = %r
+from test_lidar_odometry import drive
+from subt_scoring.lidar_odometry import make_estimator
+for name in ('kiss_icp', 'genz_icp'):
+    poses, _ = drive(make_estimator(name, {'max_range': 30.0}), clouds=6)
+    print(name, hashlib.sha1(np.array(poses).tobytes()).hexdigest())
+"""
+
+
+def test_runs_are_the_same_bit_for_bit():
+    # in processes of their own: GenZ-ICP 0.3.2 is reproducible only for the first
+    # instance made in a process (it keeps state across instances)
+    code = DRIVE_IN_A_PROCESS % ([os.path.dirname(os.path.abspath(__file__))] + sys.path,)
+    runs = [subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                           timeout=120, check=True).stdout for _ in range(2)]
+    assert runs[0] == runs[1] and runs[0].count('\n') == 2, runs
