@@ -31,7 +31,7 @@ CATKIN_ARGS := -DPYTHON_EXECUTABLE=$(PY) -DCMAKE_BUILD_TYPE=Release -DCATKIN_ENA
 CATKIN := env -u CMAKE_PREFIX_PATH -u ROS_PACKAGE_PATH -u PYTHONPATH -u LD_LIBRARY_PATH \
   -u PKG_CONFIG_PATH -u ROSLISP_PACKAGE_DIRECTORIES -u ROS_ROOT -u ROS_ETC_DIR catkin_make
 
-.PHONY: setup system venv link build bags demo test unit workspace fuzz clean help sweep
+.PHONY: setup system venv link build bags demo test unit workspace fuzz clean help sweep test-slam
 
 help:
 	@echo "make demo | make test | make build | make bags | make clean"
@@ -217,6 +217,20 @@ slam-venv: | system
 	    || { tail -n 5 $(SLAM_VENV)/install.log; exit 1; }; \
 	  touch $(SLAM_VENV)/.installed; \
 	fi
+
+# KISS-SLAM's loop closure (sample_run_kiss_slam.test), out of `make test`: it needs
+# .venv-slam and the loop run's bag (sr_lidar_loop, 180 s with a simulated Ouster, about
+# 200 MB, generated here the first time).
+LOOP_BAG := $(ROOT)/artifacts/sr_lidar_loop.bag
+$(LOOP_BAG): | build
+	$(ROSENV) $(PY) scripts/make_lidar_run --run sr_lidar_loop --out-dir artifacts --bag-only
+
+test-slam: build slam-venv $(LOOP_BAG)
+	$(ROSENV) rostest --text subt_scoring sample_run_kiss_slam.test > $(WS)/test_slam.log 2>&1 \
+	  || { grep -E "FAIL|ERROR|Error|RESULT" $(WS)/test_slam.log | tail -n 40; \
+	       echo "make test-slam: failed (see $(WS)/test_slam.log)"; exit 1; }
+	@grep -E "against the true path|moved the reports|KISS-SLAM +\|" $(WS)/test_slam.log | head -n 6 || true
+	@echo "make test-slam: passed"
 
 # Benchmarks: every plain script under bench/, run with the workspace sourced; each
 # prints its measurements side by side. Non-zero when one of them fails.

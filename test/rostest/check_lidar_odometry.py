@@ -13,6 +13,12 @@ each coded stamp, the coded base-frame points, this file's own Kabsch on the fid
 stamped at or before each report, the closest surveyed artifact of the label); the run
 is built so that wheel odometry misses some reports. No scoring code of the package is
 imported.
+
+With `--loop` (sample_run_kiss_slam.test: KISS-SLAM on the loop run sr_lidar_loop), also:
+the loop is closed, i.e. the SLAM's final Path (its pose graph after the run) is nearer
+the generator's true path (after the best rigid fit of each, as evo's APE with -a) than
+its causal estimate (the corrections it put on TF, as recorded), and the final timeline
+(`--posterior-topic`) places the loop's reports elsewhere than the causal one does.
 """
 
 import json
@@ -36,6 +42,11 @@ sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
 from agreement import RecordingChecks  # noqa: E402
 from checking import wait_for_scoring_done  # noqa: E402
 THRESHOLD = 5.0
+#: --loop: the final Path's RMS error against the true path (rigidly fitted) is at most
+#: this share of the causal estimate's
+LOOP_GAIN = 0.9
+#: --loop: at least one report moves this far (m) between the causal and final timelines
+MOVED = 0.05
 
 
 def odometry_row(truth_lines, gt, surveyed):
@@ -122,5 +133,86 @@ class LidarOdometryRunCheck(RecordingChecks, unittest.TestCase):
             master.lookupNode(node)  # raises if the node died
 
 
+def read_recording(path, slam_path, parent='map', child='chinook/odom'):
+    """({stamp_ns: T_map_odom} of the SLAM's corrections on /tf, {stamp_ns: T_map_base}
+    of the last message on the SLAM's Path) from a run's recording."""
+    import rosbag
+
+    def matrix(translation, rotation):
+        x, y, z, w = rotation.x, rotation.y, rotation.z, rotation.w
+        T = np.eye(4)
+        T[:3, :3] = [[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]]
+        T[:3, 3] = translation.x, translation.y, translation.z
+        return T
+    corrections, last_path = {}, None
+    with rosbag.Bag(path) as bag:
+        for topic, msg, _ in bag.read_messages(['/tf', slam_path]):
+            if topic == slam_path:
+                last_path = msg
+                continue
+            for t in msg.transforms:
+                if t.header.frame_id.lstrip('/') == parent and t.child_frame_id.lstrip('/') == child:
+                    corrections[t.header.stamp.to_nsec()] = matrix(t.transform.translation,
+                                                                   t.transform.rotation)
+    final = {p.header.stamp.to_nsec(): matrix(p.pose.position, p.pose.orientation)
+             for p in (last_path.poses if last_path else [])}
+    return corrections, final
+
+
+class LoopRunCheck(LidarOdometryRunCheck):
+    """The checks of a SLAM with loop closure on the loop run (--loop)."""
+
+    def trajectories(self):
+        """(causal, final, true) positions (m) of the base in map at every true-path
+        stamp: map is the odometry frame at the SLAM's first cloud, so the truth in map
+        is T_odom_base(first) inv(T_darpa_base(first)) T_darpa_base(t)."""
+        self.results()
+        corrections, final = read_recording(self.record, self.slam_path)
+        truth = self.truth['true_path']['poses']
+        first = truth[0]
+        self.assertEqual(min(final), first['stamp_ns'], 'the Path starts at the first cloud')
+        T_map_darpa = np.array(first['T_odom_base']).dot(np.linalg.inv(np.array(first['T_darpa_base'])))
+        causal, posterior, true = [], [], []
+        for e in truth:
+            if e['stamp_ns'] in corrections and e['stamp_ns'] in final:
+                true.append(T_map_darpa.dot(np.array(e['T_darpa_base']))[:3, 3])
+                causal.append(corrections[e['stamp_ns']].dot(np.array(e['T_odom_base']))[:3, 3])
+                posterior.append(final[e['stamp_ns']][:3, 3])
+        self.assertGreaterEqual(len(true), 0.95 * len(truth))
+        return np.array(causal), np.array(posterior), np.array(true)
+
+    def test_the_loop_is_closed(self):
+        causal, final, true = self.trajectories()
+
+        def errors(P, fitted):
+            if fitted:
+                R, t = kabsch(P, true)
+                P = P.dot(R.T) + t
+            e = np.linalg.norm(P - true, axis=1)
+            return math.sqrt(np.mean(e ** 2)), e.max()
+        for fitted in (False, True):
+            rospy.loginfo('%s against the true path%s: causal RMS %.3f m (max %.3f), final '
+                          'RMS %.3f m (max %.3f)', self.system, ' (rigidly fitted)' if fitted
+                          else '', *(errors(causal, fitted) + errors(final, fitted)))
+        self.assertLess(errors(final, True)[0], LOOP_GAIN * errors(causal, True)[0])
+        self.assertLess(errors(final, False)[0], errors(causal, False)[0])
+
+    def test_the_final_timeline_moves_the_loop_reports(self):
+        online = self.results()
+        offline, _ = self.rescored_results('with_bag')
+        final = offline['final']['reports_detail']
+        self.assertEqual(len(final), len(online['reports_detail']))
+        moved = [math.dist(a['position'], b['position'])
+                 for a, b in zip(online['reports_detail'], final)
+                 if a['position'] is not None and b['position'] is not None]
+        self.assertEqual(len(moved), len(final), 'every report placed in both timelines')
+        rospy.loginfo('the final timeline moved the reports by %s m',
+                      ', '.join('%.2f' % m for m in moved))
+        self.assertGreater(max(moved), MOVED)
+
+
 if __name__ == '__main__':
-    rostest.rosrun(PKG, 'lidar_odometry_check', LidarOdometryRunCheck, sys.argv)
+    rostest.rosrun(PKG, 'lidar_odometry_check',
+                   LoopRunCheck if '--loop' in sys.argv else LidarOdometryRunCheck, sys.argv)

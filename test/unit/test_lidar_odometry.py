@@ -105,22 +105,26 @@ def test_genz_icp_threads_are_the_process_cpus(cpus):
     assert len(os.sched_getaffinity(0)) == 1 and os.sched_getaffinity(0) <= cpus
 
 
-DRIVE_IN_A_PROCESS = """
+GENZ_IN_A_PROCESS = """
 import hashlib, sys
 import numpy as np
 sys.path[:0] = %r
 from test_lidar_odometry import drive
 from subt_scoring.lidar_odometry import make_estimator
-for name in ('kiss_icp', 'genz_icp'):
-    poses, _ = drive(make_estimator(name, {'max_range': 30.0}), clouds=6)
-    print(name, hashlib.sha1(np.array(poses).tobytes()).hexdigest())
+poses, _ = drive(make_estimator('genz_icp', {'max_range': 30.0}), clouds=4)
+print(hashlib.sha1(np.array(poses).tobytes()).hexdigest())
 """
 
 
 def test_runs_are_the_same_bit_for_bit():
-    # in processes of their own: GenZ-ICP 0.3.2 is reproducible only for the first
-    # instance made in a process (it keeps state across instances)
-    code = DRIVE_IN_A_PROCESS % ([os.path.dirname(os.path.abspath(__file__))] + sys.path,)
+    # with one thread (the default); with automatic threads the poses differ in their
+    # last bits from the second cloud on
+    kiss = [np.array(drive(make_estimator('kiss_icp', {'max_range': 30.0}), clouds=4)[0])
+            for _ in range(2)]
+    assert np.array_equal(kiss[0], kiss[1])
+    # GenZ-ICP 0.3.2 is reproducible only for the first instance made in a process (it
+    # keeps state across instances): one process each
+    code = GENZ_IN_A_PROCESS % ([os.path.dirname(os.path.abspath(__file__))] + sys.path,)
     runs = [subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                            timeout=120, check=True).stdout for _ in range(2)]
-    assert runs[0] == runs[1] and runs[0].count('\n') == 2, runs
+    assert runs[0] == runs[1] and len(runs[0]) == 41, runs

@@ -93,7 +93,7 @@ class SlamModel:
 class RunSpec:
     def __init__(self, name, course_name, description, waypoints, start_yaw_deg,
                  fiducials, gt, fiducial_plan, report_plan, odometry, seed_offset,
-                 floor, t0_ns, max_minutes=20):
+                 floor, t0_ns, max_minutes=20, speed=V_NOMINAL):
         self.name = name
         self.course = course_name
         self.description = description
@@ -108,6 +108,7 @@ class RunSpec:
         self.floor = floor
         self.t0_ns = t0_ns
         self.max_minutes = max_minutes
+        self.speed = speed              # m/s on straight legs (modulated by +-10 %)
 
 
 #: ground_truth/fiducials_ex.txt and gt_ex_B.txt (DARPA's survey; checked against the
@@ -237,7 +238,7 @@ def simulate_route(spec):
                 target = A + u * min(L, max(0.0, s) + LOOKAHEAD)
                 err = base._wrap(math.atan2(target[1] - y, target[0] - x) - yaw)
                 omega = max(-V_MAX_TURN, min(V_MAX_TURN, HEADING_GAIN * err))
-                v_cmd = V_NOMINAL * (1.0 + 0.1 * math.sin(t / 7.0)) * max(0.0, math.cos(err)) ** 3
+                v_cmd = spec.speed * (1.0 + 0.1 * math.sin(t / 7.0)) * max(0.0, math.cos(err)) ** 3
                 if leg == last_leg:
                     v_cmd = min(v_cmd, 0.5 * dist_end)
                 v += max(-ACCEL * base.DT, min(ACCEL * base.DT, v_cmd - v))
