@@ -161,13 +161,22 @@ def test_point_cloud2_round_trip():
     assert np.array_equal(xyz_from_cloud(msg), pts.astype(float))  # what the adapters read
 
 
+def generate(tmp_path_factory, name):
+    out = tmp_path_factory.mktemp(name)
+    r = lidar_run.LidarRun(seed=1, name=name)
+    r.write_artifacts(str(out / (name + '.bag.artifacts')))
+    truth = json.loads(run.dumps(r.truth(name + '.bag.artifacts')))
+    return r, out, truth
+
+
 @pytest.fixture(scope='module')
 def generated(tmp_path_factory):
-    out = tmp_path_factory.mktemp('lidar_run')
-    r = lidar_run.LidarRun(seed=1)
-    r.write_artifacts(str(out / 'sr_lidar.bag.artifacts'))
-    truth = json.loads(run.dumps(r.truth('sr_lidar.bag.artifacts')))
-    return r, out, truth
+    return generate(tmp_path_factory, 'sr_lidar')
+
+
+@pytest.fixture(scope='module')
+def generated_loop(tmp_path_factory):
+    return generate(tmp_path_factory, 'sr_lidar_loop')
 
 
 def close(a, b):
@@ -196,3 +205,23 @@ def test_lidar_run_route_inside_the_tunnel(generated):
     for k in range(0, r.n, 50):
         p = r.sensor_pose(k)[:3, 3]
         assert r.tunnel.inside(p), (k, p)
+
+
+def test_loop_run_reproduces_committed_files_and_goes_round_the_loop(generated_loop):
+    r, out, truth = generated_loop
+    assert open(str(out / 'sr_lidar_loop.bag.artifacts'), 'rb').read() == \
+        open(os.path.join(ARTIFACTS, 'sr_lidar_loop.bag.artifacts'), 'rb').read()
+    assert close(truth, json.load(open(os.path.join(ARTIFACTS, 'sr_lidar_loop.truth.json'))))
+    for k in range(0, r.n, 50):
+        assert r.tunnel.inside(r.sensor_pose(k)[:3, 3]), k
+    # the true path: every second, from the first cloud; past the A Butt junction twice,
+    # more than 100 m of travel apart (the loop)
+    poses = truth['true_path']['poses']
+    assert poses[0]['stamp_ns'] == truth['bag']['first_stamp_ns']
+    assert len(poses) == int(truth['bag']['duration_s']) + 1
+    xy = np.array([np.array(p['T_darpa_base'])[:2, 3] for p in poses])
+    near = np.flatnonzero(np.linalg.norm(xy - (92.4, 0.0), axis=1) < 3.0)
+    travelled = np.concatenate([[0], np.cumsum(np.linalg.norm(np.diff(xy, axis=0), axis=1))])
+    assert travelled[near].max() - travelled[near].min() > 100.0
+    labels = [e['label'] for e in truth['reports']['sr_lidar_loop.bag.artifacts']][4:]
+    assert labels.count('fire_extinguisher') == 3 and labels.count('cell_phone') == 2
