@@ -196,8 +196,8 @@ if(CATKIN_ENABLE_TESTING)
     DEPENDENCIES frame_aligner sample_run sample_run_sr_B_loop)
   add_rostest(test/rostest/sample_run_kiss_icp.test
     DEPENDENCIES frame_aligner sample_run_sr_lidar)
-  add_rostest(test/rostest/sample_run_genz_icp.test
-    DEPENDENCIES frame_aligner sample_run_sr_lidar)
+  # (sample_run_genz_icp.test and sample_run_kiss_slam.test, the same checks with GenZ-ICP
+  # and KISS-SLAM, are `make test-slam`'s: they would take make test over its budget)
   add_rostest(test/rostest/team_run.test DEPENDENCIES frame_aligner sample_run_sr_team)
   # subt_score sweep on a small manifest, with a local pool and on a local Ray instance
   add_rostest(test/rostest/sweep.test DEPENDENCIES frame_aligner sample_run)

@@ -34,7 +34,7 @@ CATKIN := env -u CMAKE_PREFIX_PATH -u ROS_PACKAGE_PATH -u PYTHONPATH -u LD_LIBRA
 .PHONY: setup system venv link build bags demo test unit workspace fuzz clean help sweep test-slam
 
 help:
-	@echo "make demo | make test | make build | make bags | make clean"
+	@echo "make demo | make test | make build | make bags | make clean | make test-slam | make sweep | make bench | make fuzz"
 
 # Set-up steps print one line each; apt's, pip's and catkin's output goes to a log in
 # $(LOGS), whose tail and path are printed only when the step fails.
@@ -218,19 +218,23 @@ slam-venv: | system
 	  touch $(SLAM_VENV)/.installed; \
 	fi
 
-# KISS-SLAM's loop closure (sample_run_kiss_slam.test), out of `make test`: it needs
-# .venv-slam and the loop run's bag (sr_lidar_loop, 180 s with a simulated Ouster, about
-# 200 MB, generated here the first time).
+# The heavier LiDAR rostests, out of `make test` (its budget): GenZ-ICP on sr_lidar
+# (sample_run_genz_icp.test, about 1.5 minutes) and KISS-SLAM's loop closure on the loop
+# run (sample_run_kiss_slam.test, about 2 minutes), which needs .venv-slam and the loop
+# run's bag (sr_lidar_loop, 180 s with a simulated Ouster, 204 MB, generated here the
+# first time in about 3 minutes).
 LOOP_BAG := $(ROOT)/artifacts/sr_lidar_loop.bag
 $(LOOP_BAG): | build
 	$(ROSENV) $(PY) scripts/make_lidar_run --run sr_lidar_loop --out-dir artifacts --bag-only
 
-test-slam: build slam-venv $(LOOP_BAG)
-	$(ROSENV) rostest --text subt_scoring sample_run_kiss_slam.test > $(WS)/test_slam.log 2>&1 \
-	  || { grep -E "FAIL|ERROR|Error|RESULT" $(WS)/test_slam.log | tail -n 40; \
-	       echo "make test-slam: failed (see $(WS)/test_slam.log)"; exit 1; }
-	@grep -E "against the true path|moved the reports|KISS-SLAM +\|" $(WS)/test_slam.log | head -n 6 || true
-	@echo "make test-slam: passed"
+SLAM_TESTS := sample_run_genz_icp sample_run_kiss_slam
+test-slam: build slam-venv $(LIDAR_BAG) $(LOOP_BAG)
+	@rc=0; for t in $(SLAM_TESTS); do start=$$(date +%s); \
+	  if $(ROSENV) rostest --text subt_scoring $$t.test > $(WS)/$$t.log 2>&1; then \
+	    echo "$$t: passed ($$(( $$(date +%s) - start )) s)"; \
+	  else rc=1; grep -E "FAILURE|ERROR|RESULT" $(WS)/$$t.log | tail -n 20; \
+	    echo "$$t: FAILED (see $(WS)/$$t.log)"; fi; done; \
+	echo "make test-slam: $$([ $$rc = 0 ] && echo passed || echo failed)"; exit $$rc
 
 # Benchmarks: every plain script under bench/, run with the workspace sourced; each
 # prints its measurements side by side. Non-zero when one of them fails.
