@@ -144,6 +144,10 @@ def path_message(samples, frame_id):
     return out
 
 
+# a dynamic TF sample stamped further than this past ROS time is not "TF still coming"
+AHEAD_OF_CLOCK_NS = 10 * 1000000000
+
+
 class TfListener:
     """tf2_ros.TransformListener's job with the package's TF rules, for a node's buffer.
 
@@ -155,7 +159,8 @@ class TfListener:
     succeeds is checked against the samples it used. The listener also keeps what the
     node needs to tell TF that lags or stops from TF that ended: `latest_ns`, the
     newest stamp of a dynamic transform received, and `last_new_wall`, the wall time of
-    the last dynamic sample that was not a repeat. As tf2_ros's listener, a jump back of ROS
+    the last dynamic sample that was not a repeat and not stamped more than
+    `AHEAD_OF_CLOCK_NS` past the clock. As tf2_ros's listener, a jump back of ROS
     time clears the buffer (and the counts of that pass).
     """
 
@@ -207,7 +212,10 @@ class TfListener:
                         continue
                     stamp_ns = time_to_ns(stamp)
                     self.latest_ns = max(self.latest_ns, stamp_ns)
-                    self.last_new_wall = time.time()
+                    if stamp_ns <= time_to_ns(rospy.Time.now()) + AHEAD_OF_CLOCK_NS:
+                        # TF still coming keeps the run from ending, but not TF stamped
+                        # with the wall clock instead of sim time (decades ahead of it)
+                        self.last_new_wall = time.time()
                 if self.gaps is not None:
                     self.gaps.add(parent, child, 0 if static else stamp_ns, static=static)
                 self.received += 1
