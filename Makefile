@@ -225,10 +225,12 @@ slam-venv: | system
 # first time in about 3 minutes).
 LOOP_BAG := $(ROOT)/artifacts/sr_lidar_loop.bag
 $(LOOP_BAG): | build
-	$(ROSENV) $(PY) scripts/make_lidar_run --run sr_lidar_loop --out-dir artifacts --bag-only
+	@$(STEP) "bags: artifacts/sr_lidar_loop.bag (about 3 minutes)" $(WS)/bags.log bash -c "$(ROSENV) \
+	  $(PY) scripts/make_lidar_run --run sr_lidar_loop --out-dir artifacts --bag-only"
 
 SLAM_TESTS := sample_run_genz_icp sample_run_kiss_slam
-test-slam: build slam-venv $(LIDAR_BAG) $(LOOP_BAG)
+test-slam: build slam-venv $(LOOP_BAG)
+	@$(call make_bags,sample_run_sr_lidar)
 	@rc=0; for t in $(SLAM_TESTS); do start=$$(date +%s); \
 	  if $(ROSENV) rostest --text subt_scoring $$t.test > $(WS)/$$t.log 2>&1; then \
 	    echo "$$t: passed ($$(( $$(date +%s) - start )) s)"; \
