@@ -1,8 +1,8 @@
 # Installed by catkin_python_setup(); do not run directly.
-from setuptools import setup
+from setuptools import find_packages, setup
 from catkin_pkg.python_setup import generate_distutils_setup
 
 setup(**generate_distutils_setup(
-    packages=['subt_scoring', 'subt_scoring.sim', 'subt_scoring.coding'],
+    packages=find_packages('src'),   # every package under src/, subt_scoring.bags included
     package_dir={'': 'src'},
 ))
