@@ -73,6 +73,8 @@
   <!-- the coding tests: cv_bridge decodes the generated camera messages independently,
        the browser rostest reads /rosout -->
   <test_depend>cv_bridge</test_depend>
+  <!-- test_tf_rules.py checks the TF rules against tf2_py's BufferCore itself -->
+  <test_depend>tf2_py</test_depend>
   <test_depend>python3-hypothesis</test_depend>
   <test_depend>python3-scipy</test_depend>
   <test_depend>python3-catkin-lint</test_depend>
