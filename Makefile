@@ -101,7 +101,6 @@ test: bags
 	  --junitxml=$(WS)/build/test_results/subt_scoring/pytest-workspace.xml || touch $(WS)/.pytest_failed
 	@cd $(WS) && { catkin_test_results --verbose build/test_results > $(WS)/test_results.txt 2>&1 \
 	    && rc=0 || rc=$$?; \
-	  grep -vE "^(Skipping|$$)" $(WS)/test_results.txt | tail -n 60; \
 	  [ ! -e $(WS)/.pytest_failed ] || rc=1; \
 	  $(PY) $(ROOT)/test/summarize_results.py build/test_results || rc=1; exit $$rc; }
 
