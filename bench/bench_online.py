@@ -101,11 +101,10 @@ def agreement(online, reference):
     return (max(diffs) if diffs else 0.0), same
 
 
-def main():
+def measure(out_dir):
     if not os.path.exists(BAG):
-        print('bench_online: %s is built by catkin_make (make build)' % BAG)
+        print('bench_online: %s is made by make bags' % BAG)
         return 1
-    out_dir = tempfile.mkdtemp(prefix='bench_online_')
     reference = offline(out_dir)
     for i, (rate, args) in enumerate(((1, '-u 60'), (10, ''), (50, ''))):
         data, usage, wall = play(rate, 11720 + i, out_dir, args)
@@ -120,6 +119,12 @@ def main():
                                                          len(reference['reports_detail']))
         print('online %2gx (%.0f s wall): CPU %s; %s' % (rate, wall, cpu, verdict))
     return 0
+
+
+def main():
+    # the bags, results and logs a measurement writes go with it
+    with tempfile.TemporaryDirectory(prefix='bench_online_') as out_dir:
+        return measure(out_dir)
 
 
 if __name__ == '__main__':

@@ -67,8 +67,7 @@ def online(run, bag, rate, port, out_dir):
         return json.load(f), time.time() - started
 
 
-def main():
-    out_dir = tempfile.mkdtemp(prefix='bench_rates_')
+def measure(out_dir):
     held = {}
     port = 11760
     for run in RUNS:
@@ -95,6 +94,12 @@ def main():
     for run, rate in held.items():
         print('highest rate that held for %s: %s' % (run, '%gx' % rate if rate else 'none tried'))
     return 0
+
+
+def main():
+    # the bags, results and logs a measurement writes go with it
+    with tempfile.TemporaryDirectory(prefix='bench_rates_') as out_dir:
+        return measure(out_dir)
 
 
 if __name__ == '__main__':

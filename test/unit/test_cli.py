@@ -19,7 +19,7 @@ FAULTS = os.path.join(REPO, 'artifacts', 'sample_sr_faults.bag.artifacts')
 GT = os.path.join(REPO, 'ground_truth', 'gt_sr_B.txt')
 FIDUCIALS = os.path.join(REPO, 'ground_truth', 'fiducials_sr.txt')
 
-pytestmark = pytest.mark.skipif(not os.path.exists(BAG), reason='the sample bag is built by catkin_make')
+pytestmark = pytest.mark.skipif(not os.path.exists(BAG), reason='the sample bag is made by make bags')
 
 
 def cli(*args, cwd=None):

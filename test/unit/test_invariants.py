@@ -30,7 +30,7 @@ GT = os.path.join(REPO, 'ground_truth', 'gt_sr_B.txt')
 FIDUCIALS = os.path.join(REPO, 'ground_truth', 'fiducials_sr.txt')
 TOL = 1e-6
 
-pytestmark = pytest.mark.skipif(not os.path.exists(BAG), reason='the sample bag is built by catkin_make')
+pytestmark = pytest.mark.skipif(not os.path.exists(BAG), reason='the sample bag is made by make bags')
 
 SCALARS = ('rmse', 'min_error', 'max_error', 'rmse_2d', 'min_error_2d', 'max_error_2d',
            'relative_rmse', 'length_m', 'duration_s')

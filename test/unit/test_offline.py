@@ -29,7 +29,7 @@ FIDUCIALS = os.path.join(REPO, 'ground_truth', 'fiducials_sr.txt')
 THRESHOLD = 5.0
 TOL = 1e-6  # m: the truth holds the bag's own odometry samples
 
-pytestmark = pytest.mark.skipif(not os.path.exists(BAG), reason='the sample bag is built by catkin_make')
+pytestmark = pytest.mark.skipif(not os.path.exists(BAG), reason='the sample bag is made by make bags')
 
 
 @pytest.fixture(scope='module')
@@ -378,7 +378,7 @@ FAULT_DIR = os.path.join(ARTIFACTS, 'faults')
 
 
 @pytest.mark.skipif(not os.path.exists(os.path.join(FAULT_DIR, 'sample_sr_tf.bag')),
-                    reason='the fault bags are built by catkin_make')
+                    reason='the fault bags are made by make bags')
 def test_a_report_in_a_tf_gap_is_not_interpolated_unless_asked(tmp_path):
     """The fault bag's 6 s odometry hole around the drill report: no_transform by default
     (max_tf_gap 2 s), and with max_tf_gap 0 the pose tf2 interpolates, as the generator's

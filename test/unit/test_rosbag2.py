@@ -47,7 +47,7 @@ SAME_M = 1e-9  # ROS 2 copy against the ROS 1 original: the same doubles, the sa
 TOL = 1e-6     # against the truth, as test_offline
 S = 1000000000
 
-pytestmark = pytest.mark.skipif(not os.path.exists(BAG), reason='the sample bag is built by catkin_make')
+pytestmark = pytest.mark.skipif(not os.path.exists(BAG), reason='the sample bag is made by make bags')
 
 # name -> rosbags-convert options
 CONVERSIONS = {

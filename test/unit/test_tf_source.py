@@ -130,7 +130,7 @@ def test_reader_equals_the_node_buffer():
     import tf2_ros
     from subt_scoring.ros_conversions import TfLookup, strip_frames
     if not os.path.exists(SAMPLE_BAG):
-        pytest.skip('the sample bag is built by catkin_make')
+        pytest.skip('the sample bag is made by make bags')
     reference = tf2_ros.Buffer(cache_time=rospy.Duration(7200), debug=False)
     with rosbag.Bag(SAMPLE_BAG) as bag:
         for topic, msg, _ in bag.read_messages(topics=['/tf', '/tf_static']):
