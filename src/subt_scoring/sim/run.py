@@ -578,8 +578,7 @@ class SampleRun:
                              'gt_index': '0-based index of the data lines of gt_sr_B.txt'},
             'frames': {'darpa': DARPA_FRAME, 'map': MAP_FRAME, 'odom': ODOM_FRAME,
                        'base': BASE_FRAME, 'camera': CAMERA_FRAME},
-            'camera': {'width': WIDTH, 'height': HEIGHT, 'fx': FX, 'fy': FY, 'cx': CX, 'cy': CY,
-                       'T_base_camera': _mat(camera_transform())},
+            'camera': camera_truth(),
             'odometry_model': self.model.as_dict(),
             'start_pose': {'xy': list(START_XY), 'yaw_deg': START_YAW_DEG},
             'T_darpa_odom': _mat(self.T_darpa_odom),
@@ -625,6 +624,12 @@ class SampleRun:
     def write(self, out_dir, bag_only=False):
         """Write the bag (and unless bag_only the text files); returns the paths written."""
         return bagwriting.write_run(self, out_dir, bag_only)
+
+
+def camera_truth():
+    """The camera's intrinsics and mount, as every generated run's truth file has them."""
+    return {'width': WIDTH, 'height': HEIGHT, 'fx': FX, 'fy': FY, 'cx': CX, 'cy': CY,
+            'T_base_camera': _mat(camera_transform())}
 
 
 def _mat(T):

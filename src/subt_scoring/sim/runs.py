@@ -370,6 +370,18 @@ class CourseRun:
                                                           seed + spec.seed_offset)
         self.T_darpa_odom = self.poses[0]
 
+    def _route_truth(self):
+        """The truth file's route entries every run built on this one has."""
+        return {
+            'course_geometry': {'module': 'subt_scoring.sim.course', 'approximate': True,
+                                'drifts': [d.as_dict() for d in self.drifts],
+                                'route_waypoints': [list(w) for w in self.spec.waypoints]},
+            'start_pose': {'xy': list(self.spec.waypoints[0]),
+                           'yaw_deg': self.spec.start_yaw_deg},
+            'T_darpa_odom': base._mat(self.T_darpa_odom),
+            'T_map_odom_recording': base._mat(base.recording_map_odom()),
+        }
+
     def _stamp(self, k):
         return self.spec.t0_ns + k * base.DT_NS
 
@@ -472,18 +484,10 @@ class CourseRun:
             'frames': {'darpa': base.DARPA_FRAME, 'map': base.MAP_FRAME,
                        'odom': base.ODOM_FRAME, 'base': base.BASE_FRAME,
                        'camera': base.CAMERA_FRAME},
-            'camera': {'width': base.WIDTH, 'height': base.HEIGHT, 'fx': base.FX,
-                       'fy': base.FY, 'cx': base.CX, 'cy': base.CY,
-                       'T_base_camera': base._mat(base.camera_transform())},
+            'camera': base.camera_truth(),
             'odometry_model': self.model.as_dict(),
             'slam_model': self.slam_model.as_dict(),
-            'course_geometry': {'module': 'subt_scoring.sim.course', 'approximate': True,
-                                'drifts': [d.as_dict() for d in self.drifts],
-                                'route_waypoints': [list(w) for w in self.spec.waypoints]},
-            'start_pose': {'xy': list(self.spec.waypoints[0]),
-                           'yaw_deg': self.spec.start_yaw_deg},
-            'T_darpa_odom': base._mat(self.T_darpa_odom),
-            'T_map_odom_recording': base._mat(base.recording_map_odom()),
+            **self._route_truth(),
             'bag': {'file': self.name + '.bag', 'first_stamp_ns': self.first_ns,
                     'last_stamp_ns': self.last_ns, 'duration_s': self.duration_s(),
                     'odom_rate_hz': 50, 'map_odom_rate_hz': 50 // base.MAP_EVERY,
