@@ -18,15 +18,18 @@
 //     .messages, .stats() -> dict: messages, transforms, stripped, first_ns, last_ns
 //         (record times; -1 if none), bytes_read, reads (of a ROS 1 bag's file)
 //   BagTf(cache_time_s)
-//     .add(load, authority, keep_earlier=False) -> load.stats(), `repeated` and
-//         `repeated_stamps`, the load emptied; keep_earlier: a transform whose child frame
+//     .add(load, authority, keep_earlier=False) -> load.stats(), `repeated`,
+//         `repeated_stamps` and `invalid`, the load emptied; keep_earlier: a transform whose child frame
 //         an earlier bag gave a parent is left out (counted in `repeated`): a recording
 //         repeats the run's own TF; a sample whose stamp its child already has is counted
-//         in `repeated_stamps`, per link in repeated_stamps(), not inserted (tf_rules.h)
+//         in `repeated_stamps`, per link in repeated_stamps(), not inserted (tf_rules.h);
+//         so is one tf2 refuses for its values (a NaN, a denormalized quaternion), in
+//         `invalid`, per link in invalid_transforms()
 //     .add_static_identity(parent, child, authority)
 //     .has_frame(frame) -> bool
 //     .edges() -> [(parent, child, is_static, numpy int64 stamps_ns)], for TF-gap checks
 //     .repeated_stamps() -> [("parent -> child", n)]: samples not inserted, their stamp repeated
+//     .invalid_transforms() -> [("parent -> child", n)]: samples not inserted, tf2 refuses them
 //     .lookup(target, source, stamp_ns, at_edge=False) -> ((x, y, z, qx, qy, qz, qw), "") or
 //         (None, reason); at_edge: the edge rule (tf_rules.h) when tf2 alone cannot
 //     .matrix(target, source, stamp_ns) -> (numpy (4, 4), "") or (None, reason)
@@ -342,8 +345,9 @@ public:
   // sort: ties keep the order of the file), every stamp through double seconds as
   // tf2_py passes it; with keep_earlier, not the transforms of a child frame an earlier
   // bag gave a parent; never a sample whose stamp its child already has (counted per
-  // link, tf_rules.h: tf2 would print two lines for it). The load is emptied. Returns
-  // its stats(), `repeated` and `repeated_stamps`.
+  // link, tf_rules.h: tf2 would print two lines for it), nor one tf2 refuses for its
+  // values (counted per link, tf_rules.h: tf2 would print a line for it). The load is
+  // emptied. Returns its stats(), `repeated`, `repeated_stamps` and `invalid`.
   py::dict add(TfLoad& load, const std::string& authority, bool keep_earlier)
   {
     const std::set<std::uint32_t> earlier_children = children_;
@@ -356,7 +360,7 @@ public:
     std::stable_sort(entries.begin(), entries.end(),
                      [](const TfLoad::Entry& a, const TfLoad::Entry& b) { return a.record_ns < b.record_ns; });
     geometry_msgs::TransformStamped ts;
-    long long repeated = 0, repeated_stamps = 0;
+    long long repeated = 0, repeated_stamps = 0, invalid = 0;
     for (const TfLoad::Entry& e : entries)
     {
       const std::uint32_t parent = ids[e.parent], child = ids[e.child];
@@ -366,12 +370,6 @@ public:
         continue;
       }
       ts.header.stamp = viaSeconds(e.sec, e.nsec);
-      if (!e.is_static &&
-          repeats_.check(names_[parent], names_[child], ts.header.stamp) != subt_scoring::TfRepeats::kNew)
-      {
-        ++repeated_stamps;
-        continue;
-      }
       ts.header.frame_id = names_[parent];
       ts.child_frame_id = names_[child];
       ts.transform.translation.x = e.v[0];
@@ -381,6 +379,18 @@ public:
       ts.transform.rotation.y = e.v[4];
       ts.transform.rotation.z = e.v[5];
       ts.transform.rotation.w = e.v[6];
+      // first: tf2 refuses such a sample before it looks at its stamp
+      if (invalid_.check(names_[parent], names_[child], ts.transform) != subt_scoring::TfInvalid::kValid)
+      {
+        ++invalid;
+        continue;
+      }
+      if (!e.is_static &&
+          repeats_.check(names_[parent], names_[child], ts.header.stamp) != subt_scoring::TfRepeats::kNew)
+      {
+        ++repeated_stamps;
+        continue;
+      }
       core_.setTransform(ts, authority, e.is_static);
       children_.insert(child);
       auto& edge = edges_[{parent, child}];
@@ -388,9 +398,10 @@ public:
       if (!e.is_static)
         edge.stamps.push_back(static_cast<std::int64_t>(e.sec) * 1000000000 + e.nsec);
     }
-    out["transforms"] = static_cast<long long>(entries.size()) - repeated - repeated_stamps;
+    out["transforms"] = static_cast<long long>(entries.size()) - repeated - repeated_stamps - invalid;
     out["repeated"] = repeated;
     out["repeated_stamps"] = repeated_stamps;
+    out["invalid"] = invalid;
     std::vector<TfLoad::Entry>().swap(entries);
     return out;
   }
@@ -431,10 +442,13 @@ public:
   // [("parent -> child", samples not inserted because their stamp repeated)]
   py::list repeated_stamps() const
   {
-    py::list out;
-    for (const auto& kv : repeats_.counts())
-      out.append(py::make_tuple(printable(kv.first), kv.second));
-    return out;
+    return linkCounts(repeats_.counts());
+  }
+
+  // [("parent -> child", samples not inserted because tf2 refuses their values)]
+  py::list invalid_transforms() const
+  {
+    return linkCounts(invalid_.counts());
   }
 
   // ((x, y, z, qx, qy, qz, qw) of source in target at the stamp, "") or (None, reason):
@@ -493,6 +507,14 @@ public:
   }
 
 private:
+  static py::list linkCounts(const std::vector<std::pair<std::string, long long>>& counts)
+  {
+    py::list out;
+    for (const auto& kv : counts)
+      out.append(py::make_tuple(printable(kv.first), kv.second));
+    return out;
+  }
+
   struct Edge
   {
     bool is_static = false;
@@ -509,6 +531,7 @@ private:
 
   tf2::BufferCore core_;
   subt_scoring::TfRepeats repeats_;
+  subt_scoring::TfInvalid invalid_;
   std::vector<std::string> names_;  // every frame name read, by id
   std::unordered_map<std::string, std::uint32_t> ids_;
   std::map<std::pair<std::uint32_t, std::uint32_t>, Edge> edges_;  // (parent id, child id)
@@ -544,6 +567,8 @@ PYBIND11_MODULE(_bag_tf, m)
       .def("edges", &BagTf::edges, "[(parent, child, is_static, stamps_ns)] of the transforms read")
       .def("repeated_stamps", &BagTf::repeated_stamps,
            "[(\"parent -> child\", n)] of samples whose stamp repeated")
+      .def("invalid_transforms", &BagTf::invalid_transforms,
+           "[(\"parent -> child\", n)] of samples tf2 refuses for their values (NaN, quaternion)")
       .def("lookup", &BagTf::lookup, py::arg("target"), py::arg("source"), py::arg("stamp_ns"),
            py::arg("at_edge") = false)
       .def("matrix", &BagTf::matrix, py::arg("target"), py::arg("source"), py::arg("stamp_ns"));

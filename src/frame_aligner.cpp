@@ -218,26 +218,35 @@ private:
       ROS_WARN("frame_aligner: ROS time jumped back: clearing the TF buffer");
       tf_buffer_.clear();
       repeats_.clear();
+      invalid_.clear();
       latest_tf_ = ros::Time();
     }
     last_tf_update_ = now;
     const std::string authority = event.getPublisherName();  // the callerid of the connection
     for (const geometry_msgs::TransformStamped& t : event.getMessage()->transforms)
     {
+      // tf2 strips a leading slash from the frame ids it stores
+      const std::string parent = stripSlash(t.header.frame_id), child = stripSlash(t.child_frame_id);
+      const auto validity = invalid_.check(parent, child, t.transform);
+      if (validity == TfInvalid::kFirstInvalid)
+        ROS_WARN("frame_aligner: TF %s -> %s has a value tf2 refuses (first at t=%s: quaternion %g %g %g %g, "
+                 "translation %g %g %g): such samples are counted, not read (scoring_node says how many)",
+                 parent.c_str(), child.c_str(), stampText(t.header.stamp).c_str(), t.transform.rotation.x,
+                 t.transform.rotation.y, t.transform.rotation.z, t.transform.rotation.w,
+                 t.transform.translation.x, t.transform.translation.y, t.transform.translation.z);
+      if (validity != TfInvalid::kValid)
+        continue;
       if (!is_static)
       {
-        // tf2 strips a leading slash from the frame ids it stores
-        const auto verdict = repeats_.check(stripSlash(t.header.frame_id), stripSlash(t.child_frame_id),
-                                            t.header.stamp);
+        const auto verdict = repeats_.check(parent, child, t.header.stamp);
         if (verdict == TfRepeats::kFirstRepeat)
           ROS_WARN("frame_aligner: TF %s -> %s repeats a stamp it already has (first at t=%s): repeats "
                    "are counted, not read again (scoring_node says how many)",
-                   stripSlash(t.header.frame_id).c_str(), stripSlash(t.child_frame_id).c_str(),
-                   stampText(t.header.stamp).c_str());
+                   parent.c_str(), child.c_str(), stampText(t.header.stamp).c_str());
         if (verdict == TfRepeats::kOld)
           ROS_WARN_THROTTLE(10.0, "frame_aligner: TF %s -> %s at t=%s is older than the %.0f s kept: ignored",
-                            stripSlash(t.header.frame_id).c_str(), stripSlash(t.child_frame_id).c_str(),
-                            stampText(t.header.stamp).c_str(), config_.tf_timeout + 30.0);
+                            parent.c_str(), child.c_str(), stampText(t.header.stamp).c_str(),
+                            config_.tf_timeout + 30.0);
         if (verdict != TfRepeats::kNew)
           continue;
         latest_tf_ = std::max(latest_tf_, t.header.stamp);
@@ -487,6 +496,7 @@ private:
   std::string surveyed_names_;
   tf2_ros::Buffer tf_buffer_;
   TfRepeats repeats_;
+  TfInvalid invalid_;
   ros::Subscriber tf_sub_, tf_static_sub_;
   ros::Time latest_tf_;       // the newest stamp of a dynamic transform received
   ros::Time last_tf_update_;  // the clock at the last TF message (for jumps back)

@@ -8,6 +8,12 @@
 //   time publishing faster than /clock advances, make thousands in one bag. With a
 //   window (a buffer that keeps only so much), a sample older than it is skipped too
 //   (tf2's TF_OLD_DATA, per sample, e.g. a looped bag's second pass behind the first).
+// - TfInvalid: a transform tf2's setTransform would refuse for its values (a NaN, or a
+//   quaternion whose squared norm is not within tf2's tolerance of 1: a never-normalized
+//   orientation, a hand-written `0 0 0 0`) is counted per link and not handed to tf2,
+//   static or not. tf2 refuses it anyway, with one error line (TF_DENORMALIZED_QUATERNION
+//   or TF_NAN_INPUT) for every one. It is not normalized and accepted either: tf2, rviz
+//   and every other ROS tool refuse it, and the scores stay what tf2 gives.
 // - edgeStamp: a lookup at most `tolerance` (the coded-artifacts file's 1 us) outside
 //   the samples of the chain is made at the end sample. The file keeps microseconds, TF
 //   nanoseconds: a report at a run's last TF sample is otherwise "extrapolation
@@ -15,9 +21,11 @@
 #ifndef SUBT_SCORING_TF_RULES_H
 #define SUBT_SCORING_TF_RULES_H
 
+#include <geometry_msgs/Transform.h>
 #include <ros/time.h>
 #include <tf2/buffer_core.h>
 
+#include <cmath>
 #include <cstdint>
 #include <cstdlib>
 #include <algorithm>
@@ -32,6 +40,89 @@ namespace subt_scoring
 
 // The coded-artifacts file's resolution (%.6f seconds): the edge rule's tolerance.
 const std::int64_t kEdgeToleranceNs = 1000;
+
+// Samples per link ("parent -> child"), in the order the links first came.
+class LinkCounts
+{
+public:
+  // Counts one sample of `link`; true the first time for it (say so once).
+  bool add(const std::string& link)
+  {
+    auto it = index_.find(link);
+    if (it == index_.end())
+    {
+      index_[link] = counts_.size();
+      counts_.emplace_back(link, 1);
+      return true;
+    }
+    ++counts_[it->second].second;
+    return false;
+  }
+
+  const std::vector<std::pair<std::string, long long>>& counts() const
+  {
+    return counts_;
+  }
+
+  void clear()
+  {
+    counts_.clear();
+    index_.clear();
+  }
+
+private:
+  std::vector<std::pair<std::string, long long>> counts_;
+  std::unordered_map<std::string, std::size_t> index_;  // link -> its entry in counts_
+};
+
+// tf2's tolerance on a quaternion's squared norm (buffer_core.cpp,
+// QUATERNION_NORMALIZATION_TOLERANCE, tf2 0.7: 10e-3).
+const double kQuaternionTolerance = 10e-3;
+
+// True when tf2's BufferCore::setTransform refuses `t` for its values: a NaN anywhere
+// (TF_NAN_INPUT), or |w^2 + x^2 + y^2 + z^2 - 1| not below the tolerance, summed in
+// tf2's order (TF_DENORMALIZED_QUATERNION; an infinite component fails it too).
+inline bool tf2RefusesValues(const geometry_msgs::Transform& t)
+{
+  const auto& v = t.translation;
+  const auto& q = t.rotation;
+  if (std::isnan(v.x) || std::isnan(v.y) || std::isnan(v.z) || std::isnan(q.x) || std::isnan(q.y) ||
+      std::isnan(q.z) || std::isnan(q.w))
+    return true;
+  return !(std::abs((q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z) - 1.0) < kQuaternionTolerance);
+}
+
+class TfInvalid
+{
+public:
+  enum Verdict
+  {
+    kValid,          // tf2 takes it: hand it on
+    kInvalid,        // tf2 would refuse it: skip it (counted)
+    kFirstInvalid,   // the same, the first time for its link (say so once)
+  };
+
+  Verdict check(const std::string& parent, const std::string& child, const geometry_msgs::Transform& t)
+  {
+    if (!tf2RefusesValues(t))
+      return kValid;
+    return counts_.add(parent + " -> " + child) ? kFirstInvalid : kInvalid;
+  }
+
+  // ("parent -> child", refused samples) per link, in the order they first came.
+  const std::vector<std::pair<std::string, long long>>& counts() const
+  {
+    return counts_.counts();
+  }
+
+  void clear()
+  {
+    counts_.clear();
+  }
+
+private:
+  LinkCounts counts_;
+};
 
 class TfRepeats
 {
@@ -63,7 +154,7 @@ public:
     {
       const auto at = std::lower_bound(stamps.begin(), stamps.end(), ns);
       if (at != stamps.end() && *at == ns)
-        return repeat(parent + " -> " + child);
+        return counts_.add(parent + " -> " + child) ? kFirstRepeat : kRepeat;
       stamps.insert(at, ns);
     }
     if (window_ns_ > 0)
@@ -75,34 +166,19 @@ public:
   // ("parent -> child", repeated samples) per link, in the order they first repeated.
   const std::vector<std::pair<std::string, long long>>& counts() const
   {
-    return counts_;
+    return counts_.counts();
   }
 
   void clear()
   {
     stamps_.clear();
     counts_.clear();
-    index_.clear();
   }
 
 private:
-  Verdict repeat(const std::string& link)
-  {
-    auto it = index_.find(link);
-    if (it == index_.end())
-    {
-      index_[link] = counts_.size();
-      counts_.emplace_back(link, 1);
-      return kFirstRepeat;
-    }
-    ++counts_[it->second].second;
-    return kRepeat;
-  }
-
   std::int64_t window_ns_;
   std::unordered_map<std::string, std::deque<std::uint64_t>> stamps_;  // child -> sorted stamps (ns)
-  std::vector<std::pair<std::string, long long>> counts_;
-  std::unordered_map<std::string, std::size_t> index_;  // link -> its entry in counts_
+  LinkCounts counts_;
 };
 
 // The stamp to look `source` up in `target` at: `stamp` itself when tf2 can, else the

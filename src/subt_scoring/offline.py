@@ -47,7 +47,7 @@ from .session import Decision, report_point
 from .team import (RobotScoring, build_team_results, robot_config, team_run_name, team_score,
                    team_timeseries_rows)
 from .tf_gaps import gap_checked
-from .tf_rules import repeat_text
+from .tf_rules import invalid_text, repeat_text
 from .tf_source import Progress, format_tum_line, read_bags, read_path, read_tum
 
 log = logging.getLogger(__name__)
@@ -362,12 +362,15 @@ def score(cfg: ScoringConfig, tf: TfOptions, aligner: Optional[AlignerOptions] =
 
 
 def tf_report(source):
-    """The results' keys on the TF read (`tf_repeated`, `tf_dropped`: offline every
-    message is read), and one warning line per link whose stamps repeated."""
-    repeated = source.repeated_stamps
+    """The results' keys on the TF read (`tf_repeated`, `tf_invalid`, `tf_dropped`:
+    offline every message is read), and one warning line per link whose stamps repeated
+    or whose samples tf2 refuses."""
+    repeated, invalid = source.repeated_stamps, source.invalid_transforms
     for link, count in repeated.items():
         log.warning(repeat_text(link, count))
-    return {'tf_repeated': repeated, 'tf_dropped': False}
+    for link, count in invalid.items():
+        log.warning(invalid_text(link, count))
+    return {'tf_repeated': repeated, 'tf_invalid': invalid, 'tf_dropped': False}
 
 
 def team_tf_problems(tf: TfOptions):

@@ -13,7 +13,8 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from .alignment import Alignment, AlignmentStep
 from .geometry import matrix_to_quaternion, transform_matrix
-from .tf_rules import FIRST_REPEAT, NEW, TfRepeats, edge_stamp, tf2_stamp_ns
+from .tf_rules import (FIRST_INVALID, FIRST_REPEAT, NEW, VALID, TfInvalid, TfRepeats, edge_stamp,
+                       tf2_stamp_ns)
 
 _KINDS = {'sphere': Marker.SPHERE, 'cube': Marker.CUBE, 'text': Marker.TEXT_VIEW_FACING,
           'lines': Marker.LINE_LIST}
@@ -154,7 +155,11 @@ class TfListener:
     Every transform of /tf and /tf_static goes to the buffer once: a sample whose child
     already has one at that stamp is counted per link (`repeats.counts`) and skipped,
     where tf2 would print two lines for it; `on_first_repeat(link, stamp_text)` is
-    called the first time a link repeats (the node says so once). Before the buffer
+    called the first time a link repeats (the node says so once). A sample tf2 would
+    refuse for its values (`tf_rules.TfInvalid`: a NaN, a quaternion not normalized),
+    static or not, is counted per link (`invalid.counts`) and skipped, where tf2 would
+    print a line for it; `on_first_invalid(link, stamp_text, values)` is called the
+    first time for a link. Before the buffer
     gets a sample, `gaps` (a tf_gaps.TfGaps, optional) notes its stamp, so a lookup that
     succeeds is checked against the samples it used. The listener also keeps what the
     node needs to tell TF that lags or stops from TF that ended: `latest_ns`, the
@@ -164,12 +169,14 @@ class TfListener:
     time clears the buffer (and the counts of that pass).
     """
 
-    def __init__(self, buffer, gaps=None, on_first_repeat=None):
+    def __init__(self, buffer, gaps=None, on_first_repeat=None, on_first_invalid=None):
         from tf2_msgs.msg import TFMessage
         self.buffer = buffer
         self.gaps = gaps
         self.on_first_repeat = on_first_repeat
+        self.on_first_invalid = on_first_invalid
         self.repeats = TfRepeats()
+        self.invalid = TfInvalid()
         self.latest_ns = 0
         self.last_new_wall = None
         self.received = 0                 # samples handed to the buffer
@@ -186,6 +193,7 @@ class TfListener:
                           % (self._last_update - now).to_sec())
             self.buffer.clear()
             self.repeats.clear()
+            self.invalid.clear()
             self.latest_ns = 0
         self._last_update = now
 
@@ -202,6 +210,14 @@ class TfListener:
             for t in data.transforms:
                 parent, child = t.header.frame_id.lstrip('/'), t.child_frame_id.lstrip('/')
                 stamp = t.header.stamp
+                v, q = t.transform.translation, t.transform.rotation
+                values = (v.x, v.y, v.z, q.x, q.y, q.z, q.w)
+                validity = self.invalid.check(parent, child, values)
+                if validity != VALID:
+                    if validity == FIRST_INVALID and self.on_first_invalid is not None:
+                        self.on_first_invalid('%s -> %s' % (parent, child),
+                                              '%d.%09d' % (stamp.secs, stamp.nsecs), values)
+                    continue
                 if not static:
                     verdict = self.repeats.check(parent, child,
                                                  tf2_stamp_ns(stamp.secs, stamp.nsecs))

@@ -10,6 +10,14 @@ advances, makes thousands (4,067 such warnings, 765 KB of stderr, for one 14-min
 bag). `TfRepeats` counts them per link instead, so the TF source hands tf2 each sample
 once and says, once per link, how many repeated (`tf_repeated` in the results).
 
+Refused values. tf2's `setTransform` refuses a transform with a NaN (TF_NAN_INPUT) or a
+quaternion whose squared norm is not within `QUATERNION_TOLERANCE` of 1 (a driver that
+never normalizes its orientation, a hand-written static transform `0 0 0 0`;
+TF_DENORMALIZED_QUATERNION), static or not, and prints an error line for each one.
+`TfInvalid` applies tf2's own test first, so such a sample never reaches tf2 and is
+counted per link instead (`tf_invalid` in the results). It is not normalized and
+accepted: tf2, rviz and every other ROS tool refuse it, and the scores are tf2's.
+
 The edge rule. The coded-artifacts file keeps times to the microsecond (`%.6f`), TF
 stamps have nanoseconds: a report at the last TF sample of a run, written
 `1818.320000` while the sample is stamped `rospy.Time.from_sec(1818.32)` =
@@ -27,7 +35,12 @@ from typing import Callable, Dict, Optional
 #: The coded-artifacts file's resolution (`%.6f` seconds): the edge rule's tolerance.
 EDGE_TOLERANCE_NS = 1000
 
+#: tf2's tolerance on a quaternion's squared norm (buffer_core.cpp,
+#: QUATERNION_NORMALIZATION_TOLERANCE, tf2 0.7: 10e-3).
+QUATERNION_TOLERANCE = 10e-3
+
 NEW, REPEAT, FIRST_REPEAT = 'new', 'repeat', 'first_repeat'
+VALID, INVALID, FIRST_INVALID = 'valid', 'invalid', 'first_invalid'
 
 
 def tf2_stamp_ns(secs, nsecs):
@@ -38,6 +51,43 @@ def tf2_stamp_ns(secs, nsecs):
     frac = (t - sec) * 1e9
     nsec = int(math.floor(frac + 0.5)) if frac >= 0 else -int(math.floor(-frac + 0.5))
     return int(sec) * 1000000000 + nsec
+
+
+def _count(counts, parent, child):
+    """One more sample of the link in `counts`; True the first time for it."""
+    link = '%s -> %s' % (parent, child)
+    first = link not in counts
+    counts[link] = counts.get(link, 0) + 1
+    return first
+
+
+def tf2_refuses(x, y, z, qx, qy, qz, qw):
+    """True when tf2's setTransform refuses a transform for its values: a NaN anywhere,
+    or |w^2 + x^2 + y^2 + z^2 - 1| not below `QUATERNION_TOLERANCE`, summed in tf2's
+    order (an infinite component fails it too)."""
+    if any(math.isnan(v) for v in (x, y, z, qx, qy, qz, qw)):
+        return True
+    return not abs((qw * qw + qx * qx + qy * qy + qz * qz) - 1.0) < QUATERNION_TOLERANCE
+
+
+class TfInvalid:
+    """Per link, the samples tf2 would refuse for their values (`tf2_refuses`).
+
+    `check(parent, child, values)` with `values` = (x, y, z, qx, qy, qz, qw) -> VALID
+    (hand it to tf2), INVALID (skip it) or FIRST_INVALID (skip it; the first time for its
+    link: say so once). Not thread-safe: the caller holds its own lock.
+    """
+
+    def __init__(self):
+        self.counts: Dict[str, int] = {}   # "parent -> child" -> refused samples
+
+    def check(self, parent, child, values):
+        if not tf2_refuses(*values):
+            return VALID
+        return FIRST_INVALID if _count(self.counts, parent, child) else INVALID
+
+    def clear(self):
+        self.counts.clear()
 
 
 class TfRepeats:
@@ -57,10 +107,7 @@ class TfRepeats:
         if stamp_ns not in stamps:
             stamps.add(stamp_ns)
             return NEW
-        link = '%s -> %s' % (parent, child)
-        first = link not in self.counts
-        self.counts[link] = self.counts.get(link, 0) + 1
-        return FIRST_REPEAT if first else REPEAT
+        return FIRST_REPEAT if _count(self.counts, parent, child) else REPEAT
 
     def clear(self):
         self._stamps.clear()
@@ -75,6 +122,17 @@ def repeat_text(link, count, first_stamp=None):
                 'not read again' % (link, first_stamp))
     return ('TF %s: %d sample%s repeated a stamp already read (counted in tf_repeated, not '
             'read again)' % (link, count, '' if count == 1 else 's'))
+
+
+def invalid_text(link, count, first_stamp=None, values=None):
+    """The one line a TF source says about a link's samples tf2 refuses."""
+    if first_stamp is not None:
+        return ('TF %s has a value tf2 refuses (first at t=%s: translation %s, quaternion %s; '
+                'a NaN, or a quaternion not normalized): each such sample is counted, not read'
+                % (link, first_stamp, ' '.join('%g' % v for v in values[:3]),
+                   ' '.join('%g' % v for v in values[3:])))
+    return ('TF %s: %d sample%s with a value tf2 refuses (a NaN or a quaternion not '
+            'normalized; counted in tf_invalid, not read)' % (link, count, '' if count == 1 else 's'))
 
 
 def edge_stamp(can: Callable[[int], bool], stamp_ns, tolerance_ns=EDGE_TOLERANCE_NS) -> Optional[int]:

@@ -18,8 +18,9 @@ by slerp), and nothing is extrapolated.
 
 Both apply the package's TF rules (`tf_rules`; for bags in C++, `tf_rules.h`, at the one
 insertion `BagTf.add`, so every container gets them): a sample whose stamp its child
-already has is counted per link, not read again (`BagTf.repeated_stamps`), and a lookup
-`at_edge` at most 1 us outside the samples is made at the end sample.
+already has is counted per link, not read again (`BagTf.repeated_stamps`), so is one
+tf2 refuses for its values (a NaN, a quaternion not normalized: `BagTf.invalid_transforms`),
+and a lookup `at_edge` at most 1 us outside the samples is made at the end sample.
 """
 
 import bisect
@@ -117,6 +118,13 @@ class BagTf:
         """{"parent -> child": samples not read because their child already had a sample
         at that stamp} (tf_rules: counted, where tf2 would print two lines each)."""
         return dict(self.core.repeated_stamps())
+
+    @property
+    def invalid_transforms(self):
+        """{"parent -> child": samples not read because tf2 refuses their values: a NaN,
+        or a quaternion not normalized} (tf_rules: counted, where tf2 would print a line
+        each; not normalized and accepted, as no ROS tool accepts them)."""
+        return dict(self.core.invalid_transforms())
 
     def lookup(self, target_frame, at_edge=False):
         """`lookup(frame, stamp_ns) -> (T_target_frame 4x4 or None, error)`, as the node's.
@@ -244,6 +252,7 @@ class TumTrajectory:
         return transform_matrix(p, q), ''
 
     repeated_stamps = {}  # a trajectory file's lines are in strictly increasing time
+    invalid_transforms = {}
 
     def gaps(self) -> TfGaps:
         """The trajectory's lines as the samples of one transform."""
