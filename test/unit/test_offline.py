@@ -6,6 +6,7 @@ this file's own Kabsch fit and nearest-artifact search; nothing of the package's
 alignment or scoring code is used for them.
 """
 
+import copy
 import json
 import math
 import os
@@ -415,3 +416,53 @@ def test_a_report_in_a_tf_gap_is_not_interpolated_unless_asked(tmp_path):
 def test_max_tf_gap_must_not_be_negative(tmp_path):
     with pytest.raises(offline.ConfigError, match='max_tf_gap: must be >= 0 s'):
         config(tmp_path, max_tf_gap=-1.0).validate()
+
+
+def test_invalid_quaternions_score_as_if_absent(tmp_path, truth, odom_run):
+    """Odometry samples whose quaternion tf2 refuses (at every report's stamp and every
+    97th sample: never normalized, "0 0 0 0", NaN) and a static "0 0 0 0" are counted,
+    and the run scores as the same bag without them does (both bags written here)."""
+    import rosbag
+    report_ns = [e['stamp_ns'] for e in truth['reports']['sample_sr.bag.artifacts']]
+    bad_values = [lambda q: (2 * q.x, 2 * q.y, 2 * q.z, 2 * q.w), lambda q: (0.0, 0.0, 0.0, 0.0),
+                  lambda q: (q.x, float('nan'), q.z, q.w)]
+    corrupted, removed = str(tmp_path / 'corrupted.bag'), str(tmp_path / 'removed.bag')
+    written = 0
+    with rosbag.Bag(BAG) as bag, rosbag.Bag(corrupted, 'w') as bad, rosbag.Bag(removed, 'w') as gone:
+        messages = list(bag.read_messages(topics=['/tf', '/tf_static']))
+        for i, (topic, msg, t) in enumerate(messages):
+            if topic == '/tf_static' and i == 0:
+                static = copy.deepcopy(msg.transforms[0])
+                static.child_frame_id = 'chinook/bogus'
+                r = static.transform.rotation
+                r.x = r.y = r.z = r.w = 0.0
+                bad.write(topic, type(msg)([static]), t)
+            kept = []
+            for tr in msg.transforms:
+                ns = tr.header.stamp.to_nsec()
+                if (topic == '/tf' and tr.child_frame_id == 'chinook/base' and 0 < i < len(messages) - 1
+                        and (any(abs(ns - r) < 1000 for r in report_ns) or i % 97 == 0)):
+                    r = tr.transform.rotation
+                    r.x, r.y, r.z, r.w = bad_values[written % len(bad_values)](r)
+                    written += 1
+                else:
+                    kept.append(tr)
+            bad.write(topic, msg, t)
+            if kept:
+                gone.write(topic, type(msg)(kept), t)
+    assert written > len(report_ns)
+    runs = [offline.score(config(tmp_path, name=name, algorithm='Odometry'),
+                          TfOptions(bags=[path], odom_only=True))
+            for name, path in (('corrupted', corrupted), ('removed', removed))]
+    with_bad, without = (run.results for run in runs)
+    assert with_bad['tf_invalid'] == {'chinook/odom -> chinook/base': written,
+                                      'chinook/base -> chinook/bogus': 1}
+    assert without['tf_invalid'] == {} and odom_run.results['tf_invalid'] == {}
+    for a, b in zip(with_bad['reports_detail'], without['reports_detail']):
+        assert (a['label'], a['status'], a['position'], a['error']) == \
+            (b['label'], b['status'], b['position'], b['error'])
+    for key in ('score', 'reports', 'rmse', 'score_2d', 'rmse_2d', 'length_m', 'alignment'):
+        assert with_bad[key] == without[key], key
+    # the samples mattered: without them the reports are placed elsewhere
+    assert any(a['position'] != b['position'] for a, b in zip(
+        without['reports_detail'], odom_run.results['reports_detail']) if a['position'])

@@ -7,6 +7,8 @@ trajectories. Stamps are made the way the issue describes them: the bag's TF thr
 `Time.from_sec`, the coded-artifacts file's times as `%.6f` writes them.
 """
 
+import json
+import os
 import subprocess
 import sys
 
@@ -179,3 +181,176 @@ def test_tum_trajectory_edges(tmp_path):
     assert edge('base', 1 * S)[0][0, 3] == 0.0
     assert edge('base', 2 * S + 1000)[0][0, 3] == 1.0
     assert edge('base', 2 * S + 1001)[0] is None
+
+
+# ---------------------------------------------------------------- values tf2 refuses
+
+def q_scaled(norm2):
+    """The identity rotation with squared norm `norm2` (w only)."""
+    return (0.0, 0.0, 0.0, float(np.sqrt(norm2)))
+
+
+NAN, INF = float('nan'), float('inf')
+# (translation, quaternion) cases around tf2's test; which of them tf2 refuses is found
+# from tf2 itself (tf2_py's BufferCore), never assumed here
+VALUE_CASES = [((0, 0, 0), q_scaled(n)) for n in (1.0, 1.0099, 1.0101, 0.9901, 0.9899, 1.01, 0.99)] + [
+    ((0, 0, 0), (0.0, 0.0, 0.0, 0.0)),                    # a hand-written "0 0 0 0"
+    ((0, 0, 0), tuple(float(np.float32(v)) for v in (0.1, 0.2, 0.3, np.sqrt(0.86)))),  # float32
+    ((0, 0, 0), (0.2, 0.4, 0.6, 0.8)),                    # never normalized (norm^2 1.2)
+    ((0, 0, 0), (0.0, 0.0, 0.0, INF)),
+    ((0, 0, 0), (0.0, NAN, 0.0, 1.0)),
+    ((NAN, 0, 0), (0.0, 0.0, 0.0, 1.0)),                  # tf2's TF_NAN_INPUT
+    ((INF, 0, 0), (0.0, 0.0, 0.0, 1.0)),                  # tf2 takes it
+]
+
+
+def valued(stamp, parent, child, translation, rotation):
+    t = tf(stamp, parent, child)
+    t.transform.translation.x, t.transform.translation.y, t.transform.translation.z = translation
+    r = t.transform.rotation
+    r.x, r.y, r.z, r.w = rotation
+    return t
+
+
+def tf2_takes(translation, rotation):
+    core = tf2_py.BufferCore(rospy.Duration(10.0))
+    core.set_transform(valued(rospy.Time(1), 'a', 'b', translation, rotation), 'test')
+    return core.can_transform_core('a', 'b', rospy.Time(1))[0]
+
+
+def test_the_value_rule_is_tf2s(capfd):
+    taken = [tf2_takes(*case) for case in VALUE_CASES]
+    capfd.readouterr()
+    assert [not tf_rules.tf2_refuses(*(tuple(v) + tuple(q))) for v, q in VALUE_CASES] == taken
+    # the cases lie on both sides of the tolerance; tf2 refuses "0 0 0 0" and a quaternion
+    # never normalized, not a float32-rounded one
+    assert set(taken[:7]) == {True, False}
+    assert taken[7:] == [False, True, False, False, False, False, True]
+
+
+def test_invalid_are_counted_per_link_once_each():
+    bad, good = (0, 0, 0, 0, 0, 0, 0), (0, 0, 0, 0, 0, 0, 1)
+    r = tf_rules.TfInvalid()
+    assert r.check('odom', 'base', good) == tf_rules.VALID
+    assert r.check('odom', 'base', bad) == tf_rules.FIRST_INVALID
+    assert r.check('odom', 'base', bad) == tf_rules.INVALID
+    assert r.check('base', 'camera', bad) == tf_rules.FIRST_INVALID
+    assert r.counts == {'odom -> base': 2, 'base -> camera': 1}
+
+
+def invalid_stream():
+    """[(topic, TransformStamped)]: odom -> base at 10 Hz, every third sample's value
+    one of VALUE_CASES in turn; after one refused sample a valid one at its very stamp
+    (tf2 takes it: it never held the refused one); a static base -> camera "0 0 0 0" and
+    a valid static base -> lidar."""
+    out = [('/tf_static', valued(rospy.Time(10), 'base', 'camera', (0, 0, 0), (0, 0, 0, 0))),
+           ('/tf_static', valued(rospy.Time(10), 'base', 'lidar', (1, 0, 0), (0, 0, 0, 1)))]
+    cases = iter(VALUE_CASES * 3)
+    for k in range(60):
+        stamp = rospy.Time(10) + rospy.Duration(0.1 * k)
+        value = next(cases) if k % 3 == 1 else ((0.1 * k, 0.02 * k * k, 0), (0, 0, np.sin(0.01 * k),
+                                                                           np.cos(0.01 * k)))
+        out.append(('/tf', valued(stamp, 'odom', 'base', *value)))
+        if k == 7:  # VALUE_CASES[2], refused
+            out.append(('/tf', valued(stamp, 'odom', 'base', (7.0, 0, 0), (0, 0, 0, 1))))
+    return out
+
+
+def reference_core(stream):
+    """tf2 itself fed every sample (it refuses what it refuses), and the count per link
+    of the samples it did not take, found by asking it after each one."""
+    core = tf2_py.BufferCore(rospy.Duration(100.0))
+    refused = {}
+    for topic, t in stream:
+        probe = tf2_py.BufferCore(rospy.Duration(10.0))
+        probe.set_transform(t, 'probe')
+        if not probe.can_transform_core(t.header.frame_id, t.child_frame_id, t.header.stamp)[0]:
+            link = '%s -> %s' % (t.header.frame_id, t.child_frame_id)
+            refused[link] = refused.get(link, 0) + 1
+        if topic == '/tf_static':
+            core.set_transform_static(t, 'test')
+        else:
+            core.set_transform(t, 'test')
+    return core, refused
+
+
+LOOKED_UP = ('base', 'lidar', 'camera')   # in odom
+LOOKUP_STAMPS = [rospy.Time(10) + rospy.Duration(0.01 * k) for k in range(600)]  # 10 ms
+
+
+def lookups_agree(reference, translations):
+    """`translations[frame]`: the frame's position in odom ([x, y, z] or None) at each of
+    LOOKUP_STAMPS, as the source under test gives it: tf2's own where tf2 gives one,
+    None where tf2 gives none."""
+    for frame in LOOKED_UP:
+        for stamp, got in zip(LOOKUP_STAMPS, translations[frame]):
+            ok = reference.can_transform_core('odom', frame, stamp)[0]
+            assert (got is not None) == ok, (frame, stamp)
+            if ok:
+                r = reference.lookup_transform_core('odom', frame, stamp).transform.translation
+                assert got == pytest.approx([r.x, r.y, r.z], abs=1e-12, nan_ok=True), (frame, stamp)
+
+
+def test_reader_counts_invalid_and_prints_nothing(tmp_path, capfd):
+    stream = invalid_stream()
+    reference, refused = reference_core(stream)
+    capfd.readouterr()
+    assert refused['base -> camera'] == 1 and refused['odom -> base'] >= 10
+    path = str(tmp_path / 'invalid.bag')
+    with rosbag.Bag(path, 'w') as bag:
+        for topic, t in stream:
+            bag.write(topic, TFMessage([t]), t.header.stamp)
+    source = read_bags([path], strip=())
+    assert source.invalid_transforms == refused
+    assert source.repeated_stamps == {}      # the good sample after a refused one is new
+    lookup = source.lookup('odom')
+    translations = {}
+    for frame in LOOKED_UP:
+        Ts = [lookup(frame, stamp.to_nsec())[0] for stamp in LOOKUP_STAMPS]
+        translations[frame] = [None if T is None else T[:3, 3].tolist() for T in Ts]
+    captured = capfd.readouterr()
+    assert 'TF_DENORMALIZED_QUATERNION' not in captured.err and 'TF_NAN_INPUT' not in captured.err
+    assert captured.err == ''
+    lookups_agree(reference, translations)
+
+
+LISTENER = r'''
+import json, sys
+import numpy as np
+import rospy, tf2_ros
+from tf2_msgs.msg import TFMessage
+from subt_scoring.ros_conversions import TfListener, TfLookup
+sys.path.insert(0, sys.argv[1])
+from test_tf_rules import LOOKED_UP, LOOKUP_STAMPS, invalid_stream
+rospy.rostime.set_rostime_initialized(True)   # wall time: no master, no /clock
+buffer = tf2_ros.Buffer(rospy.Duration(100.0), debug=False)
+first = []
+listener = TfListener(buffer, on_first_invalid=lambda link, stamp, values: first.append(link))
+for topic, t in invalid_stream():
+    message = TFMessage([t])
+    message._connection_header = {'callerid': '/test'}
+    (listener.static_callback if topic == '/tf_static' else listener.callback)(message)
+lookup = TfLookup(buffer, 'odom')
+translations = {}
+for frame in LOOKED_UP:
+    Ts = [lookup(frame, stamp.to_nsec())[0] for stamp in LOOKUP_STAMPS]
+    translations[frame] = [None if T is None else T[:3, 3].tolist() for T in Ts]
+print(json.dumps({'invalid': listener.invalid.counts, 'repeated': listener.repeats.counts,
+                  'first': first, 'translations': translations}))
+'''
+
+
+def test_node_listener_counts_invalid_and_prints_nothing(capfd):
+    """The scoring node's listener (real rospy callbacks, real tf2_ros.Buffer), in a
+    child process: it leaves rospy's time set."""
+    reference, refused = reference_core(invalid_stream())
+    capfd.readouterr()
+    out = subprocess.run([sys.executable, '-c', LISTENER, os.path.dirname(__file__)],
+                         capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert 'TF_DENORMALIZED_QUATERNION' not in out.stderr and 'TF_NAN_INPUT' not in out.stderr
+    assert out.stderr == ''
+    got = json.loads(out.stdout)
+    assert got['invalid'] == refused and got['repeated'] == {}
+    assert got['first'] == ['base -> camera', 'odom -> base']
+    lookups_agree(reference, got['translations'])
