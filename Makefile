@@ -89,13 +89,16 @@ bags: build
 # $(call make_bags,TARGET...): one step making those bag targets of CMakeLists.txt
 make_bags = $(STEP) "bags: $(1)" $(WS)/bags.log sh -c "cd $(WS) && $(CATKIN) $(CATKIN_ARGS) $(1)"
 
-# Unit tests (no ROS master), then gtest and rostest through catkin; catkin_make
+# The unit tests run in TEST_JOBS processes (pytest-xdist), each test file in one of them
+# (its module fixtures made once): half the time on 2 cores.
+TEST_JOBS ?= $(shell nproc)
+# gtest and rostest through catkin, then the unit tests (no ROS master); catkin_make
 # run_tests exits 0 even when tests fail, so catkin_test_results is the verdict.
 test: bags
 	@rm -f $(WS)/.pytest_failed
 	@$(STEP) "test: catkin_make run_tests (gtest, rostest)" $(WS)/run_tests.log \
 	  sh -c "cd $(WS) && $(CATKIN) run_tests $(CATKIN_ARGS)"
-	$(ROSENV) $(PY) -m pytest -q test/unit \
+	$(ROSENV) $(PY) -m pytest -q -n $(TEST_JOBS) --dist loadfile test/unit \
 	  --junitxml=$(WS)/build/test_results/subt_scoring/pytest-unit.xml || touch $(WS)/.pytest_failed
 	$(ROSENV) $(PY) -m pytest -q test/workspace \
 	  --junitxml=$(WS)/build/test_results/subt_scoring/pytest-workspace.xml || touch $(WS)/.pytest_failed
