@@ -179,8 +179,11 @@ def plot_overview(cells: Sequence[Tuple[str, str, Optional[dict]]], out_path):
         ax.set_ylabel(label)
         ax.grid(True, axis='y', alpha=0.3)
     axes[0].set_ylim(0, 1.05)
-    axes[0].legend(fontsize=8, loc='lower right')
+    # one legend for both panels, in a row under the title: inside a panel it hid bars
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc='upper center', ncol=max(1, len(systems)), fontsize=9,
+               bbox_to_anchor=(0.5, 0.94), frameon=False)
     fig.suptitle('Table I at a glance: every system on every run')
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 1, 0.9))
     _save(fig, out_path)
     return out_path
