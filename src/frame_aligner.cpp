@@ -229,11 +229,13 @@ private:
       const std::string parent = stripSlash(t.header.frame_id), child = stripSlash(t.child_frame_id);
       const auto validity = invalid_.check(parent, child, t.transform);
       if (validity == TfInvalid::kFirstInvalid)
-        ROS_WARN("frame_aligner: TF %s -> %s has a value tf2 refuses (first at t=%s: quaternion %g %g %g %g, "
-                 "translation %g %g %g): such samples are counted, not read (scoring_node says how many)",
+        ROS_WARN("frame_aligner: TF %s -> %s has a frame or value tf2 refuses (first at t=%s: quaternion %g %g "
+                 "%g %g, translation %g %g %g; %s): such samples are counted, not read (scoring_node says how "
+                 "many)",
                  parent.c_str(), child.c_str(), stampText(t.header.stamp).c_str(), t.transform.rotation.x,
                  t.transform.rotation.y, t.transform.rotation.z, t.transform.rotation.w,
-                 t.transform.translation.x, t.transform.translation.y, t.transform.translation.z);
+                 t.transform.translation.x, t.transform.translation.y, t.transform.translation.z,
+                 subt_scoring::kRefusedWhat);
       if (validity != TfInvalid::kValid)
         continue;
       if (!is_static)

@@ -10,8 +10,8 @@
 //   (tf2's TF_OLD_DATA, per sample, e.g. a looped bag's second pass behind the first).
 // - TfInvalid: a transform tf2's setTransform would refuse for its values (a NaN, or a
 //   quaternion whose squared norm is not within tf2's tolerance of 1: a never-normalized
-//   orientation, a hand-written `0 0 0 0`) is counted per link and not handed to tf2,
-//   static or not. tf2 refuses it anyway, with one error line (TF_DENORMALIZED_QUATERNION
+//   orientation, a hand-written `0 0 0 0`) or its frame ids (a child that is its own
+//   parent, an empty id) is counted per link and not handed to tf2, static or not. tf2 refuses it anyway, with one error line (TF_DENORMALIZED_QUATERNION
 //   or TF_NAN_INPUT) for every one. It is not normalized and accepted either: tf2, rviz
 //   and every other ROS tool refuse it, and the scores stay what tf2 gives.
 // - edgeStamp: a lookup at most `tolerance` (the coded-artifacts file's 1 us) outside
@@ -92,6 +92,25 @@ inline bool tf2RefusesValues(const geometry_msgs::Transform& t)
   return !(std::abs((q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z) - 1.0) < kQuaternionTolerance);
 }
 
+// A frame id as tf2 stores it (one leading slash dropped).
+inline std::string tf2FrameName(const std::string& frame)
+{
+  return !frame.empty() && frame[0] == '/' ? frame.substr(1) : frame;
+}
+
+// True when tf2's BufferCore::setTransform refuses a transform for its frame ids: a
+// child that is its own parent (TF_SELF_TRANSFORM) or an empty frame id
+// (TF_NO_FRAME_ID, TF_NO_CHILD_FRAME_ID), compared as tf2 compares them.
+inline bool tf2RefusesFrames(const std::string& parent, const std::string& child)
+{
+  const std::string p = tf2FrameName(parent), c = tf2FrameName(child);
+  return p.empty() || c.empty() || p == c;
+}
+
+// What tf2 refuses, as a TF source's first line says it.
+const char* const kRefusedWhat =
+    "a parent that is its own child, an empty frame id, a NaN, or a quaternion not normalized";
+
 class TfInvalid
 {
 public:
@@ -104,9 +123,10 @@ public:
 
   Verdict check(const std::string& parent, const std::string& child, const geometry_msgs::Transform& t)
   {
-    if (!tf2RefusesValues(t))
+    if (!tf2RefusesFrames(parent, child) && !tf2RefusesValues(t))
       return kValid;
-    return counts_.add(parent + " -> " + child) ? kFirstInvalid : kInvalid;
+    const std::string shown = (parent.empty() ? "\"\"" : parent) + " -> " + (child.empty() ? "\"\"" : child);
+    return counts_.add(shown) ? kFirstInvalid : kInvalid;
   }
 
   // ("parent -> child", refused samples) per link, in the order they first came.

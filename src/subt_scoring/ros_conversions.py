@@ -215,7 +215,7 @@ class TfListener:
                 validity = self.invalid.check(parent, child, values)
                 if validity != VALID:
                     if validity == FIRST_INVALID and self.on_first_invalid is not None:
-                        self.on_first_invalid('%s -> %s' % (parent, child),
+                        self.on_first_invalid('%s -> %s' % TfInvalid.shown(parent, child),
                                               '%d.%09d' % (stamp.secs, stamp.nsecs), values)
                     continue
                 if not static:

@@ -13,7 +13,9 @@ once and says, once per link, how many repeated (`tf_repeated` in the results).
 Refused values. tf2's `setTransform` refuses a transform with a NaN (TF_NAN_INPUT) or a
 quaternion whose squared norm is not within `QUATERNION_TOLERANCE` of 1 (a driver that
 never normalizes its orientation, a hand-written static transform `0 0 0 0`;
-TF_DENORMALIZED_QUATERNION), static or not, and prints an error line for each one.
+TF_DENORMALIZED_QUATERNION), or whose child is its own parent (a misconfigured static
+publisher, TF_SELF_TRANSFORM) or has an empty frame id (TF_NO_FRAME_ID,
+TF_NO_CHILD_FRAME_ID), static or not, and prints an error line for each one.
 `TfInvalid` applies tf2's own test first, so such a sample never reaches tf2 and is
 counted per link instead (`tf_invalid` in the results). It is not normalized and
 accepted: tf2, rviz and every other ROS tool refuse it, and the scores are tf2's.
@@ -70,8 +72,22 @@ def tf2_refuses(x, y, z, qx, qy, qz, qw):
     return not abs((qw * qw + qx * qx + qy * qy + qz * qz) - 1.0) < QUATERNION_TOLERANCE
 
 
+def tf2_frame_name(frame):
+    """A frame id as tf2 stores it (one leading slash dropped)."""
+    return frame[1:] if frame.startswith('/') else frame
+
+
+def tf2_refuses_frames(parent, child):
+    """True when tf2's setTransform refuses a transform for its frame ids: a child that
+    is its own parent (TF_SELF_TRANSFORM), or an empty frame id (TF_NO_FRAME_ID,
+    TF_NO_CHILD_FRAME_ID), as tf2 compares them (one leading slash dropped)."""
+    parent, child = tf2_frame_name(parent), tf2_frame_name(child)
+    return not parent or not child or parent == child
+
+
 class TfInvalid:
-    """Per link, the samples tf2 would refuse for their values (`tf2_refuses`).
+    """Per link, the samples tf2 would refuse for their frame ids (`tf2_refuses_frames`)
+    or their values (`tf2_refuses`); an empty frame id is shown as "".
 
     `check(parent, child, values)` with `values` = (x, y, z, qx, qy, qz, qw) -> VALID
     (hand it to tf2), INVALID (skip it) or FIRST_INVALID (skip it; the first time for its
@@ -82,9 +98,14 @@ class TfInvalid:
         self.counts: Dict[str, int] = {}   # "parent -> child" -> refused samples
 
     def check(self, parent, child, values):
-        if not tf2_refuses(*values):
+        if not tf2_refuses_frames(parent, child) and not tf2_refuses(*values):
             return VALID
-        return FIRST_INVALID if _count(self.counts, parent, child) else INVALID
+        return FIRST_INVALID if _count(self.counts, *self.shown(parent, child)) else INVALID
+
+    @staticmethod
+    def shown(parent, child):
+        """The link's frame ids as its count and its line show them (an empty one as "")."""
+        return parent or '""', child or '""'
 
     def clear(self):
         self.counts.clear()
@@ -124,15 +145,19 @@ def repeat_text(link, count, first_stamp=None):
             'read again)' % (link, count, '' if count == 1 else 's'))
 
 
+REFUSED_WHAT = ('a parent that is its own child, an empty frame id, a NaN, or a quaternion '
+                'not normalized')
+
+
 def invalid_text(link, count, first_stamp=None, values=None):
     """The one line a TF source says about a link's samples tf2 refuses."""
     if first_stamp is not None:
-        return ('TF %s has a value tf2 refuses (first at t=%s: translation %s, quaternion %s; '
-                'a NaN, or a quaternion not normalized): each such sample is counted, not read'
+        return ('TF %s has a frame or value tf2 refuses (first at t=%s: translation %s, '
+                'quaternion %s; %s): each such sample is counted, not read'
                 % (link, first_stamp, ' '.join('%g' % v for v in values[:3]),
-                   ' '.join('%g' % v for v in values[3:])))
-    return ('TF %s: %d sample%s with a value tf2 refuses (a NaN or a quaternion not '
-            'normalized; counted in tf_invalid, not read)' % (link, count, '' if count == 1 else 's'))
+                   ' '.join('%g' % v for v in values[3:]), REFUSED_WHAT))
+    return ('TF %s: %d sample%s with a frame or value tf2 refuses (%s; counted in tf_invalid, '
+            'not read)' % (link, count, '' if count == 1 else 's', REFUSED_WHAT))
 
 
 def edge_stamp(can: Callable[[int], bool], stamp_ns, tolerance_ns=EDGE_TOLERANCE_NS) -> Optional[int]:

@@ -228,6 +228,26 @@ def test_the_value_rule_is_tf2s(capfd):
     assert taken[7:] == [False, True, False, False, False, False, True]
 
 
+# (parent, child) cases around tf2's frame-id checks; which of them tf2 refuses is found
+# from tf2 itself (nothing inserted: it holds no frame), never assumed here
+FRAME_CASES = [('a', 'a'), ('/a', 'a'), ('a', '/a'), ('', 'b'), ('a', ''), ('/', 'b'), ('a', 'b'),
+               ('/a', 'b'), ('a', '//a')]
+
+
+def tf2_takes_frames(parent, child):
+    core = tf2_py.BufferCore(rospy.Duration(10.0))
+    core.set_transform(valued(rospy.Time(1), parent, child, (0, 0, 0), (0, 0, 0, 1)), 'test')
+    return core.all_frames_as_string() != ''
+
+
+def test_the_frame_rule_is_tf2s(capfd):
+    taken = [tf2_takes_frames(*case) for case in FRAME_CASES]
+    capfd.readouterr()
+    assert [not tf_rules.tf2_refuses_frames(*case) for case in FRAME_CASES] == taken
+    # tf2 refuses a self-transform (a leading slash aside) and an empty id, as the issue says
+    assert taken == [False, False, False, False, False, False, True, True, True]
+
+
 def test_invalid_are_counted_per_link_once_each():
     bad, good = (0, 0, 0, 0, 0, 0, 0), (0, 0, 0, 0, 0, 0, 1)
     r = tf_rules.TfInvalid()
@@ -235,7 +255,9 @@ def test_invalid_are_counted_per_link_once_each():
     assert r.check('odom', 'base', bad) == tf_rules.FIRST_INVALID
     assert r.check('odom', 'base', bad) == tf_rules.INVALID
     assert r.check('base', 'camera', bad) == tf_rules.FIRST_INVALID
-    assert r.counts == {'odom -> base': 2, 'base -> camera': 1}
+    assert r.check('base', 'base', good) == tf_rules.FIRST_INVALID       # its own parent
+    assert r.check('', 'mast', good) == tf_rules.FIRST_INVALID           # no frame id
+    assert r.counts == {'odom -> base': 2, 'base -> camera': 1, 'base -> base': 1, '"" -> mast': 1}
 
 
 def invalid_stream():
@@ -253,6 +275,9 @@ def invalid_stream():
         out.append(('/tf', valued(stamp, 'odom', 'base', *value)))
         if k == 7:  # VALUE_CASES[2], refused
             out.append(('/tf', valued(stamp, 'odom', 'base', (7.0, 0, 0), (0, 0, 0, 1))))
+    # frame ids tf2 refuses: a transform of a frame to itself, a static one with no parent
+    out.append(('/tf', valued(rospy.Time(12), 'odom', 'odom', (1, 0, 0), (0, 0, 0, 1))))
+    out.append(('/tf_static', valued(rospy.Time(10), '', 'mast', (0, 0, 1), (0, 0, 0, 1))))
     return out
 
 
@@ -264,8 +289,8 @@ def reference_core(stream):
     for topic, t in stream:
         probe = tf2_py.BufferCore(rospy.Duration(10.0))
         probe.set_transform(t, 'probe')
-        if not probe.can_transform_core(t.header.frame_id, t.child_frame_id, t.header.stamp)[0]:
-            link = '%s -> %s' % (t.header.frame_id, t.child_frame_id)
+        if probe.all_frames_as_string() == '':   # it holds no frame: refused
+            link = '%s -> %s' % (t.header.frame_id or '""', t.child_frame_id or '""')
             refused[link] = refused.get(link, 0) + 1
         if topic == '/tf_static':
             core.set_transform_static(t, 'test')
@@ -296,6 +321,7 @@ def test_reader_counts_invalid_and_prints_nothing(tmp_path, capfd):
     reference, refused = reference_core(stream)
     capfd.readouterr()
     assert refused['base -> camera'] == 1 and refused['odom -> base'] >= 10
+    assert refused['odom -> odom'] == refused['"" -> mast'] == 1
     path = str(tmp_path / 'invalid.bag')
     with rosbag.Bag(path, 'w') as bag:
         for topic, t in stream:
@@ -310,6 +336,7 @@ def test_reader_counts_invalid_and_prints_nothing(tmp_path, capfd):
         translations[frame] = [None if T is None else T[:3, 3].tolist() for T in Ts]
     captured = capfd.readouterr()
     assert 'TF_DENORMALIZED_QUATERNION' not in captured.err and 'TF_NAN_INPUT' not in captured.err
+    assert 'TF_SELF_TRANSFORM' not in captured.err and 'TF_NO_FRAME_ID' not in captured.err
     assert captured.err == ''
     lookups_agree(reference, translations)
 
@@ -352,5 +379,5 @@ def test_node_listener_counts_invalid_and_prints_nothing(capfd):
     assert out.stderr == ''
     got = json.loads(out.stdout)
     assert got['invalid'] == refused and got['repeated'] == {}
-    assert got['first'] == ['base -> camera', 'odom -> base']
+    assert got['first'] == ['base -> camera', 'odom -> base', 'odom -> odom', '"" -> mast']
     lookups_agree(reference, got['translations'])
