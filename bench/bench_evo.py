@@ -28,7 +28,6 @@ Run with the workspace sourced: `make bench`, or
 
 import argparse
 import os
-import shutil
 import subprocess
 import sys
 import tempfile
@@ -39,7 +38,7 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
 sys.path.insert(0, HERE)
-from bench_offline import SHIFT_DARPA, YAW_DARPA, rz, write_run  # noqa: E402
+from bench_offline import SHIFT_DARPA, YAW_DARPA, rz, work_dir, write_run  # noqa: E402
 
 EVO_VENV = os.environ.get('EVO_VENV', os.path.join(REPO, '.venv-evo'))
 EVO_TRAJ = os.path.join(EVO_VENV, 'bin', 'evo_traj')
@@ -168,19 +167,13 @@ def main():
     if why:
         print('bench_evo: evo not run: %s' % why)
         return 0
-    directory = tempfile.mkdtemp(prefix='bench_evo_')
-    try:
+    with work_dir('bench_evo_', args.keep) as directory:
         paths = write_run(directory, args.duration)
         size = os.path.getsize(paths['bag']) / 1e6
         print('bench_evo: the synthetic run of bench_offline, %.0f s, %.1f MB bag'
               % (args.duration, size))
         return compare('bag', paths['bag'], paths, directory, args.repeat,
                        int(args.duration * RATE_HZ) + 1)
-    finally:
-        if args.keep:
-            print('  kept %s' % directory)
-        else:
-            shutil.rmtree(directory, ignore_errors=True)
 
 
 if __name__ == '__main__':

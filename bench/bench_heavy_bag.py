@@ -27,10 +27,8 @@ Run with the workspace sourced: `make bench`, or
 import argparse
 import math
 import os
-import shutil
 import subprocess
 import sys
-import tempfile
 import time
 
 import numpy as np
@@ -40,7 +38,7 @@ from sensor_msgs.msg import PointCloud2, PointField
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
 sys.path.insert(0, HERE)
-from bench_offline import score_once, timed, write_run  # noqa: E402
+from bench_offline import score_once, timed, work_dir, write_run  # noqa: E402
 
 CLOUD_TOPIC = '/os_cloud_node/points'
 CLOUD_HZ = 10
@@ -187,9 +185,8 @@ def main():
     parser.add_argument('--keep', action='store_true', help='keep the temporary directory')
     args = parser.parse_args()
     durations = sorted(float(d) for d in args.durations.split(','))
-    directory = tempfile.mkdtemp(prefix='bench_heavy_')
     rows, ok = [], True
-    try:
+    with work_dir('bench_heavy_', args.keep) as directory:
         print('bench_heavy_bag: the run of bench_offline plus a %d Hz PointCloud2 of %d x %d '
               'points (%.1f MB a cloud)' % (CLOUD_HZ, RINGS, COLUMNS, RINGS * COLUMNS * 16 / 1e6))
         for i, duration in enumerate(durations):
@@ -209,11 +206,6 @@ def main():
                 os.unlink(bag)  # free the disk before the next one
         plain = [r for r in rows if r['compression'] == 'none']
         print('  peak RSS over the sizes: %s MB' % ', '.join('%.0f' % r['rss'] for r in plain))
-    finally:
-        if args.keep:
-            print('  kept %s' % directory)
-        else:
-            shutil.rmtree(directory, ignore_errors=True)
     return 0 if ok else 1
 
 

@@ -17,6 +17,7 @@ Run with the workspace sourced: `make bench`, or
 """
 
 import argparse
+import contextlib
 import math
 import os
 import shutil
@@ -187,14 +188,27 @@ def timed(f, *args):
     return time.perf_counter() - t, value
 
 
+@contextlib.contextmanager
+def work_dir(prefix, keep=False):
+    """A temporary directory for a benchmark's bags, results and logs: removed afterwards,
+    unless `keep` (its path is printed then)."""
+    directory = tempfile.mkdtemp(prefix=prefix)
+    try:
+        yield directory
+    finally:
+        if keep:
+            print('  kept %s' % directory)
+        else:
+            shutil.rmtree(directory, ignore_errors=True)
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--duration', type=float, default=2000.0, help='run length, s')
     parser.add_argument('--repeat', type=int, default=3, help='timings per measurement')
     parser.add_argument('--keep', action='store_true', help='keep the temporary directory')
     args = parser.parse_args()
-    directory = tempfile.mkdtemp(prefix='bench_offline_')
-    try:
+    with work_dir('bench_offline_', args.keep) as directory:
         t_write, paths = timed(write_run, directory, args.duration)
         size = os.path.getsize(paths['bag']) / 1e6
         print('bench_offline: synthetic run of %.0f s, %d Hz odometry + %d Hz map (stripped), '
@@ -233,11 +247,6 @@ def main():
         if proc.returncode != 0:
             print(proc.stderr.decode(), file=sys.stderr)
             return 1
-    finally:
-        if args.keep:
-            print('  kept %s' % directory)
-        else:
-            shutil.rmtree(directory, ignore_errors=True)
     return 0
 
 

@@ -12,11 +12,13 @@ import json
 import os
 import subprocess
 import sys
-import tempfile
 import time
 import xmlrpc.client
 
 import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from bench_offline import work_dir  # noqa: E402
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 BAG = os.path.join(REPO, 'artifacts', 'sample_sr.bag')
@@ -123,7 +125,7 @@ def measure(out_dir):
 
 def main():
     # the bags, results and logs a measurement writes go with it
-    with tempfile.TemporaryDirectory(prefix='bench_online_') as out_dir:
+    with work_dir('bench_online_') as out_dir:
         return measure(out_dir)
 
 

@@ -15,10 +15,10 @@ import json
 import os
 import subprocess
 import sys
-import tempfile
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from bench_offline import work_dir  # noqa: E402
 from bench_online import agreement  # noqa: E402
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -98,7 +98,7 @@ def measure(out_dir):
 
 def main():
     # the bags, results and logs a measurement writes go with it
-    with tempfile.TemporaryDirectory(prefix='bench_rates_') as out_dir:
+    with work_dir('bench_rates_') as out_dir:
         return measure(out_dir)
 
 

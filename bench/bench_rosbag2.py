@@ -24,10 +24,8 @@ Run with the workspace sourced: `make bench`, or
 
 import argparse
 import os
-import shutil
 import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -35,7 +33,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
 sys.path.insert(0, HERE)
 from bench_evo import RATE_HZ, compare, evo_unavailable  # noqa: E402
-from bench_offline import score_once, timed, write_run  # noqa: E402
+from bench_offline import score_once, timed, work_dir, write_run  # noqa: E402
 
 CONVERT = os.path.join(os.path.dirname(sys.executable), 'rosbags-convert')
 TOPICS = ('/tf', '/tf_static')
@@ -73,8 +71,7 @@ def main():
     parser.add_argument('--repeat', type=int, default=3, help='timings per measurement')
     parser.add_argument('--keep', action='store_true', help='keep the temporary directory')
     args = parser.parse_args()
-    directory = tempfile.mkdtemp(prefix='bench_rosbag2_')
-    try:
+    with work_dir('bench_rosbag2_', args.keep) as directory:
         paths = write_run(directory, args.duration)
         t_convert, copies = timed(lambda: {
             storage: convert(paths['bag'], os.path.join(directory, 'long_' + storage), storage)
@@ -124,11 +121,6 @@ def main():
                 print('  %s, evo_traj bag2 beside subt_score export-tum:' % name)
                 ok = compare('bag2', bag, paths, directory, max(1, args.repeat - 1),
                              int(args.duration * RATE_HZ) + 1, 'bench_rosbag2') == 0 and ok
-    finally:
-        if args.keep:
-            print('  kept %s' % directory)
-        else:
-            shutil.rmtree(directory, ignore_errors=True)
     return 0 if ok else 1
 
 
