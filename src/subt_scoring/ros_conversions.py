@@ -207,6 +207,8 @@ class TfListener:
         who = data._connection_header.get('callerid', 'default_authority')
         with self._lock:
             self._check_for_reset()
+            # the clock once a message (the reset check just read it), not once a transform
+            horizon_ns = time_to_ns(self._last_update) + AHEAD_OF_CLOCK_NS
             for t in data.transforms:
                 parent, child = t.header.frame_id.lstrip('/'), t.child_frame_id.lstrip('/')
                 stamp = t.header.stamp
@@ -228,7 +230,7 @@ class TfListener:
                         continue
                     stamp_ns = time_to_ns(stamp)
                     self.latest_ns = max(self.latest_ns, stamp_ns)
-                    if stamp_ns <= time_to_ns(rospy.Time.now()) + AHEAD_OF_CLOCK_NS:
+                    if stamp_ns <= horizon_ns:
                         # TF still coming keeps the run from ending, but not TF stamped
                         # with the wall clock instead of sim time (decades ahead of it)
                         self.last_new_wall = time.time()
