@@ -11,7 +11,6 @@ refused with one FormatError line, in a child process that must not crash.
 """
 
 import json
-import math
 import os
 import shutil
 import subprocess
@@ -22,7 +21,6 @@ import numpy as np
 import pytest
 import rosbag
 import rospy
-from geometry_msgs.msg import TransformStamped
 from tf2_msgs.msg import TFMessage
 
 from conftest import run_damage_script
@@ -33,6 +31,7 @@ from subt_scoring.config import ScoringConfig
 from subt_scoring.errors import FormatError, SubtScoringError
 from subt_scoring.offline import TfOptions
 from subt_scoring.tf_source import read_bags
+from test_tf_source import tf
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 ARTIFACTS = os.path.join(REPO, 'artifacts')
@@ -174,15 +173,6 @@ def test_containers_are_told_by_content(copies, tmp_path):
     assert (other.messages, other.transforms, other.stripped) == (ros1.messages, ros1.transforms,
                                                                   ros1.stripped)
     assert (other.first_ns, other.last_ns) == (ros1.first_ns, ros1.last_ns)
-
-
-def tf(stamp_ns, parent, child, xyz, yaw):
-    t = TransformStamped()
-    t.header.stamp = rospy.Time(stamp_ns // S, stamp_ns % S)
-    t.header.frame_id, t.child_frame_id = parent, child
-    t.transform.translation.x, t.transform.translation.y, t.transform.translation.z = xyz
-    t.transform.rotation.z, t.transform.rotation.w = math.sin(yaw / 2), math.cos(yaw / 2)
-    return t
 
 
 @pytest.fixture(scope='module')
