@@ -32,13 +32,12 @@ import sys
 import time
 
 import numpy as np
-import rosbag
 from sensor_msgs.msg import PointCloud2, PointField
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
 sys.path.insert(0, HERE)
-from bench_offline import score_once, timed, work_dir, write_run  # noqa: E402
+from bench_offline import bare_read, score_once, timed, work_dir, write_run  # noqa: E402
 
 CLOUD_TOPIC = '/os_cloud_node/points'
 CLOUD_HZ = 10
@@ -83,15 +82,6 @@ def lidar_stream():
         msg.data = data[(k // 10) % len(data)]
         write(CLOUD_TOPIC, msg, when)
     return extra
-
-
-def rosbag_tf_read(path):
-    """rosbag's Python API reading /tf through its index (what a user would write)."""
-    n = 0
-    with rosbag.Bag(path) as bag:
-        for _ in bag.read_messages(topics=['/tf']):
-            n += 1
-    return n
 
 
 # A small go-between that forks the measured process and reports its peak RSS: Linux
@@ -142,7 +132,7 @@ def measure(label, paths, bag, duration, directory, repeat, cold):
     size_gb = os.path.getsize(bag) / 1e9
     ours, theirs, cpu = [], [], []
     for _ in range(repeat):  # interleaved, so both see the same machine state
-        theirs.append(timed(rosbag_tf_read, bag)[0])
+        theirs.append(timed(bare_read, bag)[0])
         c = time.process_time()
         dt, run = timed(score_once, dict(paths, bag=bag), directory)
         cpu.append(time.process_time() - c)
@@ -167,7 +157,7 @@ def measure(label, paths, bag, duration, directory, repeat, cold):
         if drop_caches():
             t_cold_ours = timed(score_once, dict(paths, bag=bag), directory)[0]
             drop_caches()
-            t_cold_theirs = timed(rosbag_tf_read, bag)[0]
+            t_cold_theirs = timed(bare_read, bag)[0]
             print('    cold cache: ours %.2f s (%.0fx real time), rosbag %.2f s: %.2fx its time'
                   % (t_cold_ours, duration / t_cold_ours, t_cold_theirs, t_cold_ours / t_cold_theirs))
             row.update(cold_ours=t_cold_ours, cold_rosbag=t_cold_theirs)

@@ -157,6 +157,7 @@ def write_run(directory, duration_s, name='long_run', extra=None, compressions=(
 
 
 def bare_read(bag_path):
+    """rosbag's Python API reading /tf through its index (what a user would write)."""
     n = 0
     with rosbag.Bag(bag_path) as bag:
         for _ in bag.read_messages(topics=['/tf']):
