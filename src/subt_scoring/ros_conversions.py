@@ -13,7 +13,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from .alignment import Alignment, AlignmentStep
 from .geometry import matrix_to_quaternion, transform_matrix
-from .tf_rules import (FIRST_INVALID, FIRST_REPEAT, NEW, VALID, TfInvalid, TfRepeats, edge_stamp,
+from .tf_rules import (FIRST_INVALID, FIRST_REPEAT, VALID, TfInvalid, TfRepeats, edge_stamp,
                        tf2_stamp_ns)
 
 _KINDS = {'sphere': Marker.SPHERE, 'cube': Marker.CUBE, 'text': Marker.TEXT_VIEW_FACING,
@@ -147,26 +147,37 @@ def path_message(samples, frame_id):
 
 # a dynamic TF sample stamped further than this past ROS time is not "TF still coming"
 AHEAD_OF_CLOCK_NS = 10 * 1000000000
+# ROS time going back further than this is a jump (a looped bag): the run ends there
+TIME_JUMP_NS = 1000000000
+# how long a repeat stamped more than TIME_JUMP_NS behind the clock waits to be counted
+LATE_REPEAT_WALL_S = 1.0
 
 
 class TfListener:
-    """tf2_ros.TransformListener's job with the package's TF rules, for a node's buffer.
+    """tf2_ros.TransformListener's job with the package's TF rules, for the scoring node's
+    buffer.
 
     Every transform of /tf and /tf_static goes to the buffer once: a sample whose child
-    already has one at that stamp is counted per link (`repeats.counts`) and skipped,
-    where tf2 would print two lines for it; `on_first_repeat(link, stamp_text)` is
-    called the first time a link repeats (the node says so once). A sample tf2 would
-    refuse for its values (`tf_rules.TfInvalid`: a NaN, a quaternion not normalized),
-    static or not, is counted per link (`invalid.counts`) and skipped, where tf2 would
-    print a line for it; `on_first_invalid(link, stamp_text, values)` is called the
-    first time for a link. Before the buffer
-    gets a sample, `gaps` (a tf_gaps.TfGaps, optional) notes its stamp, so a lookup that
-    succeeds is checked against the samples it used. The listener also keeps what the
-    node needs to tell TF that lags or stops from TF that ended: `latest_ns`, the
-    newest stamp of a dynamic transform received, and `last_new_wall`, the wall time of
-    the last dynamic sample that was not a repeat and not stamped more than
-    `AHEAD_OF_CLOCK_NS` past the clock. As tf2_ros's listener, a jump back of ROS
-    time clears the buffer (and the counts of that pass).
+    already has one at that stamp is counted per link and skipped, where tf2 would print
+    two lines for it; `on_first_repeat(link, stamp_text)` is called the first time a link
+    repeats (the node says so once). A sample tf2 would refuse for its frame ids or its
+    values (`tf_rules.TfInvalid`: a NaN, a quaternion not normalized), static or not, is
+    counted per link and skipped, where tf2 would print a line for it;
+    `on_first_invalid(link, stamp_text, values)` is called the first time for a link.
+    `counts()` gives both counts. Before the buffer gets a sample, `gaps` (a
+    tf_gaps.TfGaps, optional) notes its stamp, so a lookup that succeeds is checked
+    against the samples it used. The listener also keeps what the node needs to tell TF
+    that lags or stops from TF that ended: `latest_ns`, the newest stamp of a dynamic
+    transform received, and `last_new_wall`, the wall time of the last dynamic sample
+    that was not a repeat and not stamped more than `AHEAD_OF_CLOCK_NS` past the clock.
+
+    A jump back of ROS time by more than `TIME_JUMP_NS` (a looped bag, `rosbag play -l`)
+    ends the run: `jump` becomes (the clock before, the clock after) and no more TF is
+    read; the buffer keeps the pass that ended (tf2_ros's listener would clear it, and
+    the reports still waiting would lose their TF). /clock and /tf come on separate
+    connections, so the next pass's first TF can come before its clock: a repeat stamped
+    more than `TIME_JUMP_NS` behind the clock is counted only once `LATE_REPEAT_WALL_S`
+    have passed without a jump (or at the end), never if the clock then jumps.
     """
 
     def __init__(self, buffer, gaps=None, on_first_repeat=None, on_first_invalid=None):
@@ -180,22 +191,49 @@ class TfListener:
         self.latest_ns = 0
         self.last_new_wall = None
         self.received = 0                 # samples handed to the buffer
+        self.jump = None                  # (from_ns, to_ns) once ROS time jumped back
+        self._peak_clock_ns = 0
+        self._held = []                   # late repeats: (wall, parent, child, stamp_text)
         self._lock = threading.Lock()
-        self._last_update = rospy.Time.now()
         self.tf_sub = rospy.Subscriber('/tf', TFMessage, self.callback, queue_size=None)
         self.tf_static_sub = rospy.Subscriber('/tf_static', TFMessage, self.static_callback,
                                               queue_size=None)
 
-    def _check_for_reset(self):
-        now = rospy.Time.now()
-        if now < self._last_update:
-            rospy.logwarn('Detected jump back in time of %fs. Clearing TF buffer.'
-                          % (self._last_update - now).to_sec())
-            self.buffer.clear()
-            self.repeats.clear()
-            self.invalid.clear()
-            self.latest_ns = 0
-        self._last_update = now
+    def check_jump(self):
+        """Read the clock; the `jump` (None while ROS time has not gone back)."""
+        with self._lock:
+            self._clock_ns()
+            return self.jump
+
+    def counts(self, final=False):
+        """Copies of ({link: repeated samples}, {link: refused samples}); `final` (the run
+        is over) counts the late repeats still held."""
+        with self._lock:
+            self._release_held(None if final else time.time() - LATE_REPEAT_WALL_S)
+            return dict(self.repeats.counts), dict(self.invalid.counts)
+
+    def _clock_ns(self):
+        """The clock, read once a message; notes a jump back (the caller holds the lock)."""
+        now_ns = time_to_ns(rospy.Time.now())
+        if self.jump is None and now_ns + TIME_JUMP_NS < self._peak_clock_ns:
+            self.jump = (self._peak_clock_ns, now_ns)
+            self._held = []          # the next pass's, come before its clock
+        self._peak_clock_ns = max(self._peak_clock_ns, now_ns)
+        return now_ns
+
+    def _release_held(self, before_wall):
+        """Count the late repeats held since before `before_wall` (None: all of them)."""
+        keep = []
+        for item in self._held:
+            if before_wall is not None and item[0] > before_wall:
+                keep.append(item)
+            else:
+                self._count_repeat(*item[1:])
+        self._held = keep
+
+    def _count_repeat(self, parent, child, stamp_text):
+        if self.repeats.count(parent, child) == FIRST_REPEAT and self.on_first_repeat:
+            self.on_first_repeat('%s -> %s' % (parent, child), stamp_text)
 
     def callback(self, data):
         self._add(data, static=False)
@@ -206,9 +244,13 @@ class TfListener:
     def _add(self, data, static):
         who = data._connection_header.get('callerid', 'default_authority')
         with self._lock:
-            self._check_for_reset()
-            # the clock once a message (the reset check just read it), not once a transform
-            horizon_ns = time_to_ns(self._last_update) + AHEAD_OF_CLOCK_NS
+            clock_ns = self._clock_ns()
+            if self.jump is not None:
+                return  # the run ended at the jump: the next pass is not read
+            wall = time.time()
+            if self._held:
+                self._release_held(wall - LATE_REPEAT_WALL_S)
+            horizon_ns = clock_ns + AHEAD_OF_CLOCK_NS
             for t in data.transforms:
                 parent, child = t.header.frame_id.lstrip('/'), t.child_frame_id.lstrip('/')
                 stamp = t.header.stamp
@@ -221,19 +263,19 @@ class TfListener:
                                               '%d.%09d' % (stamp.secs, stamp.nsecs), values)
                     continue
                 if not static:
-                    verdict = self.repeats.check(parent, child,
-                                                 tf2_stamp_ns(stamp.secs, stamp.nsecs))
-                    if verdict != NEW:
-                        if verdict == FIRST_REPEAT and self.on_first_repeat is not None:
-                            self.on_first_repeat('%s -> %s' % (parent, child),
-                                                 '%d.%09d' % (stamp.secs, stamp.nsecs))
-                        continue
                     stamp_ns = time_to_ns(stamp)
+                    if self.repeats.seen(child, tf2_stamp_ns(stamp.secs, stamp.nsecs)):
+                        stamp_text = '%d.%09d' % (stamp.secs, stamp.nsecs)
+                        if stamp_ns + TIME_JUMP_NS < clock_ns:
+                            self._held.append((wall, parent, child, stamp_text))
+                        else:
+                            self._count_repeat(parent, child, stamp_text)
+                        continue
                     self.latest_ns = max(self.latest_ns, stamp_ns)
                     if stamp_ns <= horizon_ns:
                         # TF still coming keeps the run from ending, but not TF stamped
                         # with the wall clock instead of sim time (decades ahead of it)
-                        self.last_new_wall = time.time()
+                        self.last_new_wall = wall
                 if self.gaps is not None:
                     self.gaps.add(parent, child, 0 if static else stamp_ns, static=static)
                 self.received += 1

@@ -124,10 +124,19 @@ class TfRepeats:
         self.counts: Dict[str, int] = {}   # "parent -> child" -> repeated samples
 
     def check(self, parent, child, stamp_ns):
+        return self.count(parent, child) if self.seen(child, stamp_ns) else NEW
+
+    def seen(self, child, stamp_ns):
+        """True when `child` already has a sample at `stamp_ns` (not counted: `count`
+        does that); False, and the stamp noted, when it is new."""
         stamps = self._stamps.setdefault(child, set())
-        if stamp_ns not in stamps:
-            stamps.add(stamp_ns)
-            return NEW
+        if stamp_ns in stamps:
+            return True
+        stamps.add(stamp_ns)
+        return False
+
+    def count(self, parent, child):
+        """Count one repeated sample of the link: REPEAT, or FIRST_REPEAT the first time."""
         return FIRST_REPEAT if _count(self.counts, parent, child) else REPEAT
 
     def clear(self):

@@ -362,8 +362,9 @@ translations = {}
 for frame in LOOKED_UP:
     Ts = [lookup(frame, stamp.to_nsec())[0] for stamp in LOOKUP_STAMPS]
     translations[frame] = [None if T is None else T[:3, 3].tolist() for T in Ts]
-print(json.dumps({'invalid': listener.invalid.counts, 'repeated': listener.repeats.counts,
-                  'first': first, 'translations': translations}))
+repeated, invalid = listener.counts(final=True)
+print(json.dumps({'invalid': invalid, 'repeated': repeated, 'first': first,
+                  'translations': translations}))
 '''
 
 
@@ -381,3 +382,75 @@ def test_node_listener_counts_invalid_and_prints_nothing(capfd):
     assert got['invalid'] == refused and got['repeated'] == {}
     assert got['first'] == ['base -> camera', 'odom -> base', 'odom -> odom', '"" -> mast']
     lookups_agree(reference, got['translations'])
+
+
+LOOPED = r'''
+import json, sys
+import rospy, tf2_ros
+from tf2_msgs.msg import TFMessage
+from subt_scoring import ros_conversions
+from subt_scoring.ros_conversions import TfListener, TfLookup
+sys.path.insert(0, sys.argv[1])
+from test_tf_rules import tf
+rospy.rostime.set_rostime_initialized(True)
+buffer = tf2_ros.Buffer(rospy.Duration(1000.0), debug=False)
+first = []
+listener = TfListener(buffer, on_first_repeat=lambda link, stamp: first.append((link, stamp)))
+
+def at(clock_s, *stamps_s):
+    rospy.rostime._set_rostime(rospy.Time.from_sec(clock_s))   # sim time, as /clock sets it
+    message = TFMessage([tf(rospy.Time.from_sec(s), 'odom', 'base', s) for s in stamps_s])
+    message._connection_header = {'callerid': '/player'}
+    listener.callback(message)
+
+if sys.argv[2] == 'loop':
+    for k in range(101):                 # the first pass: 90 s .. 100 s, the clock with it
+        at(90.0 + 0.1 * k, 90.0 + 0.1 * k)
+    at(100.0, 99.9)                      # a second publisher: a repeat at the clock
+    at(100.0, 90.0)                      # the next pass's first TF, before its clock
+    early = listener.counts()[0]
+    at(90.05, 90.1)                      # the clock jumps back: the run has ended
+    at(90.2, 90.2)
+else:                                    # a SLAM that repeats a stamp 50 s old
+    at(50.0, 50.0)
+    at(100.0, 100.0)
+    at(100.0, 50.0)
+    early = listener.counts()[0]         # held for LATE_REPEAT_WALL_S
+    ros_conversions.LATE_REPEAT_WALL_S = 0.0
+    at(100.1, 100.1)                     # then counted at the next message
+lookup = TfLookup(buffer, 'odom')
+print(json.dumps({'early': early, 'repeated': listener.counts(final=True)[0], 'first': first,
+                  'jump': listener.jump, 'latest_ns': listener.latest_ns,
+                  'x_at_99_95': lookup('base', 99950000000)[0][0][3].item()}))
+'''
+
+
+def looped(case):
+    out = subprocess.run([sys.executable, '-c', LOOPED, os.path.dirname(__file__), case],
+                         capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    return json.loads(out.stdout)
+
+
+def test_node_listener_ends_at_a_jump_back_and_keeps_the_pass():
+    """A looped bag: the clock goes back 9.95 s. The listener reads no more TF, keeps the
+    first pass in its buffer (a report still waiting is placed with it), and the next
+    pass's first sample, come before its clock, is not counted as a repeat."""
+    got = looped('loop')
+    assert got['jump'] == [100 * S, genpy.Time.from_sec(90.05).to_nsec()]  # the clock as set
+    assert got['early'] == {'odom -> base': 1}
+    assert got['repeated'] == {'odom -> base': 1}
+    assert got['first'] == [['odom -> base', '99.900000000']]
+    assert got['latest_ns'] == 100 * S           # 90.2 s of the next pass not read
+    assert got['x_at_99_95'] == pytest.approx(99.95, abs=1e-9)
+
+
+def test_node_listener_counts_a_late_repeat_without_a_jump():
+    """A repeat stamped 50 s behind the clock is held (it could be a looped bag's next
+    pass) and counted once no jump follows."""
+    got = looped('late')
+    assert got['jump'] is None
+    assert got['early'] == {}
+    assert got['repeated'] == {'odom -> base': 1}
+    assert got['first'] == [['odom -> base', '50.000000000']]
+    assert got['latest_ns'] == genpy.Time.from_sec(100.1).to_nsec()
