@@ -25,6 +25,7 @@ Then it checks:
 - /clicked_point (as rviz's Publish Point sends it): a point in `map` at a past stamp and
   one in the camera frame each give a line with the point carried into chinook/base with
   TF at its stamp (from the truth's odometry), a point in an unknown frame none;
+- the main page held every colour frame of the bag between its oldest and newest;
 - requests another web page could send (text/plain cross-origin POSTs, a foreign Host,
   no token) are 403 and leave the main file byte for byte as it was.
 Screenshots of the pages are kept (~screenshots).
@@ -308,6 +309,9 @@ class CodingBrowserCheck(unittest.TestCase):
                      == len(cls.refusing[node]), 10.0, 'the refused streams on %s' % node)
             cls.bad_lines[node] = tab.js('Array.prototype.map.call(document.querySelectorAll('
                                          '"#streams .bad"), function (e) { return e.textContent; })')
+        # every frame the main page held, oldest first, as its last /state listed them
+        cls.main_held = json.loads(main.js(
+            'JSON.stringify(state.frames.held.map(function (h) { return h.stamp_ns; }))'))
         time.sleep(0.5)  # let the pages redraw their tables for the screenshots
 
     @classmethod
@@ -389,6 +393,18 @@ class CodingBrowserCheck(unittest.TestCase):
             self.assertEqual(self.shown[node], self.report['time'], node)
             self.assertTrue(self.messages[node].startswith('coded ' + self.report['label']),
                             (node, self.messages[node]))
+
+    def test_the_main_page_lost_no_frame_of_the_bag(self):
+        """Between its oldest and newest held frame the main page holds every colour
+        frame the camera bag has there, in stamp order: a busy machine delays frames but
+        does not drop them (the page could not step back to a dropped one)."""
+        import rosbag
+        held = self.main_held
+        self.assertGreater(len(held), 10, held)
+        with rosbag.Bag(rospy.get_param('~camera_bag')) as bag:
+            in_bag = [m.header.stamp.to_nsec() for _, m, _ in bag.read_messages(
+                topics=[rospy.get_param('~image_topic')])]
+        self.assertEqual(held, [s for s in in_bag if held[0] <= s <= held[-1]])
 
     def test_file_has_fiducials_first_then_the_artifact(self):
         reports = read_coded_artifacts(self.output('main'))  # parses, or raises naming the line

@@ -174,3 +174,38 @@ def test_a_stream_says_each_cause_once_and_shows_the_latest():
     assert s.ok() and not s.ok()                            # recovered: said once
     assert s.state()['error'] is None and s.state()['decoded'] == 2
     assert s.describe() == 'depth stream /cam/depth/image/compressedDepth (sensor_msgs/CompressedImage)'
+
+
+def test_a_busy_worker_delays_frames_and_drops_only_past_the_bound():
+    """The coding node's backlog: what is put comes out in order, however long the worker
+    takes; past its byte bound the oldest go (never the newest), and the stream counts
+    them, saying it once."""
+    import threading
+    from subt_scoring.coding.streams import Backlog, StreamHealth
+    b = Backlog(max_bytes=100)
+    assert [b.put(i, 10) for i in range(10)] == [[]] * 10         # 100 bytes: all kept
+    assert b.put(10, 10) == [0] and b.put(11, 35) == [1, 2, 3, 4]  # the oldest go first
+    assert b.put('huge', 500) == [5, 6, 7, 8, 9, 10, 11]           # never the one just put
+    assert len(b) == 1 and b.get(0.0) == 'huge' and b.get(0.01) is None
+    assert not b.wait_empty(0.01)                                  # taken, not yet done
+    b.done()
+    assert b.wait_empty(0.0)
+    got = []
+
+    def worker():
+        while len(got) < 5:
+            item = b.get(1.0)
+            if item is not None:
+                threading.Event().wait(0.02)    # a slow decode
+                got.append(item)
+                b.done()
+    t = threading.Thread(target=worker)
+    t.start()
+    for i in range(5):
+        assert b.put(i, 1) == []
+    assert b.wait_empty(10.0)
+    t.join()
+    assert got == [0, 1, 2, 3, 4]
+    s = StreamHealth('colour', '/cam/image/compressed', 'sensor_msgs/CompressedImage')
+    assert s.dropped(4) and not s.dropped()
+    assert s.state()['dropped'] == 5 and s.state()['error'] is None

@@ -9,7 +9,7 @@ pixel of the frame shown; a refusal (no depth there, no class selected, ...) is 
 as the server's message.
 
 The input streams are listed under the image (`streams`): topic, type, messages decoded,
-and in red why a stream cannot be used (an unknown format, a PNG that does not decode,
+those dropped unread when the machine could not keep up, and in red why a stream cannot be used (an unknown format, a PNG that does not decode,
 depth of the wrong size), as the node's log says it once.
 
 The elements a test drives have ids: `image` (data-seq, data-stamp), `class-<label>`,
@@ -220,7 +220,9 @@ function drawStreams() {
     line.className = "stream" + (s.error ? " bad" : "");
     line.dataset.role = s.role;
     line.textContent = s.role + " " + s.topic + " (" + s.type + "): " + s.decoded + " decoded" +
-      (s.refused ? ", " + s.refused + " refused" : "") + (s.error ? ": " + s.error : "");
+      (s.refused ? ", " + s.refused + " refused" : "") +
+      (s.dropped ? ", " + s.dropped + " dropped (this machine could not keep up: play slower)" : "") +
+      (s.error ? ": " + s.error : "");
     box.appendChild(line);
   });
 }
