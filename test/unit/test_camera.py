@@ -32,12 +32,21 @@ def sample():
     return sim.SampleRun()
 
 
+def built_or_made(name, tmp_path_factory, *args):
+    """artifacts/<name> as `make bags` built it (make test and make unit build it first:
+    it is this script's output), else made now by scripts/make_camera_bag."""
+    built = os.path.join(REPO, 'artifacts', name)
+    if os.path.exists(built):
+        return built
+    out = tmp_path_factory.mktemp('camera_bag')
+    subprocess.run([sys.executable, SCRIPT, '--out-dir', str(out)] + list(args), check=True,
+                   capture_output=True, cwd=str(out))
+    return os.path.join(str(out), name)
+
+
 @pytest.fixture(scope='module')
 def bag_path(tmp_path_factory):
-    out = tmp_path_factory.mktemp('camera_bag')
-    subprocess.run([sys.executable, SCRIPT, '--out-dir', str(out)], check=True,
-                   capture_output=True, cwd=str(out))
-    return os.path.join(str(out), 'sample_sr_camera.bag')
+    return built_or_made('sample_sr_camera.bag', tmp_path_factory)
 
 
 def test_true_poses_match_the_truth_file(sample):
@@ -183,8 +192,9 @@ def test_other_runs_are_refused(tmp_path):
 @pytest.fixture(scope='module')
 def encodings(tmp_path_factory, sample):
     import rosbag
-    path, win, stamps = camera.write_encodings_bag(str(tmp_path_factory.mktemp('enc')),
-                                                   run=sample)
+    path = built_or_made('sample_sr_camera_encodings.bag', tmp_path_factory, '--encodings')
+    win = camera.encodings_window(sample)
+    stamps = [sim.T0_NS + k * sim.DT_NS for k in win['depth']]
     by_topic = {}
     with rosbag.Bag(path) as bag:
         types = {t: i.msg_type for t, i in bag.get_type_and_topic_info().topics.items()}
