@@ -86,8 +86,11 @@ build: setup link
 bags: build
 	@$(call make_bags,subt_scoring_bags)
 
-# $(call make_bags,TARGET...): one step making those bag targets of CMakeLists.txt
-make_bags = $(STEP) "bags: $(1)" $(WS)/bags.log sh -c "cd $(WS) && $(CATKIN) $(CATKIN_ARGS) $(1)"
+# $(call make_bags,TARGET...): one step making those bag targets of CMakeLists.txt. The
+# generators are independent single-threaded CPU work, so they run side by side: catkin_make's
+# own load limit (-l = the core count) would hold them in line behind the long LiDAR bag.
+make_bags = $(STEP) "bags: $(1)" $(WS)/bags.log sh -c \
+  "cd $(WS) && $(CATKIN) $(CATKIN_ARGS) $(1) -j$(TEST_JOBS) -l$$(( 8 * $(TEST_JOBS) ))"
 
 # The unit tests run in TEST_JOBS processes (pytest-xdist), each test file in one of them
 # (its module fixtures made once): half the time on 2 cores.
