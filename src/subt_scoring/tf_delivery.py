@@ -20,6 +20,10 @@ compares it with what the node's listener received:
   last), the backlog in wall seconds, and a hint (lower the rate) when something was
   lost or late.
 
+`recording_line()` holds a `record:=` bag to the same test: every TF sample the node
+received must be in the recording, or rescoring it (`--slam-bag`) cannot reproduce the
+run (rosbag record, too, falls behind on a loaded machine at a high rate).
+
 Plain Python, no ROS: the node feeds it times and its listener's `TfGaps`.
 """
 
@@ -120,3 +124,19 @@ class TfDelivery:
             block['hint'] = ('TF arrived up to %.1f s after the player ended (waited for): '
                              'playback at %s is near what this machine carries' % (backlog, rate))
         return dropped, block, line
+
+
+def recording_line(received: TfGaps, recorded: TfGaps, path, rate=None) -> Optional[str]:
+    """The line to log when the recording `path` lacks TF samples the node received
+    (None when it holds them all)."""
+    missing = TfDelivery(received).missing(recorded)
+    if not missing:
+        return None
+    lost = sum(m['missing'] for m in missing.values())
+    worst, m = max(missing.items(), key=lambda kv: kv[1]['missing'])
+    return ('the recording %s lacks %d of the %d TF samples scoring_node received (%s: %d of '
+            '%d, first at t=%s): rosbag record fell behind at %s, so rescoring it with '
+            '--slam-bag will not reproduce these results; record at a lower rate:='
+            % (path, lost, sum(len(s) for _, s in received.samples().values()), worst,
+               m['missing'], m['of'], m['first_missing'],
+               '%gx' % rate if rate else 'this rate'))

@@ -69,3 +69,25 @@ def test_unknown_bag_reports_null_and_still_waits_for_a_backlog():
     dropped, block, line = d.report(received, 102.5)
     assert dropped is None and line is None and block['missing'] is None
     assert block['backlog_s'] == 2.5 and 'waited for' in block['hint']
+
+
+def test_a_recording_that_lacks_received_tf_is_said_in_one_line():
+    """record:=: every TF sample scoring_node received must be in the recording; one
+    line names how many are not, the link that lost most, and where its loss starts."""
+    from subt_scoring.tf_delivery import recording_line
+    received, recorded = TfGaps(), TfGaps()
+    odom = [k * 10000000 for k in range(1, 101)]            # 100 Hz for 1 s
+    slam = [k * 100000000 for k in range(1, 11)]            # 10 Hz
+    received.add_many('chinook/odom', 'chinook/base', odom)
+    received.add_many('map', 'chinook/odom', slam)
+    received.add('darpa', 'map', 0, static=True)
+    recorded.add_many('chinook/odom', 'chinook/base', odom + [2000000000])  # more is fine
+    recorded.add_many('map', 'chinook/odom', slam)
+    assert recording_line(received, recorded, '/r/run.bag', 25.0) is None
+    lossy = TfGaps()
+    lossy.add_many('chinook/odom', 'chinook/base', odom[:40] + odom[45:])
+    lossy.add_many('map', 'chinook/odom', slam[:5] + slam[7:])
+    line = recording_line(received, lossy, '/r/run.bag', 25.0)
+    assert line.startswith('the recording /r/run.bag lacks 7 of the 110 TF samples')
+    assert '(chinook/odom -> chinook/base: 5 of 100, first at t=0.410000)' in line
+    assert 'at 25x' in line and '--slam-bag' in line
