@@ -190,7 +190,6 @@ class TfListener:
         self.invalid = TfInvalid()
         self.latest_ns = 0
         self.last_new_wall = None
-        self.received = 0                 # samples handed to the buffer
         self.jump = None                  # (from_ns, to_ns) once ROS time jumped back
         self._peak_clock_ns = 0
         self._held = []                   # late repeats: (wall, parent, child, stamp_text)
@@ -278,7 +277,6 @@ class TfListener:
                         self.last_new_wall = wall
                 if self.gaps is not None:
                     self.gaps.add(parent, child, 0 if static else stamp_ns, static=static)
-                self.received += 1
                 if static:
                     self.buffer.set_transform_static(t, who)
                 else:

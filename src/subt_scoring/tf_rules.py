@@ -107,9 +107,6 @@ class TfInvalid:
         """The link's frame ids as its count and its line show them (an empty one as "")."""
         return parent or '""', child or '""'
 
-    def clear(self):
-        self.counts.clear()
-
 
 class TfRepeats:
     """Per link, the samples whose child already had a sample at that stamp.
@@ -138,10 +135,6 @@ class TfRepeats:
     def count(self, parent, child):
         """Count one repeated sample of the link: REPEAT, or FIRST_REPEAT the first time."""
         return FIRST_REPEAT if _count(self.counts, parent, child) else REPEAT
-
-    def clear(self):
-        self._stamps.clear()
-        self.counts.clear()
 
 
 def repeat_text(link, count, first_stamp=None):
