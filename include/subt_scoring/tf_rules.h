@@ -11,9 +11,11 @@
 // - TfInvalid: a transform tf2's setTransform would refuse for its values (a NaN, or a
 //   quaternion whose squared norm is not within tf2's tolerance of 1: a never-normalized
 //   orientation, a hand-written `0 0 0 0`) or its frame ids (a child that is its own
-//   parent, an empty id) is counted per link and not handed to tf2, static or not. tf2 refuses it anyway, with one error line (TF_DENORMALIZED_QUATERNION
-//   or TF_NAN_INPUT) for every one. It is not normalized and accepted either: tf2, rviz
-//   and every other ROS tool refuse it, and the scores stay what tf2 gives.
+//   parent, an empty id) is counted per link and not handed to tf2, static or not. tf2
+//   refuses it anyway, with one error line (TF_DENORMALIZED_QUATERNION, TF_NAN_INPUT,
+//   TF_SELF_TRANSFORM, TF_NO_FRAME_ID) for every one. It is not normalized and accepted
+//   either: tf2, rviz and every other ROS tool refuse it, and the scores stay what tf2
+//   gives.
 // - edgeStamp: a lookup at most `tolerance` (the coded-artifacts file's 1 us) outside
 //   the samples of the chain is made at the end sample. The file keeps microseconds, TF
 //   nanoseconds: a report at a run's last TF sample is otherwise "extrapolation

@@ -9,8 +9,9 @@ pixel of the frame shown; a refusal (no depth there, no class selected, ...) is 
 as the server's message.
 
 The input streams are listed under the image (`streams`): topic, type, messages decoded,
-those dropped unread when the machine could not keep up, and in red why a stream cannot be used (an unknown format, a PNG that does not decode,
-depth of the wrong size), as the node's log says it once.
+those dropped unread when the machine could not keep up, and in red why a stream cannot
+be used (an unknown format, a PNG that does not decode, depth of the wrong size), as the
+node's log says it once.
 
 The elements a test drives have ids: `image` (data-seq, data-stamp), `class-<label>`,
 `pause`, `resume`, `prev`, `next`, `live`, `undo`, `message`, `frame-stamp`,
