@@ -96,7 +96,7 @@ class TfDelivery:
         backlog = self.backlog_s(last_new_wall)
         rate = '%gx' % self.rate if self.rate else 'this rate'
         block = {'rate': self.rate, 'bag_samples': self.bag_samples(),
-                 'received': sum(len(s) for _, s in received.samples().values()),
+                 'received': sample_count(received),
                  'missing': None, 'backlog_s': round(backlog, 3), 'hint': None}
         line = None
         if self.expected is None:
@@ -106,8 +106,7 @@ class TfDelivery:
             block['missing'] = missing
             dropped = bool(missing)
             if dropped:
-                lost = sum(m['missing'] for m in missing.values())
-                worst = max(missing.items(), key=lambda kv: kv[1]['missing'])
+                lost, worst = losses(missing)
                 block['hint'] = (
                     'playback at %s is faster than this machine carries TF: lower rate:= '
                     '(or score the bag offline, subt_score score, which reads every sample)' % rate)
@@ -126,17 +125,26 @@ class TfDelivery:
         return dropped, block, line
 
 
+def sample_count(gaps: TfGaps):
+    """How many dynamic TF samples `gaps` holds."""
+    return sum(len(stamps) for _, stamps in gaps.samples().values())
+
+
+def losses(missing: Dict[str, dict]):
+    """(samples lost in all, (link, its entry) of the link that lost most) of `missing`."""
+    return (sum(m['missing'] for m in missing.values()),
+            max(missing.items(), key=lambda kv: kv[1]['missing']))
+
+
 def recording_line(received: TfGaps, recorded: TfGaps, path, rate=None) -> Optional[str]:
     """The line to log when the recording `path` lacks TF samples the node received
     (None when it holds them all)."""
     missing = TfDelivery(received).missing(recorded)
     if not missing:
         return None
-    lost = sum(m['missing'] for m in missing.values())
-    worst, m = max(missing.items(), key=lambda kv: kv[1]['missing'])
+    lost, (worst, m) = losses(missing)
     return ('the recording %s lacks %d of the %d TF samples scoring_node received (%s: %d of '
             '%d, first at t=%s): rosbag record fell behind at %s, so rescoring it with '
             '--slam-bag will not reproduce these results; record at a lower rate:='
-            % (path, lost, sum(len(s) for _, s in received.samples().values()), worst,
-               m['missing'], m['of'], m['first_missing'],
-               '%gx' % rate if rate else 'this rate'))
+            % (path, lost, sample_count(received), worst, m['missing'], m['of'],
+               m['first_missing'], '%gx' % rate if rate else 'this rate'))
