@@ -12,14 +12,14 @@
 Every reader is a `Bag`: what its index or metadata says (`path`, `container`,
 `tf_messages`, `static_messages`, `start_ns`, `end_ns`, `topics`), `read_tf(load, ...)`,
 which decodes its `/tf` and `/tf_static` into a `_bag_tf.TfLoad` (the transforms with
-their record times, stripped), and `last_path(topic)`, the last `nav_msgs/Path` on a
-topic. What happens to the transforms after that (tf2, gaps, repeats, lookups) is the
+their record times, stripped), `last_path(topic)`, the last `nav_msgs/Path` on a
+topic, and `point_clouds(topic)`, its `sensor_msgs/PointCloud2` messages (a map, scans). What happens to the transforms after that (tf2, gaps, repeats, lookups) is the
 same for every container: `tf_source.BagTf`.
 """
 
 import os
 from dataclasses import dataclass
-from typing import Callable, List, Optional, Tuple
+from typing import Callable, Iterator, List, Optional, Tuple
 
 from ..errors import FormatError, SubtScoringError
 
@@ -37,6 +37,37 @@ EXPECTED = 'a ROS bag (a ROS 1 .bag, a rosbag2 directory, an .mcap or a .db3 fil
 
 def no_such_file(path, what='file'):
     return SubtScoringError('%s: no such %s' % (path, what))
+
+
+POINTCLOUD2_TYPE = 'sensor_msgs/PointCloud2'
+
+
+@dataclass
+class CloudMessage:
+    """One PointCloud2 of a bag, its points decoded only when asked (`cloud()`): a map
+    scored in `last` mode decodes one message of many."""
+    path: str
+    topic: str
+    frame_id: str
+    stamp_ns: int
+    layout: tuple  # the arguments of maps.pointcloud2.xyz_points after `fields`
+
+    def where(self):
+        return '%s:%s at t=%d.%09d' % (self.path, self.topic, self.stamp_ns // 1000000000,
+                                      self.stamp_ns % 1000000000)
+
+    def cloud(self):
+        """The message as a `maps.cloud.Cloud` (finite points, metres, in `frame_id`)."""
+        from ..maps.cloud import Cloud
+        from ..maps.pointcloud2 import xyz_points
+        points, dropped = xyz_points(*self.layout, where=self.where())
+        return Cloud(points, self.frame_id.lstrip('/'), self.stamp_ns, dropped, self.where())
+
+
+def cloud_message(path, topic, frame_id, stamp_ns, fields, data, width, height, point_step,
+                  row_step, is_bigendian) -> CloudMessage:
+    return CloudMessage(path, topic, frame_id, stamp_ns,
+                        (fields, data, width, height, point_step, row_step, is_bigendian))
 
 
 @dataclass
@@ -74,6 +105,11 @@ class Bag:
     def last_path(self, topic) -> Optional[PathMessage]:
         """The last message on `topic`, a nav_msgs/Path, or None when there is none;
         FormatError when the topic carries another type."""
+        raise NotImplementedError
+
+    def point_clouds(self, topic) -> Iterator[CloudMessage]:
+        """The sensor_msgs/PointCloud2 messages on `topic` in record order (stamps from
+        their headers); FormatError when the topic carries another type."""
         raise NotImplementedError
 
     def check_tf(self, need_tf=True):

@@ -11,7 +11,7 @@ import rosbag
 
 from .. import _bag_tf
 from ..errors import FormatError, SubtScoringError
-from . import Bag, PathMessage, Progress
+from . import POINTCLOUD2_TYPE, Bag, PathMessage, Progress, cloud_message
 
 
 def format_error(path, error: '_bag_tf.BagTfError'):
@@ -37,9 +37,10 @@ class Ros1Bag(Bag):
         except _bag_tf.BagTfError as e:
             raise format_error(self.path, e) from None
 
-    def last_path(self, topic):
+    def _rosbag(self):
+        """The bag opened with rosbag's Python API (for the messages the C++ reader skips)."""
         try:
-            bag = rosbag.Bag(self.path, 'r')
+            return rosbag.Bag(self.path, 'r')
         except rosbag.ROSBagUnindexedException:
             raise FormatError(self.path, 0, 'an indexed ROS bag',
                               detail='it is not indexed (rosbag reindex it first)') from None
@@ -51,6 +52,9 @@ class Ros1Bag(Bag):
         except Exception as e:  # rosbag lets struct/value errors of a garbled header through
             raise FormatError(self.path, 0, 'a ROS bag',
                               detail='%s: %s' % (type(e).__name__, e)) from None
+
+    def last_path(self, topic):
+        bag = self._rosbag()
         last = None
         try:
             for _, msg, _ in bag.read_messages(topics=[topic]):
@@ -68,3 +72,18 @@ class Ros1Bag(Bag):
             [(p.pose.position.x, p.pose.position.y, p.pose.position.z) for p in last.poses],
             [(p.pose.orientation.x, p.pose.orientation.y, p.pose.orientation.z,
               p.pose.orientation.w) for p in last.poses])
+
+    def point_clouds(self, topic):
+        bag = self._rosbag()
+        try:
+            for _, msg, _ in bag.read_messages(topics=[topic]):
+                if getattr(msg, '_type', '') != POINTCLOUD2_TYPE:
+                    raise FormatError(self.path, 0, '%s on %s' % (POINTCLOUD2_TYPE, topic),
+                                      detail='it carries %s' % getattr(msg, '_type', '?'))
+                stamp = msg.header.stamp.secs * 1000000000 + msg.header.stamp.nsecs
+                fields = [(f.name, f.offset, f.datatype, f.count) for f in msg.fields]
+                yield cloud_message(self.path, topic, msg.header.frame_id, stamp, fields,
+                                    msg.data, msg.width, msg.height, msg.point_step,
+                                    msg.row_step, msg.is_bigendian)
+        finally:
+            bag.close()

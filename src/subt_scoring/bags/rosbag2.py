@@ -23,11 +23,12 @@ import yaml
 
 from .. import _bag_tf
 from ..errors import FormatError, SubtScoringError
-from . import TF_TOPICS, Bag, PathMessage, Progress, no_such_file
+from . import TF_TOPICS, Bag, PathMessage, Progress, cloud_message, no_such_file
 from .ros1 import format_error
 
 TF_TYPE = 'tf2_msgs/msg/TFMessage'
 PATH_TYPE = 'nav_msgs/msg/Path'
+POINTCLOUD2_TYPE_2 = 'sensor_msgs/msg/PointCloud2'
 BATCH = 4096  # messages handed to the C++ decoder at a time
 STORAGES = ('sqlite3', 'mcap')
 COMPRESSION_MODES = ('', 'none', 'file', 'message')
@@ -153,6 +154,23 @@ class Rosbag2Bag(Bag):
             [(p.pose.position.x, p.pose.position.y, p.pose.position.z) for p in poses],
             [(p.pose.orientation.x, p.pose.orientation.y, p.pose.orientation.z,
               p.pose.orientation.w) for p in poses])
+
+
+    def point_clouds(self, topic):
+        from rosbags.typesys import Stores, get_typestore
+        typestore = get_typestore(Stores.LATEST)
+        with self._reading():
+            for connection, _, data in self._messages((topic,)):
+                if connection.msgtype != POINTCLOUD2_TYPE_2:
+                    raise FormatError(self.path, 0, '%s on %s' % (POINTCLOUD2_TYPE_2, topic),
+                                      detail='it carries %s' % connection.msgtype)
+                msg = typestore.deserialize_cdr(data, POINTCLOUD2_TYPE_2)
+                stamp = msg.header.stamp.sec * 1000000000 + msg.header.stamp.nanosec
+                fields = [(f.name, f.offset, f.datatype, f.count) for f in msg.fields]
+                yield cloud_message(self.path, topic, msg.header.frame_id, stamp, fields,
+                                    msg.data, msg.width, msg.height, msg.point_step,
+                                    msg.row_step, msg.is_bigendian)
+        self.close()
 
 
 class Sqlite3Bag(Rosbag2Bag):
