@@ -58,6 +58,8 @@
   <!-- coding_node, the camera bag: images, depth, JPEG/PNG/compressedDepth decoding,
        solvePnP; tag rendering needs cv2.aruco -->
   <exec_depend>python3-opencv</exec_depend>
+  <!-- maps.metrics: the k-d tree of the map and ground-truth clouds (cKDTree) -->
+  <exec_depend>python3-scipy</exec_depend>
   <!-- subt_score plot -->
   <exec_depend>python3-matplotlib</exec_depend>
   <!-- the AprilTag detector's Python binding (`from apriltag import apriltag`): on
@@ -76,6 +78,5 @@
   <!-- test_tf_rules.py checks the TF rules against tf2_py's BufferCore itself -->
   <test_depend>tf2_py</test_depend>
   <test_depend>python3-hypothesis</test_depend>
-  <test_depend>python3-scipy</test_depend>
   <test_depend>python3-catkin-lint</test_depend>
 </package>
