@@ -55,7 +55,8 @@ set_target_properties(_bag_tf PROPERTIES
 
 catkin_install_python(PROGRAMS
   scripts/coding_node scripts/genz_icp_node scripts/kiss_icp_node scripts/kiss_slam_node
-  scripts/make_camera_bag scripts/make_lidar_run scripts/make_sample_run scripts/make_team_run
+  scripts/make_camera_bag scripts/make_course_cloud scripts/make_lidar_run scripts/make_sample_run
+  scripts/make_team_run
   scripts/report_client scripts/scoring_node scripts/slam_replay scripts/subt_score
   scripts/tf_filter
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
@@ -69,7 +70,7 @@ install(TARGETS _bag_tf _umeyama LIBRARY DESTINATION ${CATKIN_PACKAGE_PYTHON_DES
 install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
 # Each directory's contents, from its real path in the private .ws/: there the entries
 # are links into the checkout, and CMake installs a link as a link (one that would point
-# nowhere). The sample bags and the fault variants the tests generate
+# nowhere). The sample bags, the course clouds and the fault variants the tests generate
 # (artifacts/faults/) are not installed: generate bags with make_sample_run.
 foreach(dir artifacts config ground_truth launch)
   set(dir_path ${dir})
@@ -77,7 +78,8 @@ foreach(dir artifacts config ground_truth launch)
     get_filename_component(dir_path ${PROJECT_SOURCE_DIR}/${dir} REALPATH)
   endif()
   install(DIRECTORY ${dir_path}/ DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}/${dir}
-    PATTERN "*.bag" EXCLUDE PATTERN "*.bag.active" EXCLUDE PATTERN "faults" EXCLUDE)
+    PATTERN "*.bag" EXCLUDE PATTERN "*.bag.active" EXCLUDE PATTERN "*.pcd" EXCLUDE
+    PATTERN "*.pcd.active" EXCLUDE PATTERN "faults" EXCLUDE)
 endforeach()
 
 # ---------------------------------------------------------------------------- sample bags
@@ -152,6 +154,15 @@ subt_generated_bag(sample_run_camera_encodings artifacts/sample_sr_camera_encodi
   scripts/make_camera_bag
   ARGS --out-dir ${PROJECT_SOURCE_DIR}/artifacts --run sample_sr --encodings
   DEPENDS ${SIM}/camera.py ${SIM}/run.py src/${PROJECT_NAME}/coding/image_codecs.py)
+
+# the surveyed-cloud stand-ins the sample runs' maps are scored against: the SR and EX
+# tunnels' surfaces, 1 M points and 12 MB each, about 10 s each
+subt_generated_bag(course_cloud_sr artifacts/sr_course_cloud.pcd scripts/make_course_cloud
+  ARGS --course sr --out ${PROJECT_SOURCE_DIR}/artifacts/sr_course_cloud.pcd
+  DEPENDS ${SIM}/tunnel_cloud.py ${SIM}/tunnel.py ${SIM}/course.py)
+subt_generated_bag(course_cloud_ex artifacts/ex_course_cloud.pcd scripts/make_course_cloud
+  ARGS --course ex --out ${PROJECT_SOURCE_DIR}/artifacts/ex_course_cloud.pcd
+  DEPENDS ${SIM}/tunnel_cloud.py ${SIM}/tunnel.py ${SIM}/course.py)
 
 # ---------------------------------------------------------------------------- tests
 # subt_test_scripts(file...): rostest checkers, runnable in devel space with the build's

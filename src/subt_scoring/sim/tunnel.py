@@ -73,12 +73,20 @@ def sr_floor(x, y):
     return z, dr + dwave * env + wave * denv, np.full_like(z, 0.015)
 
 
+def ex_floor(x, y):
+    """Vectorised `course.floor_height_ex` (the EX floor): (z, dz/dx, dz/dy) arrays."""
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    z = 0.009 * x + 0.08 * np.sin(x / 9.0) + 0.01 * y
+    return z, 0.009 + 0.08 * np.cos(x / 9.0) / 9.0, np.full_like(z, 0.01)
+
+
 def flat_floor(x, y):
     z = np.zeros(np.broadcast(np.asarray(x), np.asarray(y)).shape)
     return z, z.copy(), z.copy()
 
 
-FLOORS = {'sr': sr_floor}
+FLOORS = {'sr': sr_floor, 'ex': ex_floor}
 
 
 class Rect:
@@ -344,3 +352,11 @@ class Tunnel:
 
 def sr_tunnel(seed=1):
     return Tunnel(course.SR_DRIFTS, floor=sr_floor, seed=seed)
+
+
+def ex_tunnel(seed=1):
+    """The EX course's drifts (course.EX_DRIFTS) on its floor (course.floor_height_ex)."""
+    return Tunnel(course.EX_DRIFTS, floor=ex_floor, seed=seed)
+
+
+TUNNELS = {'sr': sr_tunnel, 'ex': ex_tunnel}
