@@ -1,0 +1,144 @@
+"""The live map scorer's state (maps.live.LiveMap) against the offline path
+(maps.sources.accumulate + GroundTruthIndex) on constructed clouds with known answers."""
+
+import threading
+
+import numpy as np
+import pytest
+
+from subt_scoring.maps.cloud import Cloud
+from subt_scoring.maps.live import LiveMap
+from subt_scoring.maps.metrics import GroundTruthIndex
+from subt_scoring.maps.sources import Placement, accumulate
+
+
+def grid(nx, ny, step=0.5, z=0.0):
+    x, y = np.meshgrid(np.arange(nx) * step, np.arange(ny) * step, indexing='ij')
+    return np.stack([x.ravel(), y.ravel(), np.full(x.size, z)], axis=1)
+
+
+GT = grid(40, 10)                                 # 400 surveyed points, 0.5 m apart
+T_DARPA_MAP = np.eye(4)
+T_DARPA_MAP[:3, 3] = (10.0, -4.0, 2.0)            # map = darpa shifted
+
+
+def to_map(points_darpa):
+    return points_darpa - T_DARPA_MAP[:3, 3]
+
+
+def index():
+    return GroundTruthIndex(GT, voxel=0.05)
+
+
+def test_nothing_before_an_alignment_and_a_message():
+    live = LiveMap(index(), 1.0, 0.05)
+    assert live.compare() is None and not live.due
+    live.add(to_map(GT[:100]), 5)
+    assert live.compare() is None and not live.due     # no alignment yet
+    live.set_alignment(T_DARPA_MAP)
+    assert live.due
+    c = live.compare()
+    # the first 100 points are x 0..4.5 m (rows of 10): every surveyed point within 1 m of
+    # them is in the first 12 columns of the grid
+    assert c.metrics.coverage == pytest.approx(100.0 * 120 / 400)
+    assert c.metrics.deviation == 0.0
+    assert not live.due
+
+
+def test_skipped_states_are_counted_and_the_final_is_every_message():
+    live = LiveMap(index(), 1.0, 0.05, source='/map (accumulated)')
+    live.set_alignment(T_DARPA_MAP)
+    chunks = [to_map(GT[i:i + 40]) for i in range(0, 400, 40)]
+    live.add(chunks[0], 1)
+    live.compare()
+    for k, chunk in enumerate(chunks[1:], start=2):
+        live.add(chunk, k)                               # 9 states, compared once at the end
+    ghosts = to_map(GT[:5] + (0.0, 0.0, 3.0))            # 3 m above the survey
+    live.add(ghosts, 20)
+    final = live.compare()
+    assert live.counts() == (11, 2, 9)                   # gathered, compared, skipped
+    assert final.metrics.coverage == 100.0
+    assert final.metrics.deviation == pytest.approx(100.0 * 5 / 405)
+    assert live.newest_ns == 20
+    # the same messages offline give the same numbers
+    clouds = [Cloud(c, 'map', k) for k, c in enumerate(chunks + [ghosts])]
+    built = accumulate(clouds, Placement(T_DARPA_MAP), 0.05, 'test')
+    offline = index().compare(built.cloud.points, 1.0)
+    assert offline.metrics.to_json()['coverage'] == final.metrics.to_json()['coverage']
+    assert offline.metrics.to_json()['deviation'] == final.metrics.to_json()['deviation']
+    assert offline.metrics.points == final.metrics.points
+
+
+def test_last_mode_keeps_only_the_newest_message():
+    live = LiveMap(index(), 1.0, 0.05, last=True)
+    live.set_alignment(T_DARPA_MAP)
+    live.add(to_map(GT), 1)
+    live.add(to_map(GT[:40]), 2)                        # the whole map is now the first 4 columns
+    c = live.compare()
+    assert c.metrics.points == 40
+    assert c.metrics.coverage == pytest.approx(100.0 * 60 / 400)
+
+
+def test_a_refined_alignment_rescores_the_same_map():
+    live = LiveMap(index(), 1.0, 0.05)
+    shifted = T_DARPA_MAP.copy()
+    shifted[2, 3] += 5.0                                 # 5 m too high: everything deviates
+    live.set_alignment(shifted)
+    live.add(to_map(GT), 1)
+    assert live.compare().metrics.deviation == 100.0
+    live.set_alignment(shifted)                          # the same again: nothing due
+    assert not live.due
+    live.set_alignment(T_DARPA_MAP)
+    assert live.due
+    assert live.compare().metrics.deviation == 0.0
+    assert live.counts() == (1, 2, 0)
+
+
+def test_messages_while_comparing_are_never_lost():
+    live = LiveMap(index(), 1.0, 0.05)
+    live.set_alignment(T_DARPA_MAP)
+    stop = threading.Event()
+
+    def compare_all_the_time():
+        while not stop.is_set():
+            live.compare()
+    worker = threading.Thread(target=compare_all_the_time)
+    worker.start()
+    for i in range(400):
+        live.add(to_map(GT[i:i + 1]), i)
+    stop.set()
+    worker.join()
+    final = live.compare()
+    assert final.metrics.points == 400 and final.metrics.coverage == 100.0
+    updates, scored, skipped = live.counts()
+    assert updates == 400 and scored >= 2
+
+
+def test_placement_rules():
+    p = Placement(None, 'map', None, 'holding 2 of the 3 fiducials needed')
+    assert p.frame == 'darpa'
+    assert p.to_frame('darpa', 0)[0] is not None
+    T, why = p.to_frame('map', 0)
+    assert T is None and 'holding 2 of the 3' in why
+    p = Placement(T_DARPA_MAP, 'map')
+    T, _ = p.to_frame('/darpa', 0)
+    np.testing.assert_allclose(T, np.linalg.inv(T_DARPA_MAP))
+    T, why = p.to_frame('chinook/base', 0)
+    assert T is None and 'no TF was given' in why
+    T, why = p.to_frame('', 0)
+    assert T is None and 'no frame' in why
+    looked = Placement(T_DARPA_MAP, 'map', lambda frame, stamp: (None, 'extrapolation\nmore'))
+    T, why = looked.to_frame('chinook/base', 7)
+    assert T is None and why.endswith('extrapolation')
+
+
+def test_clouds_that_cannot_be_placed_are_counted_per_cause():
+    clouds = [Cloud(GT[:10], 'map', 1), Cloud(GT[:10], 'lidar', 2), Cloud(GT[:10], 'lidar', 3),
+              Cloud(GT[10:20], 'map', 4)]
+    built = accumulate(clouds, Placement(T_DARPA_MAP, 'map'), 0.05, 'test')
+    assert built.messages == 4 and built.used == 2
+    assert len(built.skipped) == 1 and list(built.skipped.values()) == [2]
+    line, = built.skipped_lines()
+    assert line.startswith('2 of 4 clouds left out (first at t=0.000000002)')
+    np.testing.assert_allclose(np.sort(built.cloud.points, axis=0),
+                               np.sort(GT[:20] + T_DARPA_MAP[:3, 3], axis=0))
