@@ -349,11 +349,38 @@ def distance_statistics(d):
     return mean, float(median), float(p95)
 
 
+#: edge (m) of the cells that order the points for the k-d trees
+_ORDER_CELL = 1.0
+
+
+def _spatial_order(points):
+    """A permutation putting points of the same 1 m cell next to each other: a k-d tree
+    built on the permuted points and queried with permuted queries reads memory in
+    order, 2-3x faster on 10 M points than in a survey's or a map's own order. Each
+    query's answer does not depend on the order (nor, should two keys tie, on the sort)."""
+    if len(points) == 0:
+        return np.zeros(0, dtype=np.intp)
+    lo = points.min(axis=0)
+    q = ((points - lo) * (1.0 / _ORDER_CELL)).astype(np.int64)
+    dims = q.max(axis=0) + 1
+    if float(dims[0]) * float(dims[1]) * float(dims[2]) >= 2.0 ** 62:
+        return np.arange(len(points))       # too far apart to key: the order as it is
+    key = (q[:, 0] * dims[1] + q[:, 1]) * dims[2] + q[:, 2]
+    del q
+    return np.argsort(key)
+
+
 def _kd_tree(points):
     from scipy.spatial import cKDTree
-    # sliding-midpoint splits and no node shrinking: twice as fast to build, and the
-    # nearest-neighbour distances are the same
-    return cKDTree(points, leafsize=16, balanced_tree=False, compact_nodes=False)
+    # sliding-midpoint splits: faster to build than the median's, the same distances
+    return cKDTree(points, leafsize=16, balanced_tree=False, compact_nodes=True)
+
+
+def _scatter(values, order):
+    """values given in `order` (values[i] belongs to row order[i]) back in row order."""
+    out = np.empty_like(values)
+    out[order] = values
+    return out
 
 
 class GroundTruthIndex:
@@ -369,7 +396,9 @@ class GroundTruthIndex:
         if len(self.points) == 0:
             raise ConfigError('ground truth: no points left%s' % (
                 ' inside the crop box %s' % (list(self.crop),) if self.crop else ''))
-        self.tree = _kd_tree(self.points)
+        self._order = _spatial_order(self.points)
+        self._sorted = self.points[self._order]
+        self.tree = _kd_tree(self._sorted)
 
     def __len__(self):
         return len(self.points)
@@ -384,12 +413,16 @@ class GroundTruthIndex:
         n_gt = len(self.points)
         cap = max((tolerance,) + curve)
         if len(m):
-            map_d = self.tree.query(m, k=1, workers=WORKERS)[0]
+            order = _spatial_order(m)
+            m_sorted = m[order]
+            map_d = _scatter(self.tree.query(m_sorted, k=1, workers=WORKERS)[0], order)
             # coverage needs the ground truth's distances only up to the largest tolerance:
             # beyond it the search stops early (inf); within it the distance is the same
             bound = cap * (1.0 + 1e-9) + 1e-12
-            gt_d = _kd_tree(m).query(self.points, k=1, distance_upper_bound=bound,
-                                     workers=WORKERS)[0]
+            gt_d = _kd_tree(m_sorted).query(self._sorted, k=1, distance_upper_bound=bound,
+                                            workers=WORKERS)[0]
+            del m_sorted, order
+            gt_d = _scatter(gt_d, self._order)
             gt_d[gt_d > cap] = np.inf
         else:
             map_d = np.zeros(0)
