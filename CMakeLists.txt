@@ -53,6 +53,11 @@ target_link_libraries(_bag_tf PRIVATE subt_bag_reader ${catkin_LIBRARIES})
 set_target_properties(_bag_tf PROPERTIES
   LIBRARY_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_PYTHON_DESTINATION})
 
+# LZF for PCD's DATA binary_compressed (subt_scoring._cloud_io), for maps.cloud_io.
+pybind11_add_module(_cloud_io src/cloud_io_py.cpp)
+set_target_properties(_cloud_io PROPERTIES
+  LIBRARY_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_PYTHON_DESTINATION})
+
 catkin_install_python(PROGRAMS
   scripts/coding_node scripts/genz_icp_node scripts/kiss_icp_node scripts/kiss_slam_node
   scripts/make_camera_bag scripts/make_lidar_run scripts/make_sample_run scripts/make_team_run
@@ -63,9 +68,9 @@ catkin_install_python(PROGRAMS
 install(FILES scripts/lidar_odometry.py DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 install(TARGETS frame_aligner RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
-# pybind11_add_module defines these two; catkin_lint 1.6 does not count its targets
+# pybind11_add_module defines these three; catkin_lint 1.6 does not count its targets
 #catkin_lint: ignore_once undefined_target
-install(TARGETS _bag_tf _umeyama LIBRARY DESTINATION ${CATKIN_PACKAGE_PYTHON_DESTINATION})
+install(TARGETS _bag_tf _cloud_io _umeyama LIBRARY DESTINATION ${CATKIN_PACKAGE_PYTHON_DESTINATION})
 install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
 # Each directory's contents, from its real path in the private .ws/: there the entries
 # are links into the checkout, and CMake installs a link as a link (one that would point
