@@ -41,7 +41,10 @@ class Cloud:
 def finite(points):
     """(the rows of `points` whose three coordinates are finite, how many were not)."""
     p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-    keep = np.isfinite(p).all(axis=1)
-    if keep.all():
+    good = np.isfinite(p)
+    # the flat test first: a row-wise all() over (N, 3) is 10x slower, and most clouds
+    # (tens of millions of points in a survey) have nothing to drop
+    if good.all():
         return p, 0
+    keep = good.all(axis=1)
     return p[keep], int(len(p) - np.count_nonzero(keep))
