@@ -20,7 +20,7 @@ APT_PACKAGES := ros-core-dev python3-rospy python3-tf2-ros python3-rosbag python
   python3-nav-msgs python3-std-srvs libstd-srvs-dev libtf2-ros-dev python3-nose \
   libgtest-dev libgmock-dev googletest ros-message-generation ros-message-runtime \
   python3-venv python3-matplotlib python3-opencv python3-numpy python3-scipy build-essential \
-  cmake rviz xvfb xauth imagemagick chromium chromium-driver catkin-lint
+  cmake rviz xvfb xauth imagemagick chromium chromium-driver catkin-lint pcl-tools python3-open3d
 
 # Everything ROS runs with: the workspace overlay on top of Debian's ROS.
 ROSENV := source $(WS)/devel/setup.bash &&

@@ -78,4 +78,11 @@
   <test_depend>python3-hypothesis</test_depend>
   <test_depend>python3-scipy</test_depend>
   <test_depend>python3-catkin-lint</test_depend>
+  <!-- test_cloud_io.py checks the PCD and PLY readers and writers against open3d's, and
+       against PCL's command-line tools (pcl_convert_pcd_ascii_binary, pcl_pcd2ply, ...),
+       which have no rosdep key: Debian and Ubuntu ship them as pcl-tools (make system
+       installs it). python3-open3d is the one key here rosdep cannot resolve on Ubuntu
+       20.04 (its rule is null there and on 24.04; Debian 11, 12 and Ubuntu 22.04 have it):
+       there `rosdep install` needs -r, and the open3d tests skip and say why. -->
+  <test_depend>python3-open3d</test_depend>
 </package>

@@ -33,6 +33,7 @@ SYSTEM_KEYS = {
     'hypothesis': 'python3-hypothesis',
     'matplotlib': 'python3-matplotlib',
     'numpy': 'python3-numpy',
+    'open3d': 'python3-open3d',
     'pytest': 'python3-pytest',
     'rospkg': 'python3-rospkg',
     'scipy': 'python3-scipy',
