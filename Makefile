@@ -120,12 +120,13 @@ workspace: bags
 	$(ROSENV) $(PY) -m pytest -q test/workspace
 
 # The property-based tests of the parsers and of the subt_score CLI, and the damaged
-# copies of ROS 1 and ROS 2 bags, at full strength (make test runs 300 inputs each).
+# copies of ROS 1 and ROS 2 bags and of point cloud files, at full strength (make test
+# runs 300 inputs each).
 fuzz: bags
 	$(ROSENV) SUBT_FUZZ_EXAMPLES=10000 $(PY) -m pytest -q test/unit/test_fuzz_formats.py \
 	  test/unit/test_fuzz_cli.py --hypothesis-show-statistics
 	$(ROSENV) SUBT_FUZZ_EXAMPLES=10000 $(PY) -m pytest -q test/unit/test_tf_source.py \
-	  test/unit/test_rosbag2.py -k damaged
+	  test/unit/test_rosbag2.py test/unit/test_cloud_io.py -k damaged
 
 # The demo: the course-realistic SR run (10 minutes of bag) played twice through
 # roslaunch, odometry only and with the run's SLAM-like estimate (slam_replay), and

@@ -245,7 +245,9 @@ def test_reads_pcl_organized_cloud_with_other_fields(tmp_path, mode, data):
 @needs_pcl
 def test_viewpoint_is_applied_as_pcl_transform_from_viewpoint(tmp_path, pcl_cloud):
     points, source = pcl_cloud
-    q = np.array([np.cos(0.35), 0.3 * np.sin(0.35), -0.4 * np.sin(0.35), np.sqrt(0.75) * np.sin(0.35)])
+    half = 0.35  # half the angle, about the unit axis (0.3, -0.4, sqrt(0.75))
+    q = np.array([np.cos(half), 0.3 * np.sin(half), -0.4 * np.sin(half),
+                  np.sqrt(0.75) * np.sin(half)])
     t = np.array([10.5, -3.25, 2.0])
     viewed = tmp_path / 'viewed.pcd'
     pcl('pcl_pcd_change_viewpoint', source, viewed, '-viewpoint',

@@ -302,8 +302,9 @@ class _PcdReader:
             norm = np.linalg.norm(v[3:])
             if abs(norm - 1.0) > 1e-3:
                 self._fail('VIEWPOINT', expected, detail='the quaternion has norm %.6g' % norm)
-            if not (np.array_equal(v[:3], [0, 0, 0]) and np.array_equal(v[3:] / norm, [1, 0, 0, 0])):
-                self.viewpoint = (v[:3], v[3:] / norm)
+            q = v[3:] / norm
+            if not (np.array_equal(v[:3], [0, 0, 0]) and np.array_equal(q, [1, 0, 0, 0])):
+                self.viewpoint = (v[:3], q)
 
         # bytes of one point's field i in a record
         self.field_bytes = [s * c for s, c in zip(self.sizes, self.counts)]
