@@ -16,8 +16,8 @@ find_package(Threads REQUIRED)
 
 catkin_python_setup()
 
-add_message_files(FILES AlignmentHistory.msg ArtifactReport.msg FiducialAlignment.msg)
-add_service_files(FILES ReportArtifact.srv)
+add_message_files(FILES AlignmentHistory.msg ArtifactReport.msg FiducialAlignment.msg MapMetrics.msg)
+add_service_files(FILES FinishMap.srv ReportArtifact.srv)
 generate_messages(DEPENDENCIES geometry_msgs std_msgs)
 
 # The exported include path is header-only (umeyama.h, aligner_inputs.h, bag_reader.h's
@@ -61,7 +61,7 @@ set_target_properties(_cloud_io PROPERTIES
 catkin_install_python(PROGRAMS
   scripts/coding_node scripts/genz_icp_node scripts/kiss_icp_node scripts/kiss_slam_node
   scripts/make_camera_bag scripts/make_course_cloud scripts/make_lidar_run scripts/make_sample_run
-  scripts/make_team_run
+  scripts/make_team_run scripts/map_scoring
   scripts/report_client scripts/scoring_node scripts/slam_replay scripts/subt_score
   scripts/tf_filter
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
@@ -106,7 +106,7 @@ add_custom_target(${PROJECT_NAME}_bags)
 function(subt_generated_bag target output script)
   cmake_parse_arguments(BAG "" "" "ARGS;DEPENDS" ${ARGN})
   set(files ${PROJECT_SOURCE_DIR}/${script})
-  set(bag_targets ${PROJECT_NAME}_generate_messages_py)
+  set(bag_targets ${PROJECT_NAME}_generate_messages_py _cloud_io _bag_tf)
   foreach(dep ${BAG_DEPENDS})
     if(TARGET ${dep})
       get_target_property(dep_output ${dep} SUBT_BAG_OUTPUT)
@@ -116,8 +116,12 @@ function(subt_generated_bag target output script)
       list(APPEND files ${PROJECT_SOURCE_DIR}/${dep})
     endif()
   endforeach()
+  # the devel space first: the generators that read or write point clouds need the
+  # package's C++ modules (_cloud_io), built there
   add_custom_command(OUTPUT ${PROJECT_SOURCE_DIR}/${output}
-    COMMAND ${PYTHON_EXECUTABLE} ${PROJECT_SOURCE_DIR}/${script} ${BAG_ARGS}
+    COMMAND ${CMAKE_COMMAND} -E env
+      PYTHONPATH=${CATKIN_DEVEL_PREFIX}/${CATKIN_GLOBAL_PYTHON_DESTINATION}:$ENV{PYTHONPATH}
+      ${PYTHON_EXECUTABLE} ${PROJECT_SOURCE_DIR}/${script} ${BAG_ARGS}
     DEPENDS ${files}
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
     COMMENT "Generating ${output}")
@@ -168,6 +172,11 @@ subt_generated_bag(course_cloud_sr artifacts/sr_course_cloud.pcd scripts/make_co
 subt_generated_bag(course_cloud_ex artifacts/ex_course_cloud.pcd scripts/make_course_cloud
   ARGS --course ex --out ${PROJECT_SOURCE_DIR}/artifacts/ex_course_cloud.pcd
   DEPENDS ${SIM}/tunnel_cloud.py ${SIM}/tunnel.py ${SIM}/course.py)
+# the sample run with a SLAM map topic (partial and whole maps of the SR course's
+# surveyed-cloud stand-in), for the map scoring tests
+subt_generated_bag(sample_run_map artifacts/sample_sr_map.bag test/make_map_bag.py
+  ARGS --out ${PROJECT_SOURCE_DIR}/artifacts/sample_sr_map.bag
+  DEPENDS sample_run course_cloud_sr ${SIM}/run.py)
 
 # ---------------------------------------------------------------------------- tests
 # subt_test_scripts(file...): rostest checkers, runnable in devel space with the build's
@@ -191,7 +200,8 @@ if(CATKIN_ENABLE_TESTING)
   subt_test_scripts(
     test/rostest/check_coding_browser.py test/rostest/check_faults.py
     test/rostest/check_kill.py test/rostest/check_lidar_odometry.py
-    test/rostest/check_live_reports.py test/rostest/check_online_offline.py
+    test/rostest/check_live_reports.py test/rostest/check_map_scoring.py
+    test/rostest/check_online_offline.py
     test/rostest/check_report_client.py test/rostest/check_rviz.py
     test/rostest/check_sample_run.py test/rostest/check_sample_run_slam.py
     test/rostest/check_sweep.py test/rostest/check_team_run.py)
@@ -215,6 +225,7 @@ if(CATKIN_ENABLE_TESTING)
   # (sample_run_genz_icp.test and sample_run_kiss_slam.test, the same checks with GenZ-ICP
   # and KISS-SLAM, are `make test-slam`'s: they would take make test over its budget)
   add_rostest(test/rostest/team_run.test DEPENDENCIES frame_aligner sample_run_sr_team)
+  add_rostest(test/rostest/map_scoring.test DEPENDENCIES frame_aligner sample_run_map)
   # subt_score sweep on a small manifest, with a local pool and on a local Ray instance
   add_rostest(test/rostest/sweep.test DEPENDENCIES frame_aligner sample_run)
   add_rostest(test/rostest/coding_browser.test

@@ -196,3 +196,49 @@ def point_bound(depth_error, u, v, fx, fy, cx, cy):
     """How far a point taken along pixel (u, v)'s ray moves when its depth (z) moves by
     depth_error: the ray (x/z, y/z, 1) scaled, a rigid transform keeps the length."""
     return depth_error * math.sqrt(((u - cx) / fx) ** 2 + ((v - cy) / fy) ** 2 + 1.0)
+
+
+# ---------------------------------------------------------------------- maps
+
+def voxel_centroids(points, leaf):
+    """The tests' own voxel filter: one point per occupied cube of side `leaf` (cells
+    floor(p / leaf)), the mean of its points; in no particular order."""
+    points = np.asarray(points, dtype=float).reshape(-1, 3)
+    if not leaf or not len(points):
+        return points
+    keys = np.floor(points / leaf).astype(np.int64)
+    _, inverse, counts = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
+    inverse = inverse.reshape(-1)
+    sums = np.zeros((len(counts), 3))
+    np.add.at(sums, inverse, points)
+    return sums / counts[:, None]
+
+
+def nearest_distances(query, cloud):
+    """For each query point, its distance to the nearest point of `cloud`: open3d's
+    compute_point_cloud_distance when Debian's python3-open3d is there (a library the
+    package does not use), else scipy's pure KDTree (not the cKDTree the package uses)."""
+    query = np.asarray(query, dtype=float).reshape(-1, 3)
+    cloud = np.asarray(cloud, dtype=float).reshape(-1, 3)
+    if not len(query):
+        return np.zeros(0)
+    try:
+        import open3d as o3d
+        a, b = o3d.geometry.PointCloud(), o3d.geometry.PointCloud()
+        a.points = o3d.utility.Vector3dVector(query)
+        b.points = o3d.utility.Vector3dVector(cloud)
+        return np.asarray(a.compute_point_cloud_distance(b))
+    except ImportError:
+        from scipy.spatial import KDTree
+        return KDTree(cloud).query(query)[0]
+
+
+def map_expectations(map_darpa, gt, tolerance=1.0, voxel=0.05):
+    """(coverage %, deviation %, map points, ground-truth points) by the definitions of
+    DARPA's map_analysis, computed from scratch."""
+    m, g = voxel_centroids(map_darpa, voxel), voxel_centroids(gt, voxel)
+    to_truth = nearest_distances(m, g)
+    to_map = nearest_distances(g, m)
+    coverage = 100.0 * np.count_nonzero(to_map <= tolerance) / len(g)
+    deviation = 100.0 * np.count_nonzero(to_truth > tolerance) / len(m) if len(m) else None
+    return coverage, deviation, len(m), len(g)

@@ -41,7 +41,8 @@ from .errors import AlignmentError, ConfigError, SubtScoringError
 from .formats import (CodedReport, fiducial_id, format_stamp, format_timeseries_row,
                       read_coded_artifacts, read_fiducials, read_ground_truth, timeseries_header)
 from .geometry import apply_transform
-from .results import build_results, format_table, run_name, table_rows, write_json_atomic
+from .results import (build_results, format_table, run_name, table_rows, with_map_columns,
+                      write_json_atomic)
 from .scoring import GroundTruth, Scorer
 from .session import Decision, report_point
 from .team import (RobotScoring, build_team_results, robot_config, team_run_name, team_score,
@@ -262,7 +263,8 @@ class OfflineRun:
     team: object = None
 
     def table(self, fmt='markdown'):
-        return format_table(table_rows(self.results, self.cfg.algorithm), fmt)
+        return format_table(with_map_columns(
+            [(self.results, table_rows(self.results, self.cfg.algorithm))]), fmt)
 
 
 def _score_robot(cfg: ScoringConfig, tf: TfOptions, aligner: AlignerOptions, source, gaps,

@@ -187,3 +187,96 @@ def plot_overview(cells: Sequence[Tuple[str, str, Optional[dict]]], out_path):
     fig.tight_layout(rect=(0, 0, 1, 0.9))
     _save(fig, out_path)
     return out_path
+
+
+MAP_TRUTH = (0.30, 0.30, 0.30)     # the surveyed cloud, where the map has no point
+MAP_INLIER = (0.10, 0.35, 0.95)    # map points within the tolerance of the survey
+MAP_OUTLIER = (0.90, 0.10, 0.10)   # map points farther than the tolerance
+MAP_PIXELS = 1400                  # raster cells along the longer side of the top view
+
+
+def _map_raster(layers, extent, cell):
+    """An RGB image (rows: second axis, upwards) of `layers` [(points N x 2, colour)],
+    later layers over earlier ones; white where no layer has a point."""
+    (x0, x1), (y0, y1) = extent
+    nx, ny = max(1, int(np.ceil((x1 - x0) / cell))), max(1, int(np.ceil((y1 - y0) / cell)))
+    image = np.ones((ny, nx, 3))
+    for points, colour in layers:
+        if not len(points):
+            continue
+        i = np.clip(((points[:, 0] - x0) / cell).astype(int), 0, nx - 1)
+        j = np.clip(((points[:, 1] - y0) / cell).astype(int), 0, ny - 1)
+        image[j, i] = colour
+    return image, (x0, x0 + nx * cell, y0, y0 + ny * cell)
+
+
+def plot_map(map_points, map_distances, gt_points, tolerance, out_path, path=None,
+             artifacts: Sequence[SurveyedPoint] = (), title=None, metrics=None):
+    """The paper's Fig. 6 as a PNG: the SLAM's map on the surveyed cloud, top down (x-y)
+    and from the side (x-z), all in darpa (metres).
+
+    The clouds are drawn as rasters (a cell is coloured by the points in it), so a cloud
+    of millions of points is one image, not millions of markers: dark grey where only the
+    survey has points (what the map missed), blue where the map has points within
+    `tolerance` of the survey, red where it has points farther (deviation), red over blue
+    over grey. `path`: the robot's darpa positions (N x 3), a line; `artifacts`: the
+    surveyed artifacts, labelled; `metrics`: a `maps.metrics.MapMetrics` for the title.
+    """
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Patch
+
+    m = np.asarray(map_points, dtype=float).reshape(-1, 3)
+    d = np.asarray(map_distances, dtype=float).reshape(-1)
+    g = np.asarray(gt_points, dtype=float).reshape(-1, 3)
+    inlier, outlier = m[d <= tolerance], m[d > tolerance]
+    both = np.vstack([g, m]) if len(g) + len(m) else np.zeros((1, 3))
+    lo, hi = both.min(axis=0) - 2.0, both.max(axis=0) + 2.0
+    cell = max(0.05, float(max(hi[0] - lo[0], hi[1] - lo[1])) / MAP_PIXELS)
+
+    span_x, span_y = hi[0] - lo[0], hi[1] - lo[1]
+    width = 12.0
+    top_h = min(10.0, max(3.0, width * span_y / max(span_x, 1e-9)))
+    fig, (ax, ax_side) = plt.subplots(2, 1, figsize=(width, top_h + 3.2),
+                                      gridspec_kw={'height_ratios': [top_h, 2.2]})
+    for axis, (a, b), label in ((ax, (0, 1), 'y (darpa, m)'), (ax_side, (0, 2), 'z (darpa, m)')):
+        side_cell = cell if b == 1 else max(cell, 0.05)
+        image, box = _map_raster([(g[:, [a, b]], MAP_TRUTH), (inlier[:, [a, b]], MAP_INLIER),
+                                  (outlier[:, [a, b]], MAP_OUTLIER)],
+                                 ((lo[a], hi[a]), (lo[b], hi[b])), side_cell)
+        axis.imshow(image, origin='lower', extent=box, interpolation='nearest',
+                    aspect='equal' if b == 1 else 'auto', zorder=0)
+        if path is not None and len(path):
+            p = np.asarray(path)
+            axis.plot(p[:, a], p[:, b], color='k', lw=1.0, label='robot path', zorder=2)
+        if artifacts:
+            q = np.array([s.position for s in artifacts])
+            axis.scatter(q[:, a], q[:, b], marker='*', s=70, color='#ffb000', edgecolor='k',
+                         lw=0.5, label='surveyed artifact', zorder=3)
+            if b == 1:
+                for s in artifacts:
+                    axis.annotate(s.label, (s.position[a], s.position[b]), fontsize=6,
+                                  xytext=(4, 3), textcoords='offset points')
+        axis.set_xlabel('x (darpa, m)')
+        axis.set_ylabel(label)
+        axis.set_xlim(box[0], box[1])
+        axis.set_ylim(box[2], box[3])
+        axis.grid(True, alpha=0.25)
+    ax_side.set_title('side view (x-z, z stretched)', fontsize=9)
+    handles = [Patch(color=MAP_TRUTH, label='surveyed cloud (not mapped)'),
+               Patch(color=MAP_INLIER, label='map within %g m' % tolerance),
+               Patch(color=MAP_OUTLIER, label='map farther than %g m' % tolerance)]
+    extra, labels = ax.get_legend_handles_labels()
+    ax.legend(handles + extra, [h.get_label() for h in handles] + labels, loc='best', fontsize=8)
+    if title is None:
+        title = 'map on the surveyed cloud'
+        if metrics is not None:
+            cov = '-' if metrics.coverage is None else '%.1f %%' % metrics.coverage
+            dev = '-' if metrics.deviation is None else '%.1f %%' % metrics.deviation
+            title = '%s: coverage %s, deviation %s at %g m' % (metrics.source or 'map', cov, dev,
+                                                               metrics.tolerance_m)
+    fig.suptitle(title, fontsize=11)
+    fig.tight_layout()
+    _save(fig, out_path)
+    return out_path

@@ -13,7 +13,7 @@ Statistics over no matched report are null.
 
 import json
 import os
-from typing import List, Optional, Sequence
+from typing import List, Optional, Sequence, Tuple
 
 from .alignment import Alignment
 from .atomic import write_text_atomic
@@ -168,6 +168,13 @@ def results_problem(data) -> Optional[str]:
     problem = _detail_problem(data.get('reports_detail'), 'reports_detail')
     if problem:
         return problem
+    if 'map' in data:
+        block = data['map']
+        if not isinstance(block, dict):
+            return "'map' is %s, expected an object" % json.dumps(block)
+        for key in ('coverage', 'deviation'):
+            if block.get(key) is not None and not _is_number(block.get(key)):
+                return "'map.%s' is %s, expected null or a number" % (key, json.dumps(block[key]))
     final = data.get('final')
     if final is not None:
         if not isinstance(final, dict):
@@ -196,10 +203,28 @@ TABLE_COLUMNS = ('Run', 'Length', 'Algorithm', 'Score', 'RMSE', 'Min err', 'Max 
 #: With several robots in the table: a Robot column after Run (`team` for the team's row).
 TEAM_TABLE_COLUMNS = ('Run', 'Robot', 'Length', 'Algorithm', 'Score', 'RMSE', 'Min err',
                       'Max err')
+#: With a scored map in the table (results' "map" block): its coverage and deviation (%, at
+#: the map's tolerance) after the other columns, on the 3-D row.
+MAP_TABLE_COLUMNS = ('Coverage', 'Deviation')
 
 
 def _metres(value):
     return '-' if value is None else '%.2f' % value
+
+
+def _percent(value):
+    return '-' if value is None else '%.1f%%' % value
+
+
+def has_map(results: dict):
+    """True when the results carry a scored map (a "map" block with its numbers)."""
+    return isinstance(results.get('map'), dict)
+
+
+def map_cells(results: dict):
+    """[Coverage, Deviation] of a results dictionary's map ('-' without one)."""
+    block = results.get('map') if has_map(results) else {}
+    return [_percent(block.get('coverage')), _percent(block.get('deviation'))]
 
 
 def _rows(results: dict, algorithm: str, run: str):
@@ -212,6 +237,19 @@ def _rows(results: dict, algorithm: str, run: str):
          _metres(results['rmse_2d']), _metres(results['min_error_2d']),
          _metres(results['max_error_2d'])],
     ]
+
+
+def with_map_columns(rows_per_file: Sequence[Tuple[dict, List[List[str]]]]):
+    """Every file's rows with the Coverage and Deviation columns added (the map's numbers
+    on the first row of a file, '-' elsewhere) when any of the files scored a map; the rows
+    unchanged otherwise."""
+    if not any(has_map(results) for results, _ in rows_per_file):
+        return [row for _, rows in rows_per_file for row in rows]
+    out = []
+    for results, rows in rows_per_file:
+        for i, row in enumerate(rows):
+            out.append(list(row) + (map_cells(results) if i == 0 else ['-', '-']))
+    return out
 
 
 def is_team(results: dict):
@@ -248,13 +286,18 @@ def format_table(rows: Sequence[Sequence[str]], fmt='markdown', columns=None):
     `columns` defaults to TABLE_COLUMNS, or TEAM_TABLE_COLUMNS for rows with a Robot
     column."""
     if columns is None:
-        columns = TEAM_TABLE_COLUMNS if rows and len(rows[0]) == len(TEAM_TABLE_COLUMNS) \
-            else TABLE_COLUMNS
+        width = len(rows[0]) if rows else len(TABLE_COLUMNS)
+        for base in (TABLE_COLUMNS, TEAM_TABLE_COLUMNS):
+            if width in (len(base), len(base) + len(MAP_TABLE_COLUMNS)):
+                columns = base + (MAP_TABLE_COLUMNS if width > len(base) else ())
+                break
+        else:
+            raise ValueError('table rows of %d cells match no Table I layout' % width)
     header = list(columns)
     if fmt == 'csv':
         return '\n'.join(','.join(r) for r in [header] + [list(r) for r in rows])
     if fmt == 'latex':
-        spec = 'l' * (len(header) - 4) + 'rrrr'
+        spec = 'l' * (header.index('Score')) + 'r' * (len(header) - header.index('Score'))
         lines = [r'\begin{tabular}{%s}' % spec, r'\hline', ' & '.join(header) + r' \\',
                  r'\hline']
         lines += [' & '.join(c.replace('_', r'\_') for c in r) + r' \\' for r in rows]

@@ -34,7 +34,7 @@ from xml.sax.saxutils import quoteattr
 from .atomic import write_text_atomic
 from .errors import ConfigError, SubtScoringError
 from .formats import read_coded_artifacts
-from .results import format_table, read_results, results_problem, table_rows
+from .results import format_table, read_results, results_problem, table_rows, with_map_columns
 from .sweep_manifest import ESTIMATORS, Manifest, Run, System
 
 log = logging.getLogger(__name__)
@@ -441,14 +441,16 @@ class SweepResult:
 def table_of(manifest: Manifest, results, failed, out_dir):
     """Table I rows in the manifest's order; a failed cell is a row saying so with its
     log's path."""
-    rows = []
+    per_file = []
     for run, system in manifest.cells():
         key = (run.name, system.name)
         if key in results:
-            rows += table_rows(results[key], system.name, robot_column=False)
+            per_file.append((results[key], table_rows(results[key], system.name,
+                                                      robot_column=False)))
         elif key in failed:
-            rows.append([run.name, '-', system.name, 'failed: ' + failed[key], '-', '-', '-'])
-    return rows
+            per_file.append(({}, [[run.name, '-', system.name, 'failed: ' + failed[key], '-', '-',
+                                   '-']]))
+    return with_map_columns(per_file)
 
 
 def write_tables(out_dir, rows):

@@ -13,8 +13,9 @@ A cloud is moved into darpa by `Placement`: a cloud in `darpa` as it is; one in 
 frame by the run's final fiducial alignment T_darpa_map; one in any other frame by TF
 at its stamp (map <- frame) and then that alignment. A message that cannot be placed (no
 TF at its stamp, no alignment) is left out and counted per cause, never silently.
-The points are voxel-filtered as they come (`metrics.VoxelGrid`), so a map rebuilt from
-millions of scan points never holds them all.
+The points are voxel-filtered in darpa as they come (`metrics.VoxelGrid`), so a map
+rebuilt from millions of scan points never holds them all, and the filter is the one
+the comparison applies (a point is filtered once, in the frame it is scored in).
 """
 
 import os
@@ -37,34 +38,24 @@ Lookup = Callable[[str, int], Tuple[Optional[np.ndarray], str]]
 class Placement:
     """How clouds are moved into darpa: `T_darpa_map`, the run's final fiducial alignment
     (None with `unaligned`, the aligner's reason), and `lookup` for clouds in frames
-    other than the map frame (None: no TF was given).
-
-    Clouds are gathered in the map frame (each by TF at its own stamp) and the gathered
-    map is moved into darpa once, by the final alignment: as the live node does, whose
-    alignment is refined while the map grows. Without an alignment only clouds in darpa
-    can be placed, and they are gathered in darpa.
-    """
+    other than the map frame (None: no TF was given). Without an alignment only clouds
+    already in darpa can be placed."""
     T_darpa_map: Optional[np.ndarray] = None
     map_frame: str = 'map'
     lookup: Optional[Lookup] = None
     unaligned: str = 'no fiducial alignment was computed'
 
-    @property
-    def frame(self):
-        """The frame clouds are gathered in."""
-        return DARPA if self.T_darpa_map is None else self.map_frame
-
-    def to_frame(self, frame, stamp_ns) -> Tuple[Optional[np.ndarray], str]:
-        """(T_gathering-frame_frame or None, why not)."""
+    def to_darpa(self, frame, stamp_ns) -> Tuple[Optional[np.ndarray], str]:
+        """(T_darpa_frame at `stamp_ns` or None, why not)."""
         frame = frame.lstrip('/')
-        if frame == self.frame:
+        if frame == DARPA:
             return np.eye(4), ''
         if not frame:
             return None, 'the cloud names no frame (an empty frame_id)'
         if self.T_darpa_map is None:
             return None, 'no darpa alignment: %s' % self.unaligned
-        if frame == DARPA:
-            return np.linalg.inv(self.T_darpa_map), ''
+        if frame == self.map_frame:
+            return self.T_darpa_map, ''
         if self.lookup is None:
             return None, ('it is in %s, not in darpa or %s, and no TF was given (--bag, '
                           '--slam-bag or --odom-only)' % (frame, self.map_frame))
@@ -72,11 +63,7 @@ class Placement:
         if T is None:
             return None, 'no transform from %s to %s at its stamp: %s' % (
                 frame, self.map_frame, first_line(error) or 'no data')
-        return T, ''
-
-    def to_darpa(self, points):
-        """Points of the gathering frame in darpa."""
-        return points if self.T_darpa_map is None else apply(self.T_darpa_map, points)
+        return self.T_darpa_map @ T, ''
 
 
 def first_line(text):
@@ -123,9 +110,9 @@ def apply(T, points):
 
 
 def accumulate(messages: Iterable, placement: Placement, voxel, source, last=False) -> BuiltMap:
-    """The map made of `messages` (`bags.CloudMessage`s or `Cloud`s, in record order),
-    gathered in `placement.frame` through a voxel grid and moved into darpa: all of them
-    (accumulated) or, with `last`, only the last one.
+    """The map made of `messages` (`bags.CloudMessage`s or `Cloud`s, in record order)
+    moved into darpa and gathered through the voxel grid: all of them (accumulated) or,
+    with `last`, only the last one.
     Raises SubtScoringError when no cloud at all is read."""
     grid = VoxelGrid(voxel)
     built = BuiltMap(Cloud(np.zeros((0, 3)), DARPA), source, voxel_m=voxel or 0.0)
@@ -144,13 +131,13 @@ def accumulate(messages: Iterable, placement: Placement, voxel, source, last=Fal
                                for k, v in built.first_skipped.items()}
     if built.messages == 0:
         raise SubtScoringError('%s: no point cloud in it' % source)
-    built.cloud = Cloud(placement.to_darpa(grid.points()), DARPA, None, built.dropped, source)
+    built.cloud = Cloud(grid.points(), DARPA, None, built.dropped, source)
     return built
 
 
 def _add(built: BuiltMap, grid, message, placement: Placement):
     frame = message.frame_id if hasattr(message, 'frame_id') else message.frame
-    T, why = placement.to_frame(frame, message.stamp_ns)
+    T, why = placement.to_darpa(frame, message.stamp_ns)
     if T is None:
         _skip(built, why, message.stamp_ns)
         return

@@ -1,0 +1,239 @@
+"""A run's map scored offline: `subt_score map`, and `subt_score score --map-...`.
+
+One alignment for both halves of the paper's evaluation: the map is moved into darpa by
+the run's final fiducial alignment, the same aligner and the same fiducial sightings as
+`subt_score score` (`offline.aligner_steps` over the coded-artifacts file's fiducial
+lines, TF from the same bags and options), then compared with the surveyed cloud
+(`metrics.GroundTruthIndex`). A cloud already in darpa needs none of that.
+"""
+
+import logging
+import math
+import os
+from dataclasses import dataclass
+from typing import Optional, Sequence
+
+import numpy as np
+
+from ..errors import ConfigError, SubtScoringError
+from . import sources
+from .cloud_io import read_point_cloud
+from .metrics import (CURVE_TOLERANCES, DEFAULT_TOLERANCE, DEFAULT_VOXEL, GroundTruthIndex,
+                      MapComparison)
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class MapOptions:
+    """Where the map comes from (exactly one of a cloud topic, a cloud file, scans) and
+    how it is compared. `cloud_frame`: the frame of `cloud_file` (default the map frame;
+    `darpa` for a cloud already aligned)."""
+    ground_truth_cloud: str = ''
+    cloud_bags: Sequence[str] = ()
+    cloud_topic: Optional[str] = None
+    last: bool = False
+    cloud_file: Optional[str] = None
+    cloud_frame: Optional[str] = None
+    scans_bags: Sequence[str] = ()
+    scan_topic: Optional[str] = None
+    tolerance: float = DEFAULT_TOLERANCE
+    voxel: float = DEFAULT_VOXEL
+    crop: Optional[Sequence[float]] = None
+
+    def kinds(self):
+        return [k for k, on in (('--cloud-bag/--cloud-topic', self.cloud_bags or self.cloud_topic),
+                                ('--cloud-file', self.cloud_file),
+                                ('--scans-bag/--scan-topic', self.scans_bags or self.scan_topic))
+                if on]
+
+    def problems(self):
+        out = []
+        kinds = self.kinds()
+        if not kinds:
+            out.append('no map: give --cloud-bag BAG --cloud-topic TOPIC, --cloud-file FILE or '
+                       '--scans-bag BAG --scan-topic TOPIC')
+        elif len(kinds) > 1:
+            out.append('one map at a time: %s given together' % ' and '.join(kinds))
+        if bool(self.cloud_bags) != bool(self.cloud_topic):
+            out.append('--cloud-bag and --cloud-topic go together')
+        if bool(self.scans_bags) != bool(self.scan_topic):
+            out.append('--scans-bag and --scan-topic go together')
+        if self.last and not self.cloud_topic:
+            out.append('--last is for a map topic (--cloud-topic)')
+        if self.cloud_frame and not self.cloud_file:
+            out.append('--cloud-frame is the frame of a --cloud-file')
+        if not self.ground_truth_cloud:
+            out.append('--ground-truth-cloud: the surveyed cloud (PCD or PLY, darpa frame) is '
+                       'required')
+        elif not os.path.isfile(self.ground_truth_cloud):
+            out.append('--ground-truth-cloud: no such file %s' % self.ground_truth_cloud)
+        if self.cloud_file and not os.path.isfile(self.cloud_file):
+            out.append('--cloud-file: no such file %s' % self.cloud_file)
+        if not (math.isfinite(self.tolerance) and self.tolerance > 0):
+            out.append('--tolerance: a distance in metres > 0, got %r' % self.tolerance)
+        if not (math.isfinite(self.voxel) and self.voxel >= 0):
+            out.append('--voxel: a leaf size in metres >= 0 (0: no filter), got %r' % self.voxel)
+        if self.crop is not None:
+            c = list(self.crop)
+            if len(c) != 6 or not all(math.isfinite(v) for v in c):
+                out.append('--crop: six finite numbers xmin ymin zmin xmax ymax zmax, got %r' % (c,))
+            elif any(c[i] > c[i + 3] for i in range(3)):
+                out.append('--crop: each min at most its max, got %s' % ' '.join('%g' % v for v in c))
+        return out
+
+    @property
+    def needs_placement(self):
+        """False only for a cloud file said to be in darpa."""
+        return not (self.cloud_file and (self.cloud_frame or '').lstrip('/') == sources.DARPA)
+
+
+@dataclass
+class MapRun:
+    """A scored map: the comparison (metrics and arrays), the built map and how it was
+    placed."""
+    comparison: MapComparison
+    built: sources.BuiltMap
+    ground_truth_cloud: str
+    alignment_fiducials: Sequence[str] = ()
+    ground_truth_points: Optional[np.ndarray] = None  # after the filter and crop
+
+    def json(self):
+        """The results' "map" block."""
+        return map_block(self.comparison.metrics, self.ground_truth_cloud, self.built.messages,
+                         self.built.used, self.built.skipped_lines(),
+                         raw_points=self.built.raw_points, nonfinite_points=self.built.dropped,
+                         aligned_on=list(self.alignment_fiducials))
+
+    def summary(self):
+        """Two lines for a terminal: the numbers at the tolerance and the curve."""
+        m = self.comparison.metrics
+        head = ('%s: coverage %s, deviation %s at %g m (%d map points, %d ground-truth points, '
+                '%g m voxels); map to truth: mean %s, median %s, p95 %s' % (
+                    m.source, _percent(m.coverage), _percent(m.deviation), m.tolerance_m,
+                    m.points, m.ground_truth_points, m.voxel_m, _metres(m.mean_m),
+                    _metres(m.median_m), _metres(m.p95_m)))
+        curve = 'curve: ' + ', '.join('%g m %s/%s' % (c['tolerance_m'], _percent(c['coverage']),
+                                                      _percent(c['deviation'])) for c in m.curve)
+        return '\n'.join([head, curve] + self.built.skipped_lines())
+
+
+def map_block(metrics, ground_truth_cloud, messages, used, skipped_lines, **more):
+    """The results' "map" block (offline and live alike): the metrics' keys, then the
+    ground-truth cloud, the clouds read, used and left out (one line per cause), and
+    `more`."""
+    block = metrics.to_json()
+    block.update({'ground_truth_cloud': ground_truth_cloud, 'messages': messages,
+                  'messages_used': used, 'messages_skipped': list(skipped_lines)})
+    block.update(more)
+    return block
+
+
+def _percent(v):
+    return '-' if v is None else '%.1f %%' % v
+
+
+def _metres(v):
+    return '-' if v is None else '%.3f m' % v
+
+
+def check_options(opts: MapOptions):
+    problems = opts.problems()
+    if problems:
+        raise ConfigError('invalid map options: ' + '; '.join(problems))
+
+
+def placement_from_alignment(T_darpa_map, map_frame, source=None, unaligned='') -> sources.Placement:
+    """The Placement for a run's final alignment and its TF source (BagTf, or None)."""
+    lookup = None
+    if source is not None and hasattr(source, 'core'):
+        lookup = source.lookup(map_frame)
+    return sources.Placement(None if T_darpa_map is None else np.asarray(T_darpa_map, float),
+                             map_frame, lookup, unaligned or 'no fiducial alignment')
+
+
+def run_placement(cfg, tf, aligner=None, source=None):
+    """(Placement, fiducials aligned on) for a run: its TF (`offline.load_tf`, unless
+    `source` is given) and its final alignment from the coded fiducial sightings
+    (`offline.aligner_steps`, as `subt_score score`)."""
+    from .. import offline
+    from ..formats import read_coded_artifacts, read_fiducials
+    if tf.trajectory:
+        raise ConfigError('a map is placed by bag TF: give --bag/--slam-bag/--odom-only, not a '
+                          '--trajectory')
+    problems = tf.problems() + (aligner.problems() if aligner else [])
+    if not cfg.fiducials:
+        problems.append('--fiducials: the surveyed fiducials are required to align the map')
+    if not cfg.artifacts:
+        problems.append('--artifacts: the coded-artifacts file (its fiducial sightings) is '
+                        'required to align the map')
+    if problems:
+        raise ConfigError('invalid TF options: ' + '; '.join(problems))
+    surveyed = {p.label: p.position for p in read_fiducials(cfg.fiducials)}
+    reports = read_coded_artifacts(cfg.artifacts)
+    if source is None:
+        source = offline.load_tf(cfg, tf)
+    if source.first_ns is None:
+        raise SubtScoringError('%s: no TF message read' % ', '.join(tf.bags or tf.slam_bags))
+    steps = offline.aligner_steps(reports, surveyed, source.lookup(cfg.map_frame), cfg.map_frame,
+                                  cfg.fiducials, aligner, cfg.use_optical_frame_report,
+                                  horizon_ns=source.last_ns,
+                                  tf_timeout_ns=int(cfg.tf_timeout * 1e9),
+                                  edge_lookup=source.lookup(cfg.map_frame, at_edge=True))
+    valid = [s for s in steps if s.alignment is not None]
+    if not valid:
+        why = steps[-1].reason if steps else '%s has no fiducial line' % cfg.artifacts
+        return placement_from_alignment(None, cfg.map_frame, source, why), ()
+    final = valid[-1].alignment
+    return placement_from_alignment(final.T_darpa_map, cfg.map_frame, source), final.fiducials
+
+
+def darpa_path(source, placement: sources.Placement, frame, period_s=0.5):
+    """(N, 3) darpa positions of `frame` every `period_s` of the run (TF and the final
+    alignment), for the pictures; None without TF or alignment."""
+    if source is None or not hasattr(source, 'position_lookup') or placement is None \
+            or placement.T_darpa_map is None or source.first_ns is None:
+        return None
+    lookup = source.position_lookup(placement.map_frame, frame)
+    out = []
+    for stamp in range(source.first_ns, source.last_ns + 1, int(period_s * 1e9)):
+        T, _ = lookup(stamp)
+        if T is not None:
+            out.append(placement.T_darpa_map[:3, :3] @ T[:3, 3] + placement.T_darpa_map[:3, 3])
+    return np.array(out) if out else None
+
+
+def build_map(opts: MapOptions, placement: sources.Placement) -> sources.BuiltMap:
+    if opts.cloud_file:
+        return sources.from_file(opts.cloud_file, placement, opts.voxel, opts.cloud_frame)
+    if opts.cloud_topic:
+        return sources.from_topic(opts.cloud_bags, opts.cloud_topic, placement, opts.voxel,
+                                  opts.last)
+    return sources.from_scans(opts.scans_bags, opts.scan_topic, placement, opts.voxel)
+
+
+def ground_truth_index(opts: MapOptions) -> GroundTruthIndex:
+    gt = read_point_cloud(opts.ground_truth_cloud)
+    if gt.dropped:
+        log.warning('%s: %d points with a NaN or infinite coordinate left out',
+                    opts.ground_truth_cloud, gt.dropped)
+    if not len(gt):
+        raise SubtScoringError('%s: the ground-truth cloud has no point' % opts.ground_truth_cloud)
+    return GroundTruthIndex(gt.points, opts.voxel, opts.crop)
+
+
+def score(opts: MapOptions, placement: Optional[sources.Placement] = None,
+          aligned_on: Sequence[str] = (), index: Optional[GroundTruthIndex] = None) -> MapRun:
+    """Build the map, move it into darpa and compare it with the surveyed cloud."""
+    check_options(opts)
+    placement = placement or sources.Placement(unaligned='no TF or fiducials were given')
+    built = build_map(opts, placement)
+    if built.used == 0:
+        raise SubtScoringError('%s: no cloud could be placed in darpa: %s' % (
+            built.source, '; '.join(built.skipped_lines())))
+    for line in built.skipped_lines():
+        log.warning('%s: %s', built.source, line)
+    index = index or ground_truth_index(opts)
+    comparison = index.compare(built.cloud.points, opts.tolerance, CURVE_TOLERANCES,
+                               source=built.source)
+    return MapRun(comparison, built, opts.ground_truth_cloud, aligned_on, index.points)
