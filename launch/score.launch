@@ -76,6 +76,22 @@
   <arg name="record_topics" default=""/>
   <!-- the aligners' histories (and with several robots each robot's path) -->
   <arg name="robot_topics" value="$(eval '/frame_aligner/alignment_history' if len(robots.split()) &lt; 2 else ' '.join('/%s/frame_aligner/alignment_history /scoring_node/%s/path' % (r.split(':')[0], r.split(':')[0]) for r in robots.split()))"/>
+  <!-- The map (the paper's Fig. 6, DARPA's coverage and deviation): map_topic:=TOPIC, a
+       sensor_msgs/PointCloud2 of the SLAM's map (every message adds points; map_last:=true:
+       each message is the whole map) or of the LiDAR scans (placed by TF at their stamps:
+       the map a TF-only SLAM implies, e.g. /chinook/ouster/points), scored by map_scoring
+       against ground_truth_cloud (PCD or PLY in darpa); the final numbers are the results'
+       "map" block and Table I's Coverage and Deviation columns. -->
+  <arg name="map_topic" default=""/>
+  <arg name="map_last" default="false"/>
+  <arg name="ground_truth_cloud" default="$(find subt_scoring)/artifacts/$(arg course)_course_cloud.pcd"/>
+  <arg name="map_tolerance" default="1.0"/>
+  <arg name="map_voxel" default="0.05"/>
+  <!-- compare only inside this darpa box: "xmin ymin zmin xmax ymax zmax" ('' for none) -->
+  <arg name="map_crop" default=""/>
+  <!-- write the final map in darpa here (PCD or PLY), e.g. for subt_score map -\-plot -->
+  <arg name="map_export" default=""/>
+  <arg name="map_scoring" value="$(eval bool(map_topic) and len(robots.split()) &lt; 2)"/>
   <!-- more topics playback waits for subscribers of (your SLAM's input), space-separated -->
   <arg name="wait_for" default=""/>
   <!-- the recording's absolute path, as rosbag record names it (it adds .bag) -->
@@ -193,9 +209,23 @@
     <!-- (only sr and ex have one: the Urban courses alpha and beta are drawn without) -->
     <param name="course" value="$(eval course if course in ('sr', 'ex') else '')"/>
     <!-- playback waits until these topics have subscribers (TOPIC@NODE: that node's) -->
-    <rosparam param="wait_for_subscribers" subst_value="true">$(eval str(['/tf_bag', '/tf_static_bag'] + ([slam_input] if slam_input else []) + wait_for.split() + (['/tf@/recorder'] if record else [])))</rosparam>
+    <rosparam param="wait_for_subscribers" subst_value="true">$(eval str(['/tf_bag', '/tf_static_bag'] + ([slam_input] if slam_input else []) + wait_for.split() + (['/tf@/recorder'] if record else []) + ([map_topic + '@/map_scoring'] if map_scoring else [])))</rosparam>
     <param name="recorder" value="$(eval '/recorder' if record else '')"/>
     <param name="record" value="$(arg record_bag)"/>
+    <param name="map_service" value="$(eval '/map_scoring/finish' if map_scoring else '')"/>
+  </node>
+
+  <node if="$(arg map_scoring)" pkg="subt_scoring" type="map_scoring" name="map_scoring"
+        output="screen">
+    <param name="ground_truth_cloud" value="$(arg ground_truth_cloud)"/>
+    <param name="map_topic" value="$(arg map_topic)"/>
+    <param name="last" value="$(arg map_last)"/>
+    <param name="tolerance" value="$(arg map_tolerance)"/>
+    <param name="voxel" value="$(arg map_voxel)"/>
+    <param name="crop" value="$(arg map_crop)"/>
+    <param name="export" value="$(arg map_export)"/>
+    <param name="map_frame" value="$(arg map_frame)"/>
+    <param name="alignment_topic" value="/frame_aligner/alignment_history"/>
   </node>
 
   <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz"

@@ -281,3 +281,60 @@ class TfListener:
                     self.buffer.set_transform_static(t, who)
                 else:
                     self.buffer.set_transform(t, who)
+
+
+# ---------------------------------------------------------------------- point clouds
+
+def cloud_from_message(msg, where=''):
+    """sensor_msgs/PointCloud2 -> maps.cloud.Cloud (finite x, y, z in its frame, metres).
+    FormatError for a layout without x, y and z."""
+    from .maps.cloud import Cloud
+    from .maps.pointcloud2 import xyz_points
+    stamp_ns = time_to_ns(msg.header.stamp)
+    where = where or '%s at t=%d.%09d' % (msg.header.frame_id or 'PointCloud2',
+                                          stamp_ns // 1000000000, stamp_ns % 1000000000)
+    points, dropped = xyz_points([(f.name, f.offset, f.datatype, f.count) for f in msg.fields],
+                                 msg.data, msg.width, msg.height, msg.point_step, msg.row_step,
+                                 msg.is_bigendian, where)
+    return Cloud(points, msg.header.frame_id.lstrip('/'), stamp_ns, dropped, where)
+
+
+def cloud_message(points, frame_id, stamp_ns=None):
+    """(N, 3) points -> sensor_msgs/PointCloud2, float32 x y z, unorganised, for rviz."""
+    from sensor_msgs.msg import PointCloud2, PointField
+    a = np.ascontiguousarray(np.asarray(points, dtype='<f4').reshape(-1, 3))
+    msg = PointCloud2()
+    msg.header.frame_id = frame_id
+    msg.header.stamp = ns_to_time(stamp_ns) if stamp_ns is not None else rospy.Time(0)
+    msg.height, msg.width = 1, len(a)
+    msg.fields = [PointField('x', 0, PointField.FLOAT32, 1),
+                  PointField('y', 4, PointField.FLOAT32, 1),
+                  PointField('z', 8, PointField.FLOAT32, 1)]
+    msg.is_bigendian = False
+    msg.point_step, msg.row_step = 12, 12 * len(a)
+    msg.is_dense = True
+    msg.data = a.tobytes()
+    return msg
+
+
+def _nan(value):
+    return float('nan') if value is None else float(value)
+
+
+def map_metrics_message(metrics, frame_id, stamp_ns, updates=0, scored=0, skipped=0):
+    """maps.metrics.MapMetrics -> subt_scoring/MapMetrics (None -> NaN)."""
+    from subt_scoring.msg import MapMetrics
+    out = MapMetrics()
+    out.header.frame_id = frame_id
+    out.header.stamp = ns_to_time(stamp_ns) if stamp_ns else rospy.Time(0)
+    out.coverage, out.deviation = _nan(metrics.coverage), _nan(metrics.deviation)
+    out.tolerance = float(metrics.tolerance_m)
+    out.points, out.ground_truth_points = int(metrics.points), int(metrics.ground_truth_points)
+    out.curve_tolerances = [float(c['tolerance_m']) for c in metrics.curve]
+    out.curve_coverage = [_nan(c['coverage']) for c in metrics.curve]
+    out.curve_deviation = [_nan(c['deviation']) for c in metrics.curve]
+    out.mean, out.median, out.p95 = _nan(metrics.mean_m), _nan(metrics.median_m), _nan(metrics.p95_m)
+    out.voxel = float(metrics.voxel_m or 0.0)
+    out.updates, out.scored_updates, out.skipped_updates = int(updates), int(scored), int(skipped)
+    out.source = metrics.source or ''
+    return out

@@ -45,9 +45,10 @@ def test_nothing_before_an_alignment_and_a_message():
     assert not live.due
 
 
-def test_skipped_states_are_counted_and_the_final_is_every_message():
+@pytest.mark.parametrize('final_first', [True, False])
+def test_skipped_states_are_counted_and_the_final_is_every_message(final_first):
     live = LiveMap(index(), 1.0, 0.05, source='/map (accumulated)')
-    live.set_alignment(T_DARPA_MAP)
+    live.set_alignment(T_DARPA_MAP, final=final_first)
     chunks = [to_map(GT[i:i + 40]) for i in range(0, 400, 40)]
     live.add(chunks[0], 1)
     live.compare()
@@ -55,8 +56,9 @@ def test_skipped_states_are_counted_and_the_final_is_every_message():
         live.add(chunk, k)                               # 9 states, compared once at the end
     ghosts = to_map(GT[:5] + (0.0, 0.0, 3.0))            # 3 m above the survey
     live.add(ghosts, 20)
+    live.set_alignment(T_DARPA_MAP, final=True)          # (no change of T: nothing due)
     final = live.compare()
-    assert live.counts() == (11, 2, 9)                   # gathered, compared, skipped
+    assert live.counts() == (11, 2, 9)                   # taken, compared, skipped
     assert final.metrics.coverage == 100.0
     assert final.metrics.deviation == pytest.approx(100.0 * 5 / 405)
     assert live.newest_ns == 20
@@ -67,6 +69,21 @@ def test_skipped_states_are_counted_and_the_final_is_every_message():
     assert offline.metrics.to_json()['coverage'] == final.metrics.to_json()['coverage']
     assert offline.metrics.to_json()['deviation'] == final.metrics.to_json()['deviation']
     assert offline.metrics.points == final.metrics.points
+    np.testing.assert_array_equal(offline.map_points, final.map_points)
+    assert not live.thinned
+
+
+def test_kept_points_are_thinned_past_the_limit_and_said():
+    live = LiveMap(index(), 1.0, 0.05, keep_limit=50)
+    live.set_alignment(T_DARPA_MAP)
+    for i in range(0, 400, 40):
+        live.add(to_map(GT[i:i + 40]), i)
+    assert live.thinned
+    live.set_alignment(T_DARPA_MAP, final=True)
+    c = live.compare()
+    assert c.metrics.points == 400 and c.metrics.coverage == 100.0
+    live.set_alignment(T_DARPA_MAP @ np.diag([1.0, 1.0, 1.0, 1.0]) + 0.0, final=True)
+    assert live.final
 
 
 def test_last_mode_keeps_only_the_newest_message():
@@ -88,9 +105,11 @@ def test_a_refined_alignment_rescores_the_same_map():
     assert live.compare().metrics.deviation == 100.0
     live.set_alignment(shifted)                          # the same again: nothing due
     assert not live.due
-    live.set_alignment(T_DARPA_MAP)
+    live.set_alignment(T_DARPA_MAP, final=True)
     assert live.due
     assert live.compare().metrics.deviation == 0.0
+    live.set_alignment(shifted)                          # final: no later change is taken
+    assert not live.due
     assert live.counts() == (1, 2, 0)
 
 
@@ -104,8 +123,13 @@ def test_messages_while_comparing_are_never_lost():
             live.compare()
     worker = threading.Thread(target=compare_all_the_time)
     worker.start()
+    import time
     for i in range(400):
         live.add(to_map(GT[i:i + 1]), i)
+        if i % 100 == 99:  # let a comparison happen in the middle of the messages
+            scored, deadline = live.counts()[1], time.time() + 10.0
+            while live.counts()[1] == scored and time.time() < deadline:
+                time.sleep(0.001)
     stop.set()
     worker.join()
     final = live.compare()
@@ -116,19 +140,22 @@ def test_messages_while_comparing_are_never_lost():
 
 def test_placement_rules():
     p = Placement(None, 'map', None, 'holding 2 of the 3 fiducials needed')
-    assert p.frame == 'darpa'
-    assert p.to_frame('darpa', 0)[0] is not None
-    T, why = p.to_frame('map', 0)
+    np.testing.assert_array_equal(p.to_darpa('darpa', 0)[0], np.eye(4))
+    T, why = p.to_darpa('map', 0)
     assert T is None and 'holding 2 of the 3' in why
     p = Placement(T_DARPA_MAP, 'map')
-    T, _ = p.to_frame('/darpa', 0)
-    np.testing.assert_allclose(T, np.linalg.inv(T_DARPA_MAP))
-    T, why = p.to_frame('chinook/base', 0)
+    np.testing.assert_array_equal(p.to_darpa('/darpa', 0)[0], np.eye(4))
+    np.testing.assert_array_equal(p.to_darpa('map', 0)[0], T_DARPA_MAP)
+    T, why = p.to_darpa('chinook/base', 0)
     assert T is None and 'no TF was given' in why
-    T, why = p.to_frame('', 0)
+    T, why = p.to_darpa('', 0)
     assert T is None and 'no frame' in why
-    looked = Placement(T_DARPA_MAP, 'map', lambda frame, stamp: (None, 'extrapolation\nmore'))
-    T, why = looked.to_frame('chinook/base', 7)
+    T_map_lidar = np.eye(4)
+    T_map_lidar[0, 3] = 2.0
+    looked = Placement(T_DARPA_MAP, 'map', lambda frame, stamp: (
+        (T_map_lidar, '') if stamp == 1 else (None, 'extrapolation\nmore')))
+    np.testing.assert_array_equal(looked.to_darpa('lidar', 1)[0], T_DARPA_MAP @ T_map_lidar)
+    T, why = looked.to_darpa('lidar', 7)
     assert T is None and why.endswith('extrapolation')
 
 
