@@ -12,6 +12,8 @@ runs:
     rate: 10
   - bag: ../artifacts/sr_lidar.bag        # 2 minutes with a simulated 16-beam LiDAR
     rate: 2                               # GenZ-ICP keeps up at 2x here, not at 3x
+    map: {topic: /chinook/ouster/points}  # every system's map: the scans placed by its TF,
+                                          # against artifacts/sr_course_cloud.pcd
 systems:
   - name: Odometry                        # identity map -> chinook/odom: the paper's first row
     system: odom_only

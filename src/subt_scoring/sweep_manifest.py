@@ -11,6 +11,7 @@ runs:                            # every run: a bag played in real time (at `rat
     fiducials: ...               # default: the package's fiducials_<course>.txt
     rate: 3                      # rosbag play -r (default 1)
     args: {play_args: -u 60}     # more score.launch arguments
+    map: {topic: /chinook/ouster/points}  # score every system's map on this run (as below)
 systems:                         # every system: a row of Table I on every run it takes
   - name: KISS-ICP               # Table I's Algorithm column
     system: kiss_icp             # odom_only | replay | kiss_icp | genz_icp | kiss_slam | launch
@@ -23,6 +24,14 @@ systems:                         # every system: a row of Table I on every run i
     launch_args: {config: x}     # its arguments
     wait_for: [/chinook/ouster/points]  # topics it subscribes to: playback waits for them
     record_topics: [/my_slam/path]      # more topics to record (its Path)
+    map:                         # score its map on every run it takes (map_scoring: Table I's
+                                 # Coverage and Deviation); it wins over a run's map:
+      topic: /chinook/ouster/points  # a PointCloud2 map topic, or the scans (placed by TF)
+      last: false                # each message is the whole map (default false: accumulate)
+      ground_truth_cloud: ...    # default: the package's artifacts/<course>_course_cloud.pcd
+      tolerance: 1.0             # m (default 1.0)
+      voxel: 0.05                # m (default 0.05)
+      crop: [x0, y0, z0, x1, y1, z1]  # darpa box (default none)
 ```
 
 Everything is checked before anything runs: an unknown key, a missing file, a system
@@ -43,9 +52,10 @@ from .lidar_odometry import ESTIMATORS
 BUILTIN_SYSTEMS = ('odom_only', 'replay') + tuple(sorted(ESTIMATORS))
 SYSTEMS = BUILTIN_SYSTEMS + ('launch',)
 RUN_KEYS = ('name', 'bag', 'course', 'config', 'artifacts', 'ground_truth', 'fiducials',
-            'rate', 'args')
+            'rate', 'args', 'map')
 SYSTEM_KEYS = ('name', 'system', 'params', 'runs', 'args', 'launch', 'launch_args',
-               'wait_for', 'record_topics')
+               'wait_for', 'record_topics', 'map')
+MAP_KEYS = ('topic', 'last', 'ground_truth_cloud', 'tolerance', 'voxel', 'crop')
 #: score.launch arguments the sweep sets itself, from the run's and system's keys
 SET_BY_SWEEP = ('bag', 'rate', 'course', 'config', 'artifacts', 'ground_truth', 'fiducials',
                 'results', 'rmse_file', 'record', 'record_topics', 'wait_for', 'slam', 'odom_only',
@@ -329,6 +339,8 @@ def _read_run(node: _Node, base, package, score_args) -> Run:
     args = keys['args'].arguments('args') if 'args' in keys else {}
     if 'args' in keys:
         _check_args(keys['args'], args, score_args, 'args')
+    if 'map' in keys:
+        args.update(_map_args(keys['map'], base))
     rate = keys['rate'].number('rate') if 'rate' in keys else 1.0
     return Run(name, bag, course, config, artifacts, gt, fiducials, rate, args, node.line)
 
@@ -381,4 +393,33 @@ def _read_system(node: _Node, base, score_args) -> System:
         _check_args(keys['args'], s.args, score_args, 'args')
     if 'record_topics' in keys:
         s.record_topics = keys['record_topics'].strings('record_topics')
+    if 'map' in keys:
+        s.args.update(_map_args(keys['map'], base))
     return s
+
+
+def _map_args(node: _Node, base):
+    """A system's `map:` as score.launch's map_* arguments."""
+    keys = node.mapping('map', MAP_KEYS)
+    if 'topic' not in keys:
+        raise node.error('map: a topic (the map\'s or the scans\' sensor_msgs/PointCloud2)')
+    out = {'map_topic': keys['topic'].text('map: topic')}
+    if 'last' in keys:
+        last = keys['last'].value()
+        if not isinstance(last, bool):
+            raise keys['last'].error('map: last as true or false', 'got %r' % (last,))
+        out['map_last'] = 'true' if last else 'false'
+    if 'ground_truth_cloud' in keys:
+        out['ground_truth_cloud'] = _file(keys['ground_truth_cloud'], base, 'map: ground_truth_cloud')
+    for key in ('tolerance', 'voxel'):
+        if key in keys:
+            out['map_' + key] = repr(keys[key].number('map: ' + key))
+    if 'crop' in keys:
+        values = keys['crop'].sequence('map: crop')
+        box = [v.value() for v in values]
+        if len(box) != 6 or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                    for v in box) or any(box[i] > box[i + 3] for i in range(3)):
+            raise keys['crop'].error('map: crop as [xmin, ymin, zmin, xmax, ymax, zmax], each '
+                                     'min at most its max', 'got %r' % (box,))
+        out['map_crop'] = ' '.join(repr(float(v)) for v in box)
+    return out
