@@ -136,12 +136,19 @@ DEMO_RUN := sr_B_loop
 DEMO_BAG := $(ROOT)/artifacts/$(DEMO_RUN).bag
 # The LiDAR run, for the KISS-ICP row (a real third-party SLAM through the same pipeline).
 LIDAR_BAG := $(ROOT)/artifacts/sr_lidar.bag
+LIDAR_TOPIC := /chinook/ouster/points
+# The LiDAR rows' maps: the scans placed by each system's TF, scored against the SR
+# course's surveyed-cloud stand-in (map_scoring online, subt_score offline), the map kept
+# for the Fig. 6 picture.
+SR_CLOUD := $(ROOT)/artifacts/sr_course_cloud.pcd
+demo_map = map_topic:=$(LIDAR_TOPIC) ground_truth_cloud:=$(SR_CLOUD) \
+  map_export:=$(RESULTS)/sr_lidar_$(1).map.pcd
 
 # The demo's two bags, by their targets in CMakeLists.txt (regenerated when their
 # generator changes).
 .PHONY: demo-bags
 demo-bags: build
-	@$(call make_bags,sample_run_$(DEMO_RUN) sample_run_sr_lidar)
+	@$(call make_bags,sample_run_$(DEMO_RUN) sample_run_sr_lidar course_cloud_sr)
 
 ifeq ($(RVIZ),1)
 demo: demo-bags
@@ -165,14 +172,19 @@ demo: demo-bags
 	  --fiducials ground_truth/fiducials_sr.txt -o $(RESULTS)/$(DEMO_RUN)_$$a.png \
 	  $$([ $$a = odometry ] && echo --trajectory $(RESULTS)/$(DEMO_RUN)_odometry.tum) > /dev/null; done
 	$(ROSENV) roslaunch subt_scoring score.launch bag:=$(LIDAR_BAG) slam:=kiss_icp rate:=3 \
-	  algorithm:=KISS-ICP results:=$(RESULTS)/sr_lidar_kiss_icp.json > $(RESULTS)/demo_kiss_icp.log 2>&1 \
-	  || { tail -n 40 $(RESULTS)/demo_kiss_icp.log; exit 1; }
+	  algorithm:=KISS-ICP results:=$(RESULTS)/sr_lidar_kiss_icp.json $(call demo_map,kiss_icp) \
+	  > $(RESULTS)/demo_kiss_icp.log 2>&1 || { tail -n 40 $(RESULTS)/demo_kiss_icp.log; exit 1; }
 	$(ROSENV) roslaunch subt_scoring score.launch bag:=$(LIDAR_BAG) slam:=genz_icp rate:=2 \
-	  algorithm:=GenZ-ICP results:=$(RESULTS)/sr_lidar_genz_icp.json > $(RESULTS)/demo_genz_icp.log 2>&1 \
-	  || { tail -n 40 $(RESULTS)/demo_genz_icp.log; exit 1; }
+	  algorithm:=GenZ-ICP results:=$(RESULTS)/sr_lidar_genz_icp.json $(call demo_map,genz_icp) \
+	  > $(RESULTS)/demo_genz_icp.log 2>&1 || { tail -n 40 $(RESULTS)/demo_genz_icp.log; exit 1; }
 	$(ROSENV) rosrun subt_scoring subt_score score --bag $(LIDAR_BAG) --odom-only \
 	  --ground-truth ground_truth/gt_sr_B.txt --fiducials ground_truth/fiducials_sr.txt \
-	  --artifacts artifacts/sr_lidar.bag.artifacts --json $(RESULTS)/sr_lidar_odometry.json > /dev/null
+	  --artifacts artifacts/sr_lidar.bag.artifacts --json $(RESULTS)/sr_lidar_odometry.json \
+	  --ground-truth-cloud $(SR_CLOUD) --scans-bag $(LIDAR_BAG) --scan-topic $(LIDAR_TOPIC) \
+	  --plot $(RESULTS)/sr_lidar_odometry_map.png > /dev/null
+	@for a in kiss_icp genz_icp; do $(ROSENV) rosrun subt_scoring subt_score map \
+	  --cloud-file $(RESULTS)/sr_lidar_$${a}.map.pcd --cloud-frame darpa --ground-truth-cloud $(SR_CLOUD) \
+	  --ground-truth ground_truth/gt_sr_B.txt --plot $(RESULTS)/sr_lidar_$${a}_map.png > /dev/null; done
 	@echo; echo "Table I (results, plots and logs in $(RESULTS)/):"; echo
 	@$(ROSENV) rosrun subt_scoring subt_score table $(RESULTS)/$(DEMO_RUN)_odometry.json=Odometry \
 	  $(RESULTS)/$(DEMO_RUN)_slam.json=SLAM-like $(RESULTS)/sr_lidar_odometry.json=Odometry \

@@ -193,6 +193,7 @@ MAP_TRUTH = (0.30, 0.30, 0.30)     # the surveyed cloud, where the map has no po
 MAP_INLIER = (0.10, 0.35, 0.95)    # map points within the tolerance of the survey
 MAP_OUTLIER = (0.90, 0.10, 0.10)   # map points farther than the tolerance
 MAP_PIXELS = 1400                  # raster cells along the longer side of the top view
+MAP_MIN_CELL = 0.2                 # m: coarser than a survey's point spacing (no hatching)
 
 
 def _map_raster(layers, extent, cell):
@@ -233,7 +234,7 @@ def plot_map(map_points, map_distances, gt_points, tolerance, out_path, path=Non
     inlier, outlier = m[d <= tolerance], m[d > tolerance]
     both = np.vstack([g, m]) if len(g) + len(m) else np.zeros((1, 3))
     lo, hi = both.min(axis=0) - 2.0, both.max(axis=0) + 2.0
-    cell = max(0.05, float(max(hi[0] - lo[0], hi[1] - lo[1])) / MAP_PIXELS)
+    cell = max(MAP_MIN_CELL, float(max(hi[0] - lo[0], hi[1] - lo[1])) / MAP_PIXELS)
 
     span_x, span_y = hi[0] - lo[0], hi[1] - lo[1]
     width = 12.0
@@ -241,10 +242,9 @@ def plot_map(map_points, map_distances, gt_points, tolerance, out_path, path=Non
     fig, (ax, ax_side) = plt.subplots(2, 1, figsize=(width, top_h + 3.2),
                                       gridspec_kw={'height_ratios': [top_h, 2.2]})
     for axis, (a, b), label in ((ax, (0, 1), 'y (darpa, m)'), (ax_side, (0, 2), 'z (darpa, m)')):
-        side_cell = cell if b == 1 else max(cell, 0.05)
         image, box = _map_raster([(g[:, [a, b]], MAP_TRUTH), (inlier[:, [a, b]], MAP_INLIER),
                                   (outlier[:, [a, b]], MAP_OUTLIER)],
-                                 ((lo[a], hi[a]), (lo[b], hi[b])), side_cell)
+                                 ((lo[a], hi[a]), (lo[b], hi[b])), cell)
         axis.imshow(image, origin='lower', extent=box, interpolation='nearest',
                     aspect='equal' if b == 1 else 'auto', zorder=0)
         if path is not None and len(path):

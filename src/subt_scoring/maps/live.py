@@ -28,7 +28,7 @@ from .metrics import CURVE_TOLERANCES, GroundTruthIndex, MapComparison, VoxelGri
 from .sources import apply
 
 #: points kept in the map frame, as they came, until the alignment is final
-KEEP_LIMIT = 20_000_000
+KEEP_LIMIT = 10_000_000
 
 
 class LiveMap:
