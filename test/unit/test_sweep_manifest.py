@@ -110,6 +110,16 @@ def test_the_cell_launch_includes_score_launch_and_the_users_launch(tmp_path):
      3, 'got -1'),
     ('runs:\n  - bag: BAG\n    course: moon\nsystems:\n  - {name: O, system: odom_only}\n',
      3, 'got moon 1'),
+    ('runs:\n  - bag: BAG\n    map: {last: true}\nsystems:\n  - {name: O, system: odom_only}\n',
+     3, 'map: a topic'),
+    ('runs:\n  - bag: BAG\n    map: {topic: /m, last: 1}\nsystems:\n  - {name: O, system: odom_only}\n',
+     3, 'map: last as true or false'),
+    ('runs:\n  - bag: BAG\n    map: {topic: /m, crop: [1, 2]}\nsystems:\n'
+     '  - {name: O, system: odom_only}\n', 3, 'map: crop as'),
+    ('runs:\n  - bag: BAG\nsystems:\n  - {name: O, system: odom_only, map: {topic: /m, voxel: 0}}\n',
+     4, 'map: voxel as a number > 0'),
+    ('runs:\n  - bag: BAG\n    map: {topic: /m, ground_truth_cloud: none.pcd}\nsystems:\n'
+     '  - {name: O, system: odom_only}\n', 3, 'no such file'),
     ('runs: [\nsystems:\n', 3, 'YAML'),
     ('runs:\n  - bag: BAG\n', 1, 'it has no systems'),
 ])
@@ -125,3 +135,35 @@ def test_a_bad_manifest_is_refused_naming_its_line(tmp_path, text, line, words):
 def test_a_missing_manifest(tmp_path):
     with pytest.raises(SubtScoringError, match='no such file'):
         read_manifest(str(tmp_path / 'none.yaml'))
+
+
+def test_a_map_entry_becomes_score_launchs_map_arguments(tmp_path):
+    cloud = tmp_path / 'survey.pcd'
+    cloud.write_text('not read here')
+    m = read_manifest(manifest(tmp_path, """\
+        runs:
+          - bag: BAG
+            map: {topic: /chinook/ouster/points, ground_truth_cloud: survey.pcd}
+          - bag: BAG
+            name: plain
+        systems:
+          - name: Odometry
+            system: odom_only
+          - name: Whole maps
+            system: odom_only
+            map: {topic: /slam/map, last: true, tolerance: 0.5, voxel: 0.1,
+                  crop: [0, -10, -5, 50, 10, 5]}
+        """))
+
+    def args(run, system):
+        root = ElementTree.fromstring(cell_launch(m.runs[run], m.systems[system]))
+        return {a.get('name'): a.get('value') for a in root.find('include').findall('arg')}
+    a = args(0, 0)
+    assert a['map_topic'] == '/chinook/ouster/points'
+    assert a['ground_truth_cloud'] == str(cloud)
+    assert 'map_topic' not in args(1, 0)
+    b = args(1, 1)   # the system's own map:
+    assert (b['map_topic'], b['map_last'], b['map_tolerance'], b['map_voxel']) == (
+        '/slam/map', 'true', '0.5', '0.1')
+    assert b['map_crop'] == '0.0 -10.0 -5.0 50.0 10.0 5.0'
+    assert args(0, 1)['map_topic'] == '/slam/map'   # it wins over the run's
