@@ -154,6 +154,7 @@ def test_bad_arguments_raise_config_error():
 
 # ------------------------------------------------------------------ voxel filter
 def test_voxel_centroids_of_hand_made_points_sorted_by_voxel():
+    # 1 m voxels: each its own block, so the order is (i, j, k)
     p = np.array([[2.5, 0.5, 0.5],       # voxel (2, 0, 0)
                   [0.1, 0.1, 0.1],       # (0, 0, 0)
                   [0.5, 1.5, 0.5],       # (0, 1, 0)
@@ -192,10 +193,12 @@ def test_voxel_order_and_centroids_do_not_depend_on_the_key_packing():
     far = np.concatenate([p, [[1e14, -1e14, 1e14]]])
     v, w = voxel_filter(p, 0.5), voxel_filter(far, 0.5)
     assert np.array_equal(w[:-1], v) and np.array_equal(w[-1], [1e14, -1e14, 1e14])
+    # the voxel key: the block of round(1 m / leaf) = 2 voxels a side, then the voxel
     ijk = np.floor(w / 0.5)
-    assert np.all(np.diff(ijk[:, 0]) >= 0)
-    order = np.lexsort((ijk[:, 2], ijk[:, 1], ijk[:, 0]))
+    blk = np.floor(ijk / 2)
+    order = np.lexsort((ijk[:, 2], ijk[:, 1], ijk[:, 0], blk[:, 2], blk[:, 1], blk[:, 0]))
     assert np.array_equal(order, np.arange(len(w)))
+    assert len(np.unique(ijk, axis=0)) == len(w)
 
 
 def test_voxel_grid_equals_voxel_filter_added_in_batches():

@@ -34,6 +34,9 @@ DEFAULT_TOLERANCE = 1.0
 DEFAULT_VOXEL = 0.05
 #: k-d tree query threads: -1 = every core (results do not depend on it)
 WORKERS = -1
+#: edge (m) of the cells that order the points in memory for the k-d trees (and the
+#: blocks that order voxel_filter's output)
+_ORDER_CELL = 1.0
 #: points VoxelGrid gathers before merging them into its voxels
 VOXEL_BATCH = 1 << 20
 _JSON_KEYS = ('coverage', 'deviation', 'tolerance_m', 'points', 'ground_truth_points', 'curve',
@@ -101,38 +104,78 @@ def _check_tolerances(tolerance, curve):
 
 
 # ------------------------------------------------------------------ voxel filter
-def _voxel_ijk(points, leaf):
-    """Integer voxel coordinates, (N, 3) int64: floor(p / leaf) as PCL's VoxelGrid
-    computes it (p * (1 / leaf), then floor)."""
-    ijk = np.floor(points * (1.0 / leaf))
-    if len(ijk) and (np.abs(ijk).max() >= 2.0 ** 62):
-        raise ConfigError('voxel filter: coordinates too large for a %g m leaf' % leaf)
-    return ijk.astype(np.int64)
+def _voxel_cells(points, leaf):
+    """Voxel coordinates (i, j, k) = floor(p / leaf) as PCL's VoxelGrid computes them
+    (p * (1 / leaf), then floor): three contiguous float64 columns holding integers (as
+    floats, since numpy converts floats to int64 ten times slower than it floors them)."""
+    cols = []
+    for c in range(3):
+        col = np.multiply(points[:, c], 1.0 / leaf)
+        np.floor(col, out=col)
+        if len(col) and max(-col.min(), col.max()) >= 2.0 ** 50:
+            raise ConfigError('voxel filter: coordinates too large for a %g m leaf' % leaf)
+        cols.append(col)
+    return cols
 
 
-def _group(ijk):
-    """(unique rows of ijk in lexicographic order (M, 3), inverse (N,): the row of each)."""
-    if len(ijk) == 0:
-        return ijk.reshape(0, 3), np.zeros(0, dtype=np.intp)
-    lo = ijk.min(axis=0)
-    dims = ijk.max(axis=0) - lo + 1
-    if float(dims[0]) * float(dims[1]) * float(dims[2]) < 2.0 ** 62:
-        # one int64 key in the same order as (i, j, k): sorting integers has one answer,
-        # whichever algorithm numpy picks
-        rel = ijk - lo
-        key = (rel[:, 0] * dims[1] + rel[:, 1]) * dims[2] + rel[:, 2]
-        ukey, inverse = np.unique(key, return_inverse=True)
-        k = ukey % dims[2]
-        rest = ukey // dims[2]
-        uniq = np.stack([rest // dims[1], rest % dims[1], k], axis=1) + lo
-        return uniq, inverse
-    order = np.lexsort((ijk[:, 2], ijk[:, 1], ijk[:, 0]))
-    s = ijk[order]
-    new = np.ones(len(s), dtype=bool)
-    new[1:] = np.any(s[1:] != s[:-1], axis=1)
-    inverse = np.empty(len(s), dtype=np.intp)
-    inverse[order] = np.cumsum(new) - 1
-    return s[new], inverse
+def _block(leaf):
+    """Voxels per edge of the blocks (about _ORDER_CELL, 1 m) that order voxel_filter's
+    output."""
+    return float(max(1, int(round(_ORDER_CELL / leaf)))) if leaf > 0.0 else 1.0
+
+
+def _group(cols, block):
+    """(unique voxels of the voxel coordinates `cols` (three columns of float integers) in
+    voxel-key order (M, 3), inverse (N,): the row of each). The voxel key orders by the
+    block of `block` voxels a side first, floor((i, j, k) / block), then by (i, j, k)
+    inside it: neighbours in space are neighbours in memory, which the k-d trees need."""
+    n = len(cols[0])
+    if n == 0:
+        return np.zeros((0, 3)), np.zeros(0, dtype=np.intp)
+    # integers below 2**50 divided by an integer: the rounded quotient floors exactly,
+    # and floor is monotonic, so the blocks' range is the cells' range divided
+    lo = [math.floor(float(c.min()) / block) for c in cols]
+    dims = [math.floor(float(c.max()) / block) - lo[k] + 1.0 for k, c in enumerate(cols)]
+    b3 = block ** 3
+    if dims[0] * dims[1] * dims[2] * b3 >= 2.0 ** 52:
+        blk = [np.floor(c / block) for c in cols]
+        order = np.lexsort((cols[2], cols[1], cols[0], blk[2], blk[1], blk[0]))
+        s = np.stack(cols, axis=1)[order]
+        new = np.ones(n, dtype=bool)
+        new[1:] = np.any(s[1:] != s[:-1], axis=1)
+        inverse = np.empty(n, dtype=np.intp)
+        inverse[order] = np.cumsum(new) - 1
+        return s[new], inverse
+    # one integer key in float64, exact, made in place (10 M points: every temporary
+    # array is 80 MB of fresh pages)
+    key, inner, blk, rest = np.zeros(n), np.zeros(n), np.empty(n), np.empty(n)
+    for c in range(3):
+        np.divide(cols[c], block, out=blk)
+        np.floor(blk, out=blk)
+        np.multiply(blk, block, out=rest)
+        np.subtract(cols[c], rest, out=rest)            # i - block * floor(i / block)
+        inner *= block
+        inner += rest
+        blk -= lo[c]
+        key *= dims[c]
+        key += blk
+    del blk, rest
+    key *= b3
+    key += inner
+    del inner
+    # a non-negative float's bits read as an int64 sort as the float does; sorting
+    # integers has one answer whichever algorithm numpy picks
+    ukey, inverse = np.unique(key.view(np.int64), return_inverse=True)
+    del key
+    u = ukey.view(np.float64)
+    inner, outer = np.fmod(u, b3), np.floor(u / b3)
+    r2, r01 = np.fmod(inner, block), np.floor(inner / block)
+    r1, r0 = np.fmod(r01, block), np.floor(r01 / block)
+    b2, b01 = np.fmod(outer, dims[2]), np.floor(outer / dims[2])
+    b1, b0 = np.fmod(b01, dims[1]), np.floor(b01 / dims[1])
+    uniq = np.stack([(b0 + lo[0]) * block + r0, (b1 + lo[1]) * block + r1,
+                     (b2 + lo[2]) * block + r2], axis=1)
+    return uniq, inverse
 
 
 def _sums(inverse, values, m):
@@ -144,13 +187,15 @@ def _sums(inverse, values, m):
 
 def voxel_filter(points, leaf):
     """One point per occupied voxel of edge `leaf` (m): the centroid of the voxel's points,
-    as PCL's VoxelGrid, (M, 3) sorted by voxel (i, j, k) = floor(p / leaf). `leaf` 0 or
-    None returns the points unchanged."""
+    as PCL's VoxelGrid, (M, 3) sorted by voxel key: voxel (i, j, k) = floor(p / leaf),
+    ordered by its block of B = round(1 m / leaf) voxels a side, floor((i, j, k) / B),
+    then by (i, j, k) (lexicographic both), so that points near in space are near in
+    memory. `leaf` 0 or None returns the points unchanged."""
     p = _as_points(points)
     leaf = _check_leaf(leaf)
     if leaf == 0.0 or len(p) == 0:
         return p
-    uniq, inverse = _group(_voxel_ijk(p, leaf))
+    uniq, inverse = _group(_voxel_cells(p, leaf), _block(leaf))
     counts = np.bincount(inverse, minlength=len(uniq)).astype(np.float64)
     return _sums(inverse, p, len(uniq)) / counts[:, None]
 
@@ -173,7 +218,7 @@ class VoxelGrid:
         self.batch = int(batch)
         if self.batch < 1:
             raise ConfigError('VoxelGrid batch: expected >= 1 points, got %r' % (batch,))
-        self._ijk = np.zeros((0, 3), dtype=np.int64)
+        self._ijk = np.zeros((0, 3))           # voxel coordinates (float integers)
         self._sum = np.zeros((0, 3))
         self._count = np.zeros(0, dtype=np.int64)
         self._pending, self._pending_n = [], 0
@@ -197,8 +242,8 @@ class VoxelGrid:
             return
         p = np.concatenate(self._pending) if len(self._pending) > 1 else self._pending[0]
         self._pending, self._pending_n = [], 0
-        ijk = _voxel_ijk(p, self.leaf)
-        uniq, inverse = _group(ijk)
+        ijk = _voxel_cells(p, self.leaf)
+        uniq, inverse = _group(ijk, _block(self.leaf))
         s = _sums(inverse, p, len(uniq))
         c = np.bincount(inverse, minlength=len(uniq)).astype(np.int64)
         del p, ijk, inverse
@@ -207,7 +252,7 @@ class VoxelGrid:
             return
         # old voxels first, so each voxel's sum is (its earlier sum) + (this batch's)
         allk = np.concatenate([self._ijk, uniq])
-        uniq2, inv2 = _group(allk)
+        uniq2, inv2 = _group([allk[:, c].copy() for c in range(3)], _block(self.leaf))
         m = len(uniq2)
         self._sum = _sums(inv2, np.concatenate([self._sum, s]), m)
         # counts are integers below 2**53: their float sums are exact
@@ -349,10 +394,6 @@ def distance_statistics(d):
     return mean, float(median), float(p95)
 
 
-#: edge (m) of the cells that order the points for the k-d trees
-_ORDER_CELL = 1.0
-
-
 def _spatial_order(points):
     """A permutation putting points of the same 1 m cell next to each other: a k-d tree
     built on the permuted points and queried with permuted queries reads memory in
@@ -360,14 +401,17 @@ def _spatial_order(points):
     query's answer does not depend on the order (nor, should two keys tie, on the sort)."""
     if len(points) == 0:
         return np.zeros(0, dtype=np.intp)
-    lo = points.min(axis=0)
-    q = ((points - lo) * (1.0 / _ORDER_CELL)).astype(np.int64)
-    dims = q.max(axis=0) + 1
-    if float(dims[0]) * float(dims[1]) * float(dims[2]) >= 2.0 ** 62:
+    # per column: numpy reduces a column of an (N, 3) array 10x faster than axis=0
+    lo = [points[:, c].min() for c in range(3)]
+    cells = [np.floor((points[:, c] - lo[c]) * (1.0 / _ORDER_CELL)) for c in range(3)]
+    dims = [float(cells[c].max()) + 1.0 for c in range(3)]
+    if dims[0] * dims[1] * dims[2] >= 2.0 ** 52:
         return np.arange(len(points))       # too far apart to key: the order as it is
-    key = (q[:, 0] * dims[1] + q[:, 1]) * dims[2] + q[:, 2]
-    del q
-    return np.argsort(key)
+    key = (cells[0] * dims[1] + cells[1]) * dims[2] + cells[2]     # an integer, exact
+    del cells
+    # a non-negative float's bits, read as an int64, sort as the float does (and integer
+    # sorting is faster than float sorting, with no conversion)
+    return np.argsort(key.view(np.int64))
 
 
 def _kd_tree(points):
@@ -377,7 +421,10 @@ def _kd_tree(points):
 
 
 def _scatter(values, order):
-    """values given in `order` (values[i] belongs to row order[i]) back in row order."""
+    """values given in `order` (values[i] belongs to row order[i]) back in row order;
+    order None: as they are."""
+    if order is None:
+        return values
     out = np.empty_like(values)
     out[order] = values
     return out
@@ -396,8 +443,10 @@ class GroundTruthIndex:
         if len(self.points) == 0:
             raise ConfigError('ground truth: no points left%s' % (
                 ' inside the crop box %s' % (list(self.crop),) if self.crop else ''))
-        self._order = _spatial_order(self.points)
-        self._sorted = self.points[self._order]
+        # voxel_filter's output is in spatial order already; raw points are put in it
+        self._order = None if self.voxel else _spatial_order(self.points)
+        self._sorted = self.points if self._order is None else \
+            np.take(self.points, self._order, axis=0)     # 6x faster than points[order]
         self.tree = _kd_tree(self._sorted)
 
     def __len__(self):
@@ -413,8 +462,8 @@ class GroundTruthIndex:
         n_gt = len(self.points)
         cap = max((tolerance,) + curve)
         if len(m):
-            order = _spatial_order(m)
-            m_sorted = m[order]
+            order = None if self.voxel else _spatial_order(m)
+            m_sorted = m if order is None else np.take(m, order, axis=0)
             map_d = _scatter(self.tree.query(m_sorted, k=1, workers=WORKERS)[0], order)
             # coverage needs the ground truth's distances only up to the largest tolerance:
             # beyond it the search stops early (inf); within it the distance is the same
