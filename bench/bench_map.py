@@ -103,6 +103,7 @@ def child(mode, directory):
     loaded = current_rss_mb()
     out = {'mode': mode, 'loaded_mb': loaded}
     tol = metrics.CURVE_TOLERANCES
+    cpu = time.process_time()
     if mode in ('ours', 'ours_voxel'):
         t = time.perf_counter()
         r = metrics.score_map(m, gt, voxel=0.0 if mode == 'ours' else metrics.DEFAULT_VOXEL)
@@ -126,6 +127,7 @@ def child(mode, directory):
                                    int(np.count_nonzero(map_d > t_))] for t_ in tol + (1.0,)}
         np.save(os.path.join(directory, 'o3d_map_d.npy'), map_d)
         np.save(os.path.join(directory, 'o3d_gt_d.npy'), gt_d)
+    out['cpu_seconds'] = time.process_time() - cpu
     out['peak_mb'] = peak_rss_mb()
     print(json.dumps(out))
 
@@ -193,7 +195,9 @@ def main():
         t = time.perf_counter()
         make_clouds(directory, args.gt, args.map)
         print('bench_map: ground truth %d points, map %d points (synthetic drift, seed %d), '
-              'made in %.1f s' % (args.gt, args.map, SEED, time.perf_counter() - t))
+              'made in %.1f s; %d cores, load average %.1f' % (
+                  args.gt, args.map, SEED, time.perf_counter() - t, os.cpu_count(),
+                  os.getloadavg()[0]))
         ours, err = measure('ours', directory)
         if ours is None:
             print('  ours failed: %s' % err)
@@ -204,26 +208,26 @@ def main():
         print('  result: coverage %.3f %%, deviation %.3f %% at %g m; mean %.4f m, median '
               '%.4f m, p95 %.4f m' % (m['coverage'], m['deviation'], m['tolerance_m'],
                                       m['mean_m'], m['median_m'], m['p95_m']))
-        print('  %-40s %8s %12s %10s' % ('', 'time s', 'points/s', 'peak RSS'))
-        row = '  %-40s %8.2f %12s %7.0f MB'
-        print(row % ('ours, no voxel filter (both directions)', ours['seconds'],
-                     '%.2fM' % (n / ours['seconds'] / 1e6), ours['peak_mb']))
+        print('  %-40s %8s %8s %12s %10s' % ('', 'time s', 'CPU s', 'points/s', 'peak RSS'))
+
+        def row(label, r, note=''):
+            print('  %-40s %8.2f %8.2f %11.2fM %7.0f MB%s' % (
+                label, r['seconds'], r['cpu_seconds'], n / r['seconds'] / 1e6, r['peak_mb'],
+                note))
+        row('ours, no voxel filter (both directions)', ours)
         if voxel is not None:
             mv = voxel['metrics']
-            print(row % ('ours, 5 cm voxel filter (the default)', voxel['seconds'],
-                         '%.2fM' % (n / voxel['seconds'] / 1e6), voxel['peak_mb'])
-                  + '   (%d + %d points after the filter; coverage %.3f %%, deviation %.3f %%)'
-                  % (mv['points'], mv['ground_truth_points'], mv['coverage'], mv['deviation']))
+            row('ours, 5 cm voxel filter (the default)', voxel,
+                '   (%d + %d points after the filter; coverage %.3f %%, deviation %.3f %%)'
+                % (mv['points'], mv['ground_truth_points'], mv['coverage'], mv['deviation']))
         else:
             print('  ours with the voxel filter failed: %s' % err_v)
-        print('  (the two clouds loaded: %.0f MB of each peak)' % ours['loaded_mb'])
         rc = 0
         if o3d is None:
             print('  open3d: not measured (%s)' % why)
         else:
-            print(row % ('open3d compute_point_cloud_distance x2', o3d['seconds'],
-                         '%.2fM' % (n / o3d['seconds'] / 1e6), o3d['peak_mb'])
-                  + '   (+ %.2f s to make its PointClouds)' % o3d['convert_seconds'])
+            row('open3d compute_point_cloud_distance x2', o3d,
+                '   (+ %.2f s to make its PointClouds)' % o3d['convert_seconds'])
             try:
                 diff = compare(directory, m, ours['cap'], o3d['counts'], args.gt, args.map)
                 print('  open3d == ours: coverage and deviation counts equal at every tolerance, '
@@ -231,6 +235,8 @@ def main():
             except AssertionError as e:
                 print('  open3d != ours: %s' % e)
                 rc = 1
+        print('  (each peak RSS includes the two clouds as loaded: %.0f MB; CPU s above time s: '
+              'the queries\' 2 threads)' % ours['loaded_mb'])
         rate = n / ours['seconds']
         print('  points/s %.2fM (target >= 1M): %s; peak RSS %.0f MB (target < 2048): %s'
               % (rate / 1e6, 'ok' if rate >= 1e6 else 'MISSED', ours['peak_mb'],

@@ -264,3 +264,25 @@ def test_json_has_exactly_the_contract_keys_rounded_and_reads_back():
     assert back.to_json() == doc
     with pytest.raises(ConfigError, match='missing'):
         MapMetrics.from_json({k: v for k, v in doc.items() if k != 'p95_m'})
+
+
+def test_voxel_grid_holds_at_most_a_batch_of_raw_points():
+    # 4 M points (96 MB) arrive 100 k at a time: what VoxelGrid allocates stays a small
+    # fraction of them (its voxels and the merge of one 200 k batch)
+    import tracemalloc
+    rng = np.random.default_rng(17)
+    g = VoxelGrid(0.5, batch=200_000)
+    tracemalloc.start()
+    try:
+        for _ in range(40):
+            piece = rng.uniform(0, 10, (100_000, 3))
+            g.add(piece)
+            assert g._pending_n < g.batch
+            del piece
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert len(g) == 8000 and peak < 0.3 * 4_000_000 * 24, peak
+    big = VoxelGrid(0.5, batch=150_000)
+    big.add(rng.uniform(0, 10, (1_000_000, 3)))     # merged a batch at a time
+    assert big._pending_n < big.batch and len(big) == 8000
