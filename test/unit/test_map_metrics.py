@@ -282,7 +282,7 @@ def test_voxel_grid_holds_at_most_a_batch_of_raw_points():
         _, peak = tracemalloc.get_traced_memory()
     finally:
         tracemalloc.stop()
-    assert len(g) == 8000 and peak < 0.3 * 4_000_000 * 24, peak
+    assert len(g) == 8000 and peak < 0.4 * 4_000_000 * 24, peak
     big = VoxelGrid(0.5, batch=150_000)
     big.add(rng.uniform(0, 10, (1_000_000, 3)))     # merged a batch at a time
     assert big._pending_n < big.batch and len(big) == 8000

@@ -18,6 +18,11 @@ voxel sums are sequential (np.bincount with weights), the mean is `math.fsum` (e
 free), the median and the 95th percentile are order statistics (np.percentile's 'linear'
 method, numpy's default, Hyndman & Fan type 7), counts are integers, and each k-d tree
 query is independent of the others (so `workers` does not change a result).
+
+Speed (bench/bench_map.py: 10 M ground-truth points against a 5 M-point map): the k-d
+trees are built and queried with the points ordered in memory by 1 m cells (a filtered
+cloud comes out of voxel_filter in that order), and the ground truth's distances to the
+map are searched only up to the largest tolerance, which is all coverage needs.
 """
 
 import math
@@ -245,10 +250,10 @@ class VoxelGrid:
         ijk = _voxel_cells(p, self.leaf)
         uniq, inverse = _group(ijk, _block(self.leaf))
         s = _sums(inverse, p, len(uniq))
-        c = np.bincount(inverse, minlength=len(uniq)).astype(np.int64)
+        counts = np.bincount(inverse, minlength=len(uniq)).astype(np.int64)
         del p, ijk, inverse
         if len(self._count) == 0:
-            self._ijk, self._sum, self._count = uniq, s, c
+            self._ijk, self._sum, self._count = uniq, s, counts
             return
         # old voxels first, so each voxel's sum is (its earlier sum) + (this batch's)
         allk = np.concatenate([self._ijk, uniq])
@@ -256,7 +261,7 @@ class VoxelGrid:
         m = len(uniq2)
         self._sum = _sums(inv2, np.concatenate([self._sum, s]), m)
         # counts are integers below 2**53: their float sums are exact
-        self._count = np.bincount(inv2, weights=np.concatenate([self._count, c]).astype(
+        self._count = np.bincount(inv2, weights=np.concatenate([self._count, counts]).astype(
             np.float64), minlength=m).astype(np.int64)
         self._ijk = uniq2
 
