@@ -286,3 +286,18 @@ def test_voxel_grid_holds_at_most_a_batch_of_raw_points():
     big = VoxelGrid(0.5, batch=150_000)
     big.add(rng.uniform(0, 10, (1_000_000, 3)))     # merged a batch at a time
     assert big._pending_n < big.batch and len(big) == 8000
+
+
+def test_score_map_is_the_index_compare():
+    # score_map prepares the map in a second thread: the same numbers
+    rng = np.random.default_rng(19)
+    gt, m = rng.uniform(0, 20, (30000, 3)), rng.uniform(0, 20, (20000, 3))
+    for voxel in (0, 0.05, 0.5):
+        a = score_map(m, gt, voxel=voxel, crop=(1, 1, 1, 19, 19, 19))
+        b = GroundTruthIndex(gt, voxel=voxel, crop=(1, 1, 1, 19, 19, 19)).compare(m)
+        assert a.metrics == b.metrics
+        assert np.array_equal(a.map_points, b.map_points)
+        assert np.array_equal(a.map_distances, b.map_distances)
+        assert np.array_equal(a.gt_distances, b.gt_distances)
+    with pytest.raises(ConfigError, match='map'):
+        score_map(np.zeros((3, 4)), gt)

@@ -463,24 +463,27 @@ class GroundTruthIndex:
         filter it as the ground truth was, then coverage and deviation at `tolerance` and
         at each `curve` tolerance. An empty map has coverage 0 and deviation None."""
         tolerance, curve = _check_tolerances(tolerance, curve)
-        m = prepare(_as_points(map_points, 'map'), self.voxel, self.crop)
+        return self._compare(_PreparedMap(map_points, self.voxel, self.crop), tolerance,
+                             curve, source)
+
+    def _compare(self, prepared, tolerance, curve, source):
+        m = prepared.points
         n_gt = len(self.points)
         cap = max((tolerance,) + curve)
         if len(m):
-            order = None if self.voxel else _spatial_order(m)
-            m_sorted = m if order is None else np.take(m, order, axis=0)
-            map_d = _scatter(self.tree.query(m_sorted, k=1, workers=WORKERS)[0], order)
+            map_d = _scatter(self.tree.query(prepared.sorted, k=1, workers=WORKERS)[0],
+                             prepared.order)
             # coverage needs the ground truth's distances only up to the largest tolerance:
             # beyond it the search stops early (inf); within it the distance is the same
             bound = cap * (1.0 + 1e-9) + 1e-12
-            gt_d = _kd_tree(m_sorted).query(self._sorted, k=1, distance_upper_bound=bound,
-                                            workers=WORKERS)[0]
-            del m_sorted, order
+            gt_d = prepared.tree.query(self._sorted, k=1, distance_upper_bound=bound,
+                                       workers=WORKERS)[0]
             gt_d = _scatter(gt_d, self._order)
             gt_d[gt_d > cap] = np.inf
         else:
             map_d = np.zeros(0)
             gt_d = np.full(n_gt, np.inf)
+        del prepared
 
         def coverage(t):
             return 100.0 * np.count_nonzero(gt_d <= t) / n_gt
@@ -499,8 +502,31 @@ class GroundTruthIndex:
         return MapComparison(metrics, m, map_d, gt_d, cap)
 
 
+class _PreparedMap:
+    """A map cropped and filtered (`points`), in spatial order (`sorted`, `order`: the
+    permutation, None when voxel_filter's order is already spatial), on its k-d tree."""
+
+    def __init__(self, map_points, voxel, crop):
+        self.points = prepare(_as_points(map_points, 'map'), voxel, crop)
+        self.order = None if voxel or not len(self.points) else _spatial_order(self.points)
+        self.sorted = self.points if self.order is None else \
+            np.take(self.points, self.order, axis=0)
+        self.tree = _kd_tree(self.sorted) if len(self.points) else None
+
+
 def score_map(map_points, gt_points, tolerance=DEFAULT_TOLERANCE, voxel=DEFAULT_VOXEL,
               crop=None, curve=CURVE_TOLERANCES, source=''):
     """One map against one ground truth (both (N, 3), darpa frame, metres): see
-    GroundTruthIndex.compare."""
-    return GroundTruthIndex(gt_points, voxel, crop).compare(map_points, tolerance, curve, source)
+    GroundTruthIndex.compare. The map is filtered and put on its k-d tree in a second
+    thread while the ground truth is (numpy's sorts and scipy's tree build release the
+    GIL): the same numbers, sooner on two cores."""
+    from concurrent.futures import ThreadPoolExecutor
+    voxel, crop = _check_leaf(voxel), check_box(crop)
+    tolerance, curve = _check_tolerances(tolerance, curve)
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        prepared = pool.submit(_PreparedMap, map_points, voxel, crop)
+        try:
+            index = GroundTruthIndex(gt_points, voxel, crop)
+        finally:
+            prepared = prepared.result()
+    return index._compare(prepared, tolerance, curve, source)
