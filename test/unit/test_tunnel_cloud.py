@@ -2,7 +2,6 @@
 tunnel: the samples lie on the surfaces the simulated LiDAR sees, as densely as asked,
 the same bytes on any CPU, and a map of the LiDAR's scans scores as it should."""
 
-import hashlib
 import math
 import os
 import subprocess
@@ -69,7 +68,8 @@ def union_area_and_perimeter(t, region, step=0.01):
     X, Y = np.meshgrid(xs, ys, indexing='ij')
     xy = np.stack([X.ravel(), Y.ravel()], axis=1)
     inside = tunnel_cloud._in_rects(xy, t.rects, margin=0.0).reshape(X.shape)
-    crossings = np.count_nonzero(np.diff(inside, axis=0)) + np.count_nonzero(np.diff(inside, axis=1))
+    crossings = (np.count_nonzero(np.diff(inside, axis=0))
+                 + np.count_nonzero(np.diff(inside, axis=1)))
     return inside.sum() * step * step, crossings * step
 
 

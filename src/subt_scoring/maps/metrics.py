@@ -133,7 +133,8 @@ def _group(cols, block):
     """(unique voxels of the voxel coordinates `cols` (three columns of float integers) in
     voxel-key order (M, 3), inverse (N,): the row of each). The voxel key orders by the
     block of `block` voxels a side first, floor((i, j, k) / block), then by (i, j, k)
-    inside it: neighbours in space are neighbours in memory, which the k-d trees need."""
+    inside it: neighbours in space are neighbours in memory, which the k-d trees need.
+    Consumes `cols` (the list is emptied once the key is made: 240 MB of 10 M points)."""
     n = len(cols[0])
     if n == 0:
         return np.zeros((0, 3)), np.zeros(0, dtype=np.intp)
@@ -165,6 +166,7 @@ def _group(cols, block):
         key *= dims[c]
         key += blk
     del blk, rest
+    cols.clear()
     key *= b3
     key += inner
     del inner

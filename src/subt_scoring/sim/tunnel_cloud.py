@@ -5,21 +5,28 @@ DARPA ships each course's ground truth as a surveyed point cloud; the sample run
 on the same rough surfaces the simulated LiDAR sees (`Tunnel.cast`):
 
 - walls: each side of every free rectangle (drift piece or niche), on a grid of about
-  `spacing` along the side and up from the floor f(x, y) to f + HEIGHT, each sample moved
-  along the wall's outward normal into the rock by the roughness h(p), solved at the moved
-  point (Newton's method on d = h(q + d n), as the caster solves its rays);
+  `spacing` along the side and up the wall, each sample moved along the wall's outward
+  normal into the rock by the roughness h(p), solved at the moved point (Newton's method
+  on d = h(q + d n), as the caster solves its rays);
 - floor and ceiling: a grid of about `spacing` over each rectangle, moved vertically
   (floor z = f - h(p), ceiling z = f + HEIGHT + h(p));
 - only the boundary of the union: a wall sample of one rectangle strictly inside another
   rectangle is open drift, not rock, and is left out; a floor or ceiling sample inside an
   earlier rectangle was sampled there already, and is left out;
+- where two rough surfaces meet, each stops at the other: a wall runs from the rough
+  floor to the rough ceiling (sampled from the deepest the roughness reaches, then
+  trimmed), and a sample behind another rough surface (a wall sample above the ceiling,
+  a floor sample under a wall that bulges over it, a wall past the corner wall it meets)
+  is in the rock and left out. The tests are the implicit ones at the sample itself
+  (z < f - h(p) is under the floor...), so they are exact where the caster's are;
 - timber (on by default): the faces of each timber box that lie in the free space and
   outside every other box (posts: the three faces off the wall; cap beams: the bottom and
   the two faces across the drift), on a grid of about `spacing`, not roughened (the
   timber is smooth). Rock samples inside a timber box are left out: the timber hides
   them. Where the rough rock bulges over a timber face (a few cm), the face's samples
-  stay: a survey would not see them, the LiDAR cannot either, and a map loses nothing by
-  it (they count against coverage only, by a few hundredths of a percent).
+  stay: a survey would not see them and the LiDAR cannot either, so they can only lower
+  coverage, never raise deviation. `timber=False` leaves the timber out (the rock
+  behind it stays out too).
 
 Sample positions are cell centres of each face's grid, the grid's step the face's length
 divided by ceil(length / spacing): deterministic, uniform to within a few percent on the
@@ -32,8 +39,6 @@ below a millimetre.
 import math
 
 import numpy as np
-
-from .tunnel import HEIGHT
 
 DEFAULT_SPACING = 0.1
 #: metres a point must be inside a rectangle or box to be inside it (boundaries are not)
