@@ -154,6 +154,7 @@ def test_bad_arguments_raise_config_error():
 
 # ------------------------------------------------------------------ voxel filter
 def test_voxel_centroids_of_hand_made_points_sorted_by_voxel():
+    # 1 m voxels: each its own block, so the order is (i, j, k)
     p = np.array([[2.5, 0.5, 0.5],       # voxel (2, 0, 0)
                   [0.1, 0.1, 0.1],       # (0, 0, 0)
                   [0.5, 1.5, 0.5],       # (0, 1, 0)
@@ -192,10 +193,12 @@ def test_voxel_order_and_centroids_do_not_depend_on_the_key_packing():
     far = np.concatenate([p, [[1e14, -1e14, 1e14]]])
     v, w = voxel_filter(p, 0.5), voxel_filter(far, 0.5)
     assert np.array_equal(w[:-1], v) and np.array_equal(w[-1], [1e14, -1e14, 1e14])
+    # the voxel key: the block of round(1 m / leaf) = 2 voxels a side, then the voxel
     ijk = np.floor(w / 0.5)
-    assert np.all(np.diff(ijk[:, 0]) >= 0)
-    order = np.lexsort((ijk[:, 2], ijk[:, 1], ijk[:, 0]))
+    blk = np.floor(ijk / 2)
+    order = np.lexsort((ijk[:, 2], ijk[:, 1], ijk[:, 0], blk[:, 2], blk[:, 1], blk[:, 0]))
     assert np.array_equal(order, np.arange(len(w)))
+    assert len(np.unique(ijk, axis=0)) == len(w)
 
 
 def test_voxel_grid_equals_voxel_filter_added_in_batches():
@@ -261,3 +264,40 @@ def test_json_has_exactly_the_contract_keys_rounded_and_reads_back():
     assert back.to_json() == doc
     with pytest.raises(ConfigError, match='missing'):
         MapMetrics.from_json({k: v for k, v in doc.items() if k != 'p95_m'})
+
+
+def test_voxel_grid_holds_at_most_a_batch_of_raw_points():
+    # 4 M points (96 MB) arrive 100 k at a time: what VoxelGrid allocates stays a small
+    # fraction of them (its voxels and the merge of one 200 k batch)
+    import tracemalloc
+    rng = np.random.default_rng(17)
+    g = VoxelGrid(0.5, batch=200_000)
+    tracemalloc.start()
+    try:
+        for _ in range(40):
+            piece = rng.uniform(0, 10, (100_000, 3))
+            g.add(piece)
+            assert g._pending_n < g.batch
+            del piece
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert len(g) == 8000 and peak < 0.4 * 4_000_000 * 24, peak
+    big = VoxelGrid(0.5, batch=150_000)
+    big.add(rng.uniform(0, 10, (1_000_000, 3)))     # merged a batch at a time
+    assert big._pending_n < big.batch and len(big) == 8000
+
+
+def test_score_map_is_the_index_compare():
+    # score_map prepares the map in a second thread: the same numbers
+    rng = np.random.default_rng(19)
+    gt, m = rng.uniform(0, 20, (30000, 3)), rng.uniform(0, 20, (20000, 3))
+    for voxel in (0, 0.05, 0.5):
+        a = score_map(m, gt, voxel=voxel, crop=(1, 1, 1, 19, 19, 19))
+        b = GroundTruthIndex(gt, voxel=voxel, crop=(1, 1, 1, 19, 19, 19)).compare(m)
+        assert a.metrics == b.metrics
+        assert np.array_equal(a.map_points, b.map_points)
+        assert np.array_equal(a.map_distances, b.map_distances)
+        assert np.array_equal(a.gt_distances, b.gt_distances)
+    with pytest.raises(ConfigError, match='map'):
+        score_map(np.zeros((3, 4)), gt)
