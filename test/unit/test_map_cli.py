@@ -228,6 +228,11 @@ def test_bad_map_options_are_one_line(args, fragments):
     one_line_error(cli('map', *args, *ODOM_ONLY, '--ground-truth-cloud', GT_CLOUD), *fragments)
 
 
+def test_score_plot_without_a_map_is_refused(tmp_path):
+    one_line_error(cli('score', *ODOM_ONLY, '--ground-truth', GT, '--json', tmp_path / 'r.json',
+                       '--plot', tmp_path / 'x.png'), '--plot and --export are the map')
+
+
 def test_a_missing_ground_truth_cloud(tmp_path):
     one_line_error(cli('map', '--cloud-bag', MAP_BAG, '--cloud-topic', '/slam/map', *ODOM_ONLY,
                        '--ground-truth-cloud', tmp_path / 'none.pcd'), 'no such file')
