@@ -41,8 +41,8 @@ from .errors import AlignmentError, ConfigError, SubtScoringError
 from .formats import (CodedReport, fiducial_id, format_stamp, format_timeseries_row,
                       read_coded_artifacts, read_fiducials, read_ground_truth, timeseries_header)
 from .geometry import apply_transform
-from .results import (build_results, format_table, run_name, table_rows, with_map_columns,
-                      write_json_atomic)
+from .results import (build_results, format_table, path_rows, run_name, table_rows,
+                      with_map_columns, write_json_atomic)
 from .scoring import GroundTruth, Scorer
 from .session import Decision, report_point
 from .team import (RobotScoring, build_team_results, robot_config, team_run_name, team_score,
@@ -54,6 +54,7 @@ from .tf_source import Progress, format_tum_line, read_bags, read_path, read_tum
 log = logging.getLogger(__name__)
 
 MIN_FIDUCIALS = 3  # the aligner's ~min_fiducials default
+PATH_PERIOD_S = 1.0  # the results' path_darpa sample period: scoring_node's ~path_period
 CSV_COLUMNS = ('label', 'time', 'status', 'scored', 'x', 'y', 'z', 'gt_index', 'error',
                'error_2d', 'reason')
 
@@ -358,9 +359,27 @@ def score(cfg: ScoringConfig, tf: TfOptions, aligner: Optional[AlignerOptions] =
                             robot.meter.length_m, relative_rmse,
                             final=(final, alignment, relative_rmse),
                             length_reason=robot.meter.length_reason, tf=tf_report(source))
+    results['path_darpa'] = darpa_path(source, cfg.map_frame, cfg.report_frame,
+                                       robot.session.latest_alignment())
     t4 = time.perf_counter()
     return OfflineRun(cfg, results, steps, decisions, robot.scorer, timeseries, source,
                       {'inputs': t1 - t0, 'tf': t2 - t1, 'score': t3 - t2, 'results': t4 - t3})
+
+
+def darpa_path(source, map_frame, frame, alignment, period_s=PATH_PERIOD_S):
+    """The results' `path_darpa` (`results.path_rows`): `frame` in darpa every `period_s`
+    of the run, from TF and the run's latest (causal) alignment, as the scoring node
+    samples the path it shows in rviz (`~path_period`, 1 s). Samples TF cannot place are
+    left out; [] without an alignment."""
+    if alignment is None or source.first_ns is None:
+        return []
+    lookup = source.position_lookup(map_frame, frame)
+    samples = []
+    for stamp in range(source.first_ns, source.last_ns + 1, int(period_s * 1e9)):
+        T, _ = lookup(stamp)
+        if T is not None:
+            samples.append((stamp, T[:3, 3]))
+    return path_rows(samples, alignment.T_darpa_map)
 
 
 def tf_report(source):
@@ -427,6 +446,9 @@ def score_team(cfg: ScoringConfig, tf: TfOptions, aligner: Optional[AlignerOptio
     robots = [p[0] for p in passes]
     results = build_team_results(team_run_name(cfg), robots, cfg.threshold, cfg.team_mode,
                                  cfg.report_limit, cfg.thresholds, tf=tf_report(source))
+    for r in robots:
+        results['robots'][r.name]['path_darpa'] = darpa_path(
+            source, r.cfg.map_frame, r.cfg.report_frame, r.session.latest_alignment())
     team = team_score([(r.name, r.scorer.results) for r in robots], ground_truth,
                       cfg.threshold, cfg.team_mode, cfg.report_limit, cfg.thresholds)
     t4 = time.perf_counter()

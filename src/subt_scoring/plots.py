@@ -2,10 +2,10 @@
 a sweep's overview (every system on every run).
 
 The map draws, bottom to top as rviz does: the course's drifts (grey, approximate:
-`sim.course`), the robot's path in darpa (from a TUM file, or the path the scoring
-node drew, recorded with record:=), the surveyed artifacts and fiducials, and the
-reports with a line to their artifact. matplotlib is imported here only (Agg backend,
-no display needed).
+`sim.course`), the robot's path in darpa (the one the results carry, `path_darpa`; or
+from a TUM file, or the path the scoring node drew, recorded with record:=), the
+surveyed artifacts and fiducials, and the reports with a line to their artifact.
+matplotlib is imported here only (Agg backend, no display needed).
 """
 
 import os
@@ -16,6 +16,7 @@ import numpy as np
 
 from .errors import SubtScoringError
 from .formats import SurveyedPoint
+from .results import is_team
 
 SURVEYED = '#2659ff'
 SCORED = '#19c819'
@@ -33,6 +34,18 @@ def recorded_path(recording, topic='/scoring_node/path'):
     in a recording (score.launch record:=), the one rviz showed at the end."""
     from .tf_source import read_path
     return read_path([recording], topic, 'path').positions
+
+
+def result_paths(results: dict) -> List[np.ndarray]:
+    """The robot paths a results file carries (`path_darpa`; a team's in each robot's
+    block), each (N, 3) darpa positions; [] for files written before the key."""
+    blocks = list(results['robots'].values()) if is_team(results) else [results]
+    out = []
+    for block in blocks:
+        rows = block.get('path_darpa') or []
+        if rows:
+            out.append(np.array([row[1:4] for row in rows], dtype=float))
+    return out
 
 
 def course_of(ground_truth_path):
@@ -62,7 +75,8 @@ def plot_results(results: dict, ground_truth: Sequence[SurveyedPoint], out_path,
                  title: Optional[str] = None, course: str = ''):
     """Write a PNG: left, the map (darpa x/y, metres); right, each report's error over time.
 
-    `trajectory`: (N, 3) darpa-frame positions of the robot, drawn as a line; `course`
+    `trajectory`: (N, 3) darpa-frame positions of the robot, drawn as a line (default:
+    the path the results carry, `path_darpa`, every robot's for a team); `course`
     (sr, ex): its drifts' outline, under everything. Reports are green when scored and
     red when missed, with a line to the surveyed artifact they were matched with; the
     final timeline's errors, when the results carry one, are drawn hollow beside the
@@ -76,8 +90,9 @@ def plot_results(results: dict, ground_truth: Sequence[SurveyedPoint], out_path,
     gt = np.array([p.position for p in ground_truth]) if ground_truth else np.zeros((0, 3))
     if course:
         _draw_outline(ax, course)
-    if trajectory is not None and len(trajectory):
-        ax.plot(trajectory[:, 0], trajectory[:, 1], color=PATH, lw=1.4, label='robot path',
+    paths = [trajectory] if trajectory is not None else result_paths(results)
+    for i, path in enumerate(p for p in paths if len(p)):
+        ax.plot(path[:, 0], path[:, 1], color=PATH, lw=1.4, label=None if i else 'robot path',
                 zorder=1)
     if len(gt):
         ax.scatter(gt[:, 0], gt[:, 1], s=50, color=SURVEYED, label='surveyed artifact', zorder=3)

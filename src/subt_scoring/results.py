@@ -90,6 +90,23 @@ def build_results(run, scorer: Scorer, alignment: Optional[Alignment], duration_
     return out
 
 
+def path_rows(samples, T_darpa_map) -> List[List[float]]:
+    """The results' `path_darpa`: `[[t, x, y, z], ...]`, t the ROS time in seconds and
+    x y z the robot's report frame in darpa (metres), from `samples` of
+    (stamp_ns, position in the map frame) under the alignment `T_darpa_map` (4x4; the
+    run's latest). [] without an alignment: the path is not yet in darpa."""
+    if T_darpa_map is None:
+        return []
+    R = [[float(v) for v in row[:3]] for row in T_darpa_map[:3]]
+    t = [float(row[3]) for row in T_darpa_map[:3]]
+    out = []
+    for stamp_ns, p in samples:
+        x, y, z = (float(v) for v in p[:3])
+        out.append([stamp_ns / 1e9] + [R[i][0] * x + R[i][1] * y + R[i][2] * z + t[i]
+                                       for i in range(3)])
+    return out
+
+
 def write_json_atomic(path, data):
     """Write JSON so a reader (or a crash) never sees a half-written file."""
     write_text_atomic(path, json.dumps(data, indent=2) + '\n')
@@ -175,6 +192,16 @@ def results_problem(data) -> Optional[str]:
         for key in ('coverage', 'deviation'):
             if block.get(key) is not None and not _is_number(block.get(key)):
                 return "'map.%s' is %s, expected null or a number" % (key, json.dumps(block[key]))
+    blocks = [('path_darpa', data)]
+    if isinstance(data.get('robots'), dict):
+        blocks += [('robots.%s.path_darpa' % name, b) for name, b in data['robots'].items()
+                   if isinstance(b, dict)]
+    for where, block in blocks:
+        rows = block.get('path_darpa')
+        if rows is not None and not (isinstance(rows, list) and all(
+                isinstance(r, list) and len(r) == 4 and all(_is_number(v) for v in r)
+                for r in rows)):
+            return '%r is not a list of [t, x, y, z], expected the robot\'s path' % where
     final = data.get('final')
     if final is not None:
         if not isinstance(final, dict):
