@@ -130,8 +130,10 @@ fuzz: bags
 
 # The demo: the course-realistic SR run (10 minutes of bag) played twice through
 # roslaunch, odometry only and with the run's SLAM-like estimate (slam_replay), and
-# the LiDAR run with KISS-ICP as the SLAM (and its odometry row, offline); then
-# Table I with every row. RVIZ=1 plays the SLAM run at 1x with rviz open.
+# the LiDAR run with KISS-ICP and GenZ-ICP as the SLAM (and its odometry row, offline);
+# then every run's plot (its path from the results) and Table I with every row. It
+# prints a line per step and per run, not roslaunch's output (that goes to the logs it
+# names). RVIZ=1 plays the SLAM run at 1x with rviz open.
 DEMO_RUN := sr_B_loop
 DEMO_BAG := $(ROOT)/artifacts/$(DEMO_RUN).bag
 # The LiDAR run, for the KISS-ICP row (a real third-party SLAM through the same pipeline).
@@ -143,6 +145,14 @@ LIDAR_TOPIC := /chinook/ouster/points
 SR_CLOUD := $(ROOT)/artifacts/sr_course_cloud.pcd
 demo_map = map_topic:=$(LIDAR_TOPIC) ground_truth_cloud:=$(SR_CLOUD) \
   map_export:=$(RESULTS)/sr_lidar_$(1).map.pcd
+
+# $(call demo_play,RUN,ALGORITHM,RATE,NAME,score.launch args): one line saying what plays,
+# roslaunch's own output in $(RESULTS)/demo_NAME.log (its tail printed when it fails).
+# The results are $(RESULTS)/RUN_NAME.json.
+demo_play = echo "$(1), $(2): playing at $(3)x (log: $(RESULTS)/demo_$(4).log)"; \
+  $(ROSENV) roslaunch subt_scoring score.launch rate:=$(3) algorithm:=$(2) \
+  results:=$(RESULTS)/$(1)_$(4).json $(5) > $(RESULTS)/demo_$(4).log 2>&1 \
+  || { tail -n 40 $(RESULTS)/demo_$(4).log; echo "$(1), $(2): failed (log: $(RESULTS)/demo_$(4).log)"; exit 1; }
 
 # The demo's two bags, by their targets in CMakeLists.txt (regenerated when their
 # generator changes).
@@ -157,31 +167,23 @@ demo: demo-bags
 	  algorithm:=SLAM-like results:=$(RESULTS)/$(DEMO_RUN)_slam.json
 else
 demo: demo-bags
-	mkdir -p $(RESULTS)
-	$(ROSENV) roslaunch subt_scoring score.launch bag:=$(DEMO_BAG) odom_only:=true rate:=$(RATE) \
-	  algorithm:=Odometry results:=$(RESULTS)/$(DEMO_RUN)_odometry.json > $(RESULTS)/demo_odometry.log 2>&1 \
-	  || { tail -n 40 $(RESULTS)/demo_odometry.log; exit 1; }
-	$(ROSENV) roslaunch subt_scoring score.launch bag:=$(DEMO_BAG) slam:=replay rate:=$(RATE) \
-	  algorithm:=SLAM-like results:=$(RESULTS)/$(DEMO_RUN)_slam.json > $(RESULTS)/demo_slam.log 2>&1 \
-	  || { tail -n 40 $(RESULTS)/demo_slam.log; exit 1; }
-	@$(ROSENV) rosrun subt_scoring subt_score export-tum --bag $(DEMO_BAG) --odom-only \
-	  --fiducials ground_truth/fiducials_sr.txt --artifacts artifacts/$(DEMO_RUN).bag.artifacts \
-	  -o $(RESULTS)/$(DEMO_RUN)_odometry.tum > /dev/null
-	@for a in odometry slam; do $(ROSENV) rosrun subt_scoring subt_score plot \
-	  $(RESULTS)/$(DEMO_RUN)_$$a.json --ground-truth ground_truth/gt_sr_B.txt \
-	  --fiducials ground_truth/fiducials_sr.txt -o $(RESULTS)/$(DEMO_RUN)_$$a.png \
-	  $$([ $$a = odometry ] && echo --trajectory $(RESULTS)/$(DEMO_RUN)_odometry.tum) > /dev/null; done
-	$(ROSENV) roslaunch subt_scoring score.launch bag:=$(LIDAR_BAG) slam:=kiss_icp rate:=3 \
-	  algorithm:=KISS-ICP results:=$(RESULTS)/sr_lidar_kiss_icp.json $(call demo_map,kiss_icp) \
-	  > $(RESULTS)/demo_kiss_icp.log 2>&1 || { tail -n 40 $(RESULTS)/demo_kiss_icp.log; exit 1; }
-	$(ROSENV) roslaunch subt_scoring score.launch bag:=$(LIDAR_BAG) slam:=genz_icp rate:=2 \
-	  algorithm:=GenZ-ICP results:=$(RESULTS)/sr_lidar_genz_icp.json $(call demo_map,genz_icp) \
-	  > $(RESULTS)/demo_genz_icp.log 2>&1 || { tail -n 40 $(RESULTS)/demo_genz_icp.log; exit 1; }
-	$(ROSENV) rosrun subt_scoring subt_score score --bag $(LIDAR_BAG) --odom-only \
+	@mkdir -p $(RESULTS)
+	@$(call demo_play,$(DEMO_RUN),Odometry,$(RATE),odometry,bag:=$(DEMO_BAG) odom_only:=true)
+	@$(call demo_play,$(DEMO_RUN),SLAM-like,$(RATE),slam,bag:=$(DEMO_BAG) slam:=replay)
+	@$(call demo_play,sr_lidar,KISS-ICP,3,kiss_icp,bag:=$(LIDAR_BAG) slam:=kiss_icp $(call demo_map,kiss_icp))
+	@$(call demo_play,sr_lidar,GenZ-ICP,2,genz_icp,bag:=$(LIDAR_BAG) slam:=genz_icp $(call demo_map,genz_icp))
+	@echo "sr_lidar, Odometry: scoring offline (subt_score score, log: $(RESULTS)/demo_sr_lidar_odometry.log)"
+	@$(ROSENV) rosrun subt_scoring subt_score score --bag $(LIDAR_BAG) --odom-only \
 	  --ground-truth ground_truth/gt_sr_B.txt --fiducials ground_truth/fiducials_sr.txt \
 	  --artifacts artifacts/sr_lidar.bag.artifacts --json $(RESULTS)/sr_lidar_odometry.json \
 	  --ground-truth-cloud $(SR_CLOUD) --scans-bag $(LIDAR_BAG) --scan-topic $(LIDAR_TOPIC) \
-	  --plot $(RESULTS)/sr_lidar_odometry_map.png > /dev/null
+	  --plot $(RESULTS)/sr_lidar_odometry_map.png > $(RESULTS)/demo_sr_lidar_odometry.log 2>&1 \
+	  || { tail -n 40 $(RESULTS)/demo_sr_lidar_odometry.log; exit 1; }
+	@echo "plots: every run's map with its path, and the LiDAR rows' Fig. 6 ($(RESULTS)/*.png)"
+	@for r in $(DEMO_RUN)_odometry $(DEMO_RUN)_slam sr_lidar_odometry sr_lidar_kiss_icp \
+	    sr_lidar_genz_icp; do $(ROSENV) rosrun subt_scoring subt_score plot \
+	  $(RESULTS)/$$r.json --ground-truth ground_truth/gt_sr_B.txt \
+	  --fiducials ground_truth/fiducials_sr.txt -o $(RESULTS)/$$r.png > /dev/null; done
 	@for a in kiss_icp genz_icp; do $(ROSENV) rosrun subt_scoring subt_score map \
 	  --cloud-file $(RESULTS)/sr_lidar_$${a}.map.pcd --cloud-frame darpa --ground-truth-cloud $(SR_CLOUD) \
 	  --ground-truth ground_truth/gt_sr_B.txt --plot $(RESULTS)/sr_lidar_$${a}_map.png > /dev/null; done
