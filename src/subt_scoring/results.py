@@ -1,6 +1,6 @@
 """The results contract (JSON), the per-report time series and the paper's Table I.
 
-JSON keys, in this order (see the package README):
+JSON keys, in this order (see doc/formats.md, key by key):
   run score reports rmse min_error max_error score_2d rmse_2d min_error_2d
   max_error_2d relative_rmse mode threshold duration_s length_m alignment
   reports_detail
