@@ -42,7 +42,7 @@ def result_paths(results: dict) -> List[np.ndarray]:
     blocks = list(results['robots'].values()) if is_team(results) else [results]
     out = []
     for block in blocks:
-        rows = block.get('path_darpa') or []
+        rows = (block.get('path_darpa') if isinstance(block, dict) else None) or []
         if rows:
             out.append(np.array([row[1:4] for row in rows], dtype=float))
     return out

@@ -216,6 +216,33 @@ def test_export_tum_is_the_final_alignment_of_the_odometry(tmp_path, truth):
         assert np.linalg.norm([float(v) for v in row[4:8]]) == pytest.approx(1.0, abs=1e-8)
 
 
+def test_results_carry_the_path_every_second_in_darpa(odom_run, truth):
+    """path_darpa (what subt_score plot draws): the base every second of the bag, carried
+    by the test's own Kabsch of every fiducial, as export-tum's poses."""
+    import rosbag
+    fid = [e for e in truth['reports']['sample_sr.bag.artifacts'] if e['label'].startswith('fiducial_')]
+    surveyed = dict(points(FIDUCIALS))
+    src = [np.array(e['T_odom_base'])[:3, :3] @ e['point_report'] + np.array(e['T_odom_base'])[:3, 3]
+           for e in fid]
+    R, t = kabsch(src, [surveyed[e['label']] for e in fid])
+    odom = {}
+    with rosbag.Bag(BAG) as bag:
+        for _, msg, _ in bag.read_messages(topics=['/tf']):
+            for tf in msg.transforms:
+                if tf.child_frame_id == 'chinook/base':
+                    s = tf.header.stamp
+                    odom[s.secs * 10 ** 9 + s.nsecs] = np.array(
+                        [tf.transform.translation.x, tf.transform.translation.y,
+                         tf.transform.translation.z])
+    path = odom_run.results['path_darpa']
+    first, last = truth['bag']['first_stamp_ns'], truth['bag']['last_stamp_ns']
+    assert len(path) == (last - first) // 10 ** 9 + 1
+    for k, (stamp, x, y, z) in enumerate(path):
+        ns = first + k * 10 ** 9
+        assert stamp == pytest.approx(ns / 1e9, abs=1e-9)
+        assert np.linalg.norm(np.array([x, y, z]) - (R @ odom[ns] + t)) < 1e-6, k
+
+
 # ------------------------------------------------------------------ aligner steps
 
 

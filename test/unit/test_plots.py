@@ -82,3 +82,26 @@ def test_overview_of_a_sweep(tmp_path):
     out = tmp_path / 'overview.png'
     plot_overview([('a', 'Odometry', r), ('a', 'SLAM', r), ('b', 'Odometry', None)], str(out))
     assert out.stat().st_size > 1000
+
+
+def test_plot_draws_the_path_the_results_carry(tmp_path):
+    """No --trajectory: the results' own path_darpa (a team's: every robot's) is drawn."""
+    import matplotlib.image
+    from subt_scoring.plots import PATH, result_paths
+    gt = [SurveyedPoint('backpack', (60.0, 0.0, 0.0))]
+    s = Scorer(GroundTruth(gt))
+    s.add_position('backpack', 1000000000, (61.0, 0.5, 0.0))
+    results = build_results('r', s, None, 10.0, 20.0)
+    rgb = lambda h: tuple(int(h[i:i + 2], 16) for i in (1, 3, 5))
+    out = tmp_path / 'none.png'
+    plot_results(results, gt, str(out))
+    without = count(matplotlib.image.imread(str(out)), rgb(PATH), 0.05)  # text, axes
+    results['path_darpa'] = [[float(k), x, 0.5, 0.0] for k, x in enumerate(np.linspace(-5, 90, 50))]
+    out = tmp_path / 'path.png'
+    plot_results(results, gt, str(out))
+    assert count(matplotlib.image.imread(str(out)), rgb(PATH), 0.05) > without + 100
+    team = {'team': {}, 'robots': {'a': {'path_darpa': [[0.0, 1, 2, 3], [1.0, 4, 5, 6]]},
+                                   'b': {'path_darpa': []}, 'c': {}}}
+    paths = result_paths(team)
+    assert len(paths) == 1 and paths[0].tolist() == [[1, 2, 3], [4, 5, 6]]
+    assert result_paths({'run': 'old file'}) == []
