@@ -149,8 +149,12 @@ demo_map = map_topic:=$(LIDAR_TOPIC) ground_truth_cloud:=$(SR_CLOUD) \
 # $(call demo_play,RUN,ALGORITHM,RATE,NAME,score.launch args): one line saying what plays,
 # roslaunch's own output in $(RESULTS)/demo_NAME.log (its tail printed when it fails).
 # The results are $(RESULTS)/RUN_NAME.json.
+# Every demo run has a ROS master of its own on a free port: a roscore already running
+# on 11311 (your robot's, another playback's) is neither joined nor disturbed.
+FREE_PORT := $(PY) -c 'import socket; s = socket.socket(); s.bind(("localhost", 0)); print(s.getsockname()[1])'
 demo_play = echo "$(1), $(2): playing at $(3)x (log: $(RESULTS)/demo_$(4).log)"; \
-  $(ROSENV) roslaunch subt_scoring score.launch rate:=$(3) algorithm:=$(2) \
+  port=$$($(FREE_PORT)); $(ROSENV) ROS_MASTER_URI=http://localhost:$$port \
+  roslaunch -p $$port subt_scoring score.launch rate:=$(3) algorithm:=$(2) \
   results:=$(RESULTS)/$(1)_$(4).json $(5) > $(RESULTS)/demo_$(4).log 2>&1 \
   || { tail -n 40 $(RESULTS)/demo_$(4).log; echo "$(1), $(2): failed (log: $(RESULTS)/demo_$(4).log)"; exit 1; }
 
@@ -163,7 +167,8 @@ demo-bags: build
 ifeq ($(RVIZ),1)
 demo: demo-bags
 	mkdir -p $(RESULTS)
-	$(ROSENV) roslaunch subt_scoring score.launch bag:=$(DEMO_BAG) slam:=replay rate:=1 rviz:=true \
+	port=$$($(FREE_PORT)); $(ROSENV) ROS_MASTER_URI=http://localhost:$$port roslaunch -p $$port \
+	  subt_scoring score.launch bag:=$(DEMO_BAG) slam:=replay rate:=1 rviz:=true \
 	  algorithm:=SLAM-like results:=$(RESULTS)/$(DEMO_RUN)_slam.json
 else
 demo: demo-bags
