@@ -180,9 +180,14 @@ class TfListener:
     have passed without a jump (or at the end), never if the clock then jumps.
     """
 
-    def __init__(self, buffer, gaps=None, on_first_repeat=None, on_first_invalid=None):
+    def __init__(self, buffer, gaps=None, on_first_repeat=None, on_first_invalid=None,
+                 record=None):
         from tf2_msgs.msg import TFMessage
+        self._message_type = TFMessage
         self.buffer = buffer
+        # record(topic, TFMessage, clock_ns): what went into the buffer, per message
+        # received (the node's recording, recording.Recording.put)
+        self.record = record
         self.gaps = gaps
         self.on_first_repeat = on_first_repeat
         self.on_first_invalid = on_first_invalid
@@ -250,6 +255,7 @@ class TfListener:
             if self._held:
                 self._release_held(wall - LATE_REPEAT_WALL_S)
             horizon_ns = clock_ns + AHEAD_OF_CLOCK_NS
+            taken = []
             for t in data.transforms:
                 parent, child = t.header.frame_id.lstrip('/'), t.child_frame_id.lstrip('/')
                 stamp = t.header.stamp
@@ -281,6 +287,41 @@ class TfListener:
                     self.buffer.set_transform_static(t, who)
                 else:
                     self.buffer.set_transform(t, who)
+                taken.append(t)
+            if taken and self.record is not None:
+                # (under the lock: the recording has the buffer's order and clock)
+                self.record((self.tf_static_sub if static else self.tf_sub).resolved_name,
+                            self._message_type(transforms=taken), clock_ns)
+
+
+# ---------------------------------------------------------------------- the recording
+
+class BagWriter:
+    """The scoring node's recording writer (`recording.Recording`'s `open_writer`): a
+    ROS 1 bag written with rosbag's own Python API, LZ4 chunks as `rosbag record --lz4`.
+    A message is a genpy message, or a `rospy.AnyMsg` (a topic the node subscribes to
+    only for the recording), written as received with its publisher's connection header
+    (type, md5sum, definition, latching), as rosbag record writes it."""
+
+    def __init__(self, path):
+        import rosbag
+        self.path = path
+        self.bag = rosbag.Bag(path, 'w', compression=rosbag.Compression.LZ4)
+
+    def write(self, topic, msg, t_ns):
+        t = ns_to_time(t_ns)
+        if isinstance(msg, rospy.AnyMsg):
+            header = dict(msg._connection_header)
+            kind = type('Raw', (), {'_type': header['type'], '_md5sum': header['md5sum'],
+                                    '_full_text': header.get('message_definition', '')})
+            header['topic'] = topic
+            self.bag.write(topic, (header['type'], bytes(msg._buff), header['md5sum'], kind),
+                           t, raw=True, connection_header=header)
+        else:
+            self.bag.write(topic, msg, t)
+
+    def close(self):
+        self.bag.close()
 
 
 # ---------------------------------------------------------------------- point clouds
