@@ -66,16 +66,16 @@
   <arg name="scoring_required" default="true"/>
   <!-- extra rosbag play options, e.g. "-u 60" (play 60 s of bag) or "-l" (loop) -->
   <arg name="play_args" default=""/>
-  <!-- record:=PATH.bag writes what the scoring depended on (no sensor data): /tf after
-       tf_filter (the SLAM's corrections included), /tf_static, the aligner's history, the
-       markers and the robot's path, and the SLAM's Path if any (record_topics: more of
-       yours, e.g. "/my_slam/path"); subt_score score with the run's bag and PATH.bag as
-       its SLAM bag then rescores the run offline exactly (README: "Run once, rescore").
-       The scoring node closes the bag when it is done. -->
+  <!-- record:=PATH.bag: scoring_node writes what the scoring depended on (no sensor
+       data), from what it took: every TF sample its listener put into its buffer (/tf
+       after tf_filter, the SLAM's corrections included, and /tf_static), the aligner's
+       history, the markers and the robot's path it published, and the SLAM's Path if any
+       (record_topics: more of yours, e.g. "/my_slam/path", which it subscribes to for
+       the recording only); subt_score score with the run's bag and PATH.bag as its SLAM
+       bag then rescores the run offline exactly, at any rate and load (README: "Run
+       once, rescore"). PATH.bag.active while the run goes on, renamed when it ends. -->
   <arg name="record" default=""/>
   <arg name="record_topics" default=""/>
-  <!-- the aligners' histories (and with several robots each robot's path) -->
-  <arg name="robot_topics" value="$(eval '/frame_aligner/alignment_history' if len(robots.split()) &lt; 2 else ' '.join('/%s/frame_aligner/alignment_history /scoring_node/%s/path' % (r.split(':')[0], r.split(':')[0]) for r in robots.split()))"/>
   <!-- The map (the paper's Fig. 6, DARPA's coverage and deviation): map_topic:=TOPIC, a
        sensor_msgs/PointCloud2 of the SLAM's map (every message adds points; map_last:=true:
        each message is the whole map) or of the LiDAR scans (placed by TF at their stamps:
@@ -94,9 +94,8 @@
   <arg name="map_scoring" value="$(eval bool(map_topic) and len(robots.split()) &lt; 2)"/>
   <!-- more topics playback waits for subscribers of (your SLAM's input), space-separated -->
   <arg name="wait_for" default=""/>
-  <!-- the recording's absolute path, as rosbag record names it (it adds .bag) -->
+  <!-- the recording's absolute path (.bag added when missing, as rosbag record does) -->
   <arg name="record_bag" value="$(eval '' if not record else (record if record.startswith('/') else env('PWD') + '/' + record) + ('' if record.endswith('.bag') else '.bag'))"/>
-  <arg name="record_dir" value="$(eval record_bag.rsplit('/', 1)[0] if record_bag else '')"/>
   <!-- each LiDAR odometry adapter's node is <slam>_node, its Path <slam>_node/path -->
   <arg name="lidar_slams" value="kiss_icp genz_icp kiss_slam"/>
   <!-- what the single-robot adapter listens to (playback waits for it) and its Path -->
@@ -155,11 +154,6 @@
     <param name="cloud_topic" value="$(arg slam_input)"/>
   </node>
 
-  <!-- the recording (record:=): rosbag record, closed by scoring_node at its end -->
-  <node if="$(eval record != '')" pkg="rosbag" type="record" name="recorder"
-        launch-prefix="bash -c 'mkdir -p &quot;$(arg record_dir)&quot; &amp;&amp; exec &quot;$0&quot; &quot;$@&quot;'"
-        args="-O $(arg record_bag) --lz4 /tf /tf_static /scoring_node/markers /scoring_node/path $(arg robot_topics) $(arg slam_path) $(arg record_topics)"/>
-
   <node unless="$(eval len(robots.split()) > 1)" pkg="subt_scoring" type="frame_aligner"
         name="frame_aligner" output="screen">
     <param name="fiducials" value="$(arg fiducials)"/>
@@ -209,9 +203,10 @@
     <!-- (only sr and ex have one: the Urban courses alpha and beta are drawn without) -->
     <param name="course" value="$(eval course if course in ('sr', 'ex') else '')"/>
     <!-- playback waits until these topics have subscribers (TOPIC@NODE: that node's) -->
-    <rosparam param="wait_for_subscribers" subst_value="true">$(eval str(['/tf_bag', '/tf_static_bag'] + ([slam_input] if slam_input else []) + wait_for.split() + (['/tf@/recorder'] if record else []) + ([map_topic + '@/map_scoring'] if map_scoring else [])))</rosparam>
-    <param name="recorder" value="$(eval '/recorder' if record else '')"/>
+    <rosparam param="wait_for_subscribers" subst_value="true">$(eval str(['/tf_bag', '/tf_static_bag'] + ([slam_input] if slam_input else []) + wait_for.split() + ([map_topic + '@/map_scoring'] if map_scoring else [])))</rosparam>
+    <!-- record:= (written by scoring_node) and the topics it takes only for it -->
     <param name="record" value="$(arg record_bag)"/>
+    <param name="record_topics" value="$(eval ' '.join(([slam_path] if slam_path and record else []) + record_topics.split()))"/>
     <param name="map_service" value="$(eval '/map_scoring/finish' if map_scoring else '')"/>
   </node>
 

@@ -21,8 +21,11 @@ compares it with what the node's listener received:
   lost or late.
 
 `recording_line()` holds a `record:=` bag to the same test: every TF sample the node
-received must be in the recording, or rescoring it (`--slam-bag`) cannot reproduce the
-run (rosbag record, too, falls behind on a loaded machine at a high rate).
+took must be in the recording, or rescoring it (`--slam-bag`) cannot reproduce the
+run. The node writes the recording itself from what its listener took
+(`recording.Recording`), so the test is the proof that it did: it never fails unless
+the recording's writer is broken (a `rosbag record` beside the node fell behind on a
+loaded machine at a high rate and failed it).
 
 Plain Python, no ROS: the node feeds it times and its listener's `TfGaps`.
 """
@@ -137,14 +140,15 @@ def losses(missing: Dict[str, dict]):
 
 
 def recording_line(received: TfGaps, recorded: TfGaps, path, rate=None) -> Optional[str]:
-    """The line to log when the recording `path` lacks TF samples the node received
+    """The line to log when the recording `path` lacks TF samples the node took
     (None when it holds them all)."""
     missing = TfDelivery(received).missing(recorded)
     if not missing:
         return None
     lost, (worst, m) = losses(missing)
-    return ('the recording %s lacks %d of the %d TF samples scoring_node received (%s: %d of '
-            '%d, first at t=%s): rosbag record fell behind at %s, so rescoring it with '
-            '--slam-bag will not reproduce these results; record at a lower rate:='
+    return ('the recording %s lacks %d of the %d TF samples scoring_node took (%s: %d of '
+            '%d, first at t=%s) at %s, so rescoring it with --slam-bag will not reproduce '
+            'these results: scoring_node\'s own recording lost them (a fault of the '
+            'package, not of the load: please report it with this line)'
             % (path, lost, sample_count(received), worst, m['missing'], m['of'],
                m['first_missing'], '%gx' % rate if rate else 'this rate'))

@@ -72,8 +72,8 @@ def test_unknown_bag_reports_null_and_still_waits_for_a_backlog():
 
 
 def test_a_recording_that_lacks_received_tf_is_said_in_one_line():
-    """record:=: every TF sample scoring_node received must be in the recording; one
-    line names how many are not, the link that lost most, and where its loss starts."""
+    """record:=: every TF sample scoring_node took must be in the recording it wrote;
+    one line names how many are not, the link that lost most, and where its loss starts."""
     from subt_scoring.tf_delivery import recording_line
     received, recorded = TfGaps(), TfGaps()
     odom = [k * 10000000 for k in range(1, 101)]            # 100 Hz for 1 s
@@ -88,6 +88,6 @@ def test_a_recording_that_lacks_received_tf_is_said_in_one_line():
     lossy.add_many('chinook/odom', 'chinook/base', odom[:40] + odom[45:])
     lossy.add_many('map', 'chinook/odom', slam[:5] + slam[7:])
     line = recording_line(received, lossy, '/r/run.bag', 25.0)
-    assert line.startswith('the recording /r/run.bag lacks 7 of the 110 TF samples')
+    assert line.startswith('the recording /r/run.bag lacks 7 of the 110 TF samples scoring_node took')
     assert '(chinook/odom -> chinook/base: 5 of 100, first at t=0.410000)' in line
     assert 'at 25x' in line and '--slam-bag' in line
