@@ -44,7 +44,7 @@ KEY_FILES = {
 }
 KEY_MODULES = {'apriltag': 'apriltag', 'python3-matplotlib': 'matplotlib',
                'python3-numpy': 'numpy', 'python3-opencv': 'cv2', 'python3-rospkg': 'rospkg',
-               'python3-yaml': 'yaml'}
+               'python3-scipy': 'scipy', 'python3-yaml': 'yaml'}
 # the offline and online results agree to this (m, and for every statistic)
 TOLERANCE = 1e-6
 
