@@ -173,23 +173,7 @@ def main():
     if args.child:
         child(*args.child)
         return 0
-    try:
-        from bench_offline import work_dir
-    except ImportError:   # no built workspace (bench_offline needs its _bag_tf): the same, bare
-        import contextlib
-        import shutil
-        import tempfile
-
-        @contextlib.contextmanager
-        def work_dir(prefix, keep=False):
-            directory = tempfile.mkdtemp(prefix=prefix)
-            try:
-                yield directory
-            finally:
-                if keep:
-                    print('  kept %s' % directory)
-                else:
-                    shutil.rmtree(directory, ignore_errors=True)
+    from bench_offline import work_dir  # (make bench builds the workspace it needs)
     n = args.gt + args.map
     with work_dir('bench_map_', args.keep) as directory:
         t = time.perf_counter()

@@ -18,6 +18,8 @@ def run_damage_script(script, source, work, seed, timeout=3600):
     the test instead of ending pytest: SUBT_FUZZ_EXAMPLES copies (300 in make test)."""
     import subprocess
     count = max(30, int(os.environ.get('SUBT_FUZZ_EXAMPLES', '300')))
+    # the script may import the tests' own helpers (damage.damaged_copies)
+    script = 'import sys; sys.path.insert(0, %r)\n' % os.path.join(REPO, 'test') + script
     proc = subprocess.run([sys.executable, '-c', script, source, work, str(seed), str(count)],
                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                           timeout=timeout)

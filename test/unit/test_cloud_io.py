@@ -502,7 +502,8 @@ def test_bad_files_are_one_line_format_errors(tmp_path, name, content, match):
 # ----------------------------------------------------------------------- damaged files
 
 _DAMAGE_SCRIPT = textwrap.dedent('''
-    import os, random, sys, warnings
+    import os, sys, warnings
+    from damage import damaged_copies
     warnings.simplefilter('error')  # a warning on a damaged file is a failure too
     from subt_scoring.errors import FormatError
     from subt_scoring.maps.cloud import Cloud
@@ -511,19 +512,8 @@ _DAMAGE_SCRIPT = textwrap.dedent('''
     out += os.path.splitext(path)[1]
     with open(path, 'rb') as f:
         data = f.read()
-    rng = random.Random(seed)
     outcomes = {'read': 0, 'refused': 0}
-    for i in range(count):
-        b = bytearray(data)
-        kind = i % 3
-        if kind == 0:
-            b = b[:rng.randrange(len(b))]
-        elif kind == 1:
-            for _ in range(rng.choice([1, 4, 32])):
-                b[rng.randrange(len(b))] = rng.randrange(256)
-        else:
-            p = rng.randrange(len(b) - 8)
-            b[p:p + 8] = bytes(rng.randrange(256) for _ in range(8))
+    for b in damaged_copies(data, seed, count):
         with open(out, 'wb') as f:
             f.write(b)
         try:

@@ -189,36 +189,9 @@ def test_trajectory_of_the_odometry_scores_like_the_bag(tmp_path, odom_run):
     assert run.results['length_m'] == pytest.approx(odom_run.results['length_m'], rel=1e-3)
 
 
-def test_export_tum_is_the_final_alignment_of_the_odometry(tmp_path, truth):
-    import rosbag
-    out = tmp_path / 'darpa.tum'
-    export = offline.export_tum(TfOptions(bags=[BAG], odom_only=True), FIDUCIALS, MAIN, str(out))
-    lines = [l.split() for l in out.read_text().splitlines() if not l.startswith('#')]
-    assert export.poses == len(lines) and export.skipped == 0
-    fid = [e for e in truth['reports']['sample_sr.bag.artifacts'] if e['label'].startswith('fiducial_')]
-    surveyed = dict(points(FIDUCIALS))
-    src = [np.array(e['T_odom_base'])[:3, :3] @ e['point_report'] + np.array(e['T_odom_base'])[:3, 3]
-           for e in fid]
-    R, t = kabsch(src, [surveyed[e['label']] for e in fid])
-    odom = {}
-    with rosbag.Bag(BAG) as bag:
-        for _, msg, _ in bag.read_messages(topics=['/tf']):
-            for tf in msg.transforms:
-                if tf.child_frame_id == 'chinook/base':
-                    s = tf.header.stamp
-                    odom['%d.%09d' % (s.secs, s.nsecs)] = np.array(
-                        [tf.transform.translation.x, tf.transform.translation.y,
-                         tf.transform.translation.z])
-    assert lines[0][0] == '%d.%09d' % divmod(truth['bag']['first_stamp_ns'], 10 ** 9)
-    for row in lines[::50]:
-        p = np.array([float(v) for v in row[1:4]])
-        assert np.linalg.norm(p - (R @ odom[row[0]] + t)) < 1e-6, row
-        assert np.linalg.norm([float(v) for v in row[4:8]]) == pytest.approx(1.0, abs=1e-8)
-
-
-def test_results_carry_the_path_every_second_in_darpa(odom_run, truth):
-    """path_darpa (what subt_score plot draws): the base every second of the bag, carried
-    by the test's own Kabsch of every fiducial, as export-tum's poses."""
+def fiducial_kabsch_and_odometry(truth):
+    """(R, t): the test's own Kabsch of every coded fiducial (odometry frame) onto the
+    survey, and {stamp ns: chinook/base position in chinook/odom} as the bag holds it."""
     import rosbag
     fid = [e for e in truth['reports']['sample_sr.bag.artifacts'] if e['label'].startswith('fiducial_')]
     surveyed = dict(points(FIDUCIALS))
@@ -234,6 +207,27 @@ def test_results_carry_the_path_every_second_in_darpa(odom_run, truth):
                     odom[s.secs * 10 ** 9 + s.nsecs] = np.array(
                         [tf.transform.translation.x, tf.transform.translation.y,
                          tf.transform.translation.z])
+    return R, t, odom
+
+
+def test_export_tum_is_the_final_alignment_of_the_odometry(tmp_path, truth):
+    out = tmp_path / 'darpa.tum'
+    export = offline.export_tum(TfOptions(bags=[BAG], odom_only=True), FIDUCIALS, MAIN, str(out))
+    lines = [l.split() for l in out.read_text().splitlines() if not l.startswith('#')]
+    assert export.poses == len(lines) and export.skipped == 0
+    R, t, odom = fiducial_kabsch_and_odometry(truth)
+    assert lines[0][0] == '%d.%09d' % divmod(truth['bag']['first_stamp_ns'], 10 ** 9)
+    for row in lines[::50]:
+        p = np.array([float(v) for v in row[1:4]])
+        secs, _, nsecs = row[0].partition('.')
+        assert np.linalg.norm(p - (R @ odom[int(secs) * 10 ** 9 + int(nsecs)] + t)) < 1e-6, row
+        assert np.linalg.norm([float(v) for v in row[4:8]]) == pytest.approx(1.0, abs=1e-8)
+
+
+def test_results_carry_the_path_every_second_in_darpa(odom_run, truth):
+    """path_darpa (what subt_score plot draws): the base every second of the bag, carried
+    by the test's own Kabsch of every fiducial, as export-tum's poses."""
+    R, t, odom = fiducial_kabsch_and_odometry(truth)
     path = odom_run.results['path_darpa']
     first, last = truth['bag']['first_stamp_ns'], truth['bag']['last_stamp_ns']
     assert len(path) == (last - first) // 10 ** 9 + 1

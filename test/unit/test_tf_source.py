@@ -226,24 +226,14 @@ def test_only_the_tf_of_a_heavy_bag_is_read(tmp_path, compression):
 
 # Run in a child process, so that a crash fails the test instead of ending pytest.
 _DAMAGE_SCRIPT = textwrap.dedent('''
-    import random, sys
+    import sys
+    from damage import damaged_copies
     from subt_scoring.errors import FormatError
     from subt_scoring.tf_source import read_bags
     path, out, seed, count = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4])
     data = open(path, 'rb').read()
-    rng = random.Random(seed)
     outcomes = {'read': 0, 'refused': 0}
-    for i in range(count):
-        b = bytearray(data)
-        kind = i % 3
-        if kind == 0:
-            b = b[:rng.randrange(len(b))]
-        elif kind == 1:
-            for _ in range(rng.choice([1, 4, 32])):
-                b[rng.randrange(len(b))] = rng.randrange(256)
-        else:
-            p = rng.randrange(len(b) - 8)
-            b[p:p + 8] = bytes(rng.randrange(256) for _ in range(8))
+    for b in damaged_copies(data, seed, count):
         with open(out, 'wb') as f:
             f.write(b)
         try:
