@@ -213,6 +213,9 @@
     <param name="recorder" value="$(eval '/recorder' if record else '')"/>
     <param name="record" value="$(arg record_bag)"/>
     <param name="map_service" value="$(eval '/map_scoring/finish' if map_scoring else '')"/>
+    <!-- the LiDAR adapters' input and processed count: the results' "slam_input" -->
+    <param name="slam_scans_topic" value="$(eval slam_input if slam in lidar_slams.split() else '')"/>
+    <param name="slam_processed_topic" value="$(eval '/' + slam + '_node/processed' if slam in lidar_slams.split() and slam_input else '')"/>
   </node>
 
   <node if="$(arg map_scoring)" pkg="subt_scoring" type="map_scoring" name="map_scoring"

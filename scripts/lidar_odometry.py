@@ -14,7 +14,9 @@ The estimators and the frame algebra are the ROS-free `subt_scoring.lidar_odomet
   ~path (nav_msgs/Path of `<robot>/base` in `map`, latched) every ~path_every clouds
   and within a second of wall time after the last one; for a system that revises its
   past (KISS-SLAM's pose graph) the Path holds the revised poses: the final one is the
-  posterior trajectory (`subt_score score --posterior-topic /<node>/path`).
+  posterior trajectory (`subt_score score --posterior-topic /<node>/path`);
+- publishes ~processed (std_msgs/UInt32, latched): the clouds registered so far, which
+  scoring_node compares with the bag's count (the results' "slam_input").
 
 Parameters: ~cloud_topic, ~robot (chinook), ~map_frame (map), ~odom_frame
 (<robot>/odom), ~base_frame (<robot>/base), ~path_every (10), ~tf_timeout (2 s, ROS
@@ -29,6 +31,7 @@ import tf2_ros
 from geometry_msgs.msg import TransformStamped
 from nav_msgs.msg import Path
 from sensor_msgs.msg import PointCloud2
+from std_msgs.msg import UInt32
 
 from subt_scoring.errors import SubtScoringError
 from subt_scoring.lidar_odometry import ESTIMATORS, OdometryTrack, make_estimator, xyz_from_cloud
@@ -52,6 +55,8 @@ class LidarOdometryNode:
         self.listener = tf2_ros.TransformListener(self.buffer)
         self.broadcaster = tf2_ros.TransformBroadcaster()
         self.path_pub = rospy.Publisher('~path', Path, queue_size=2, latch=True)
+        self.processed_pub = rospy.Publisher('~processed', UInt32, queue_size=1, latch=True)
+        self.processed_pub.publish(UInt32(0))
         self.track = None
         self.dirty = False
         self.behind = 0
@@ -92,6 +97,7 @@ class LidarOdometryNode:
         ts.child_frame_id = self.odom_frame
         ts.transform = matrix_to_transform(T_map_odom)
         self.broadcaster.sendTransform(ts)
+        self.processed_pub.publish(UInt32(self.count))
         self.dirty = True
         if self.count % self.path_every == 1 or self.path_every == 1:
             self.publish_path()

@@ -126,6 +126,18 @@ class LidarOdometryRunCheck(RecordingChecks, unittest.TestCase):
         self.assertEqual(stamps, sorted(set(stamps)))
         self.assertEqual(stamps[0], self.truth['bag']['first_stamp_ns'])
 
+    def test_slam_input_has_every_scan(self):
+        """The results' slam_input: every scan of the bag's input topic (counted here from
+        the bag's index, rosbag's own API) was processed, none dropped."""
+        import rosbag
+        res = self.results()
+        topic = '/chinook/ouster/points'
+        with rosbag.Bag(rospy.get_param('~bag')) as bag:
+            scans = bag.get_message_count(topic_filters=[topic])
+        self.assertEqual(scans, self.truth['bag']['clouds'])
+        self.assertEqual(res.get('slam_input'), {'topic': topic, 'scans': scans,
+                                                 'processed': scans, 'dropped': 0})
+
     def test_nodes_stay_up(self):
         self.results()
         master = rosgraph.Master(rospy.get_name())

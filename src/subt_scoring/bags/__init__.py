@@ -107,6 +107,11 @@ class Bag:
         FormatError when the topic carries another type."""
         raise NotImplementedError
 
+    def message_count(self, topic) -> Optional[int]:
+        """How many messages the bag holds on `topic` (0 for a topic it lacks), from its
+        index; None when the container does not say."""
+        return None
+
     def point_clouds(self, topic) -> Iterator[CloudMessage]:
         """The sensor_msgs/PointCloud2 messages on `topic` in record order (stamps from
         their headers); FormatError when the topic carries another type."""

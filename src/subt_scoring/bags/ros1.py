@@ -73,6 +73,13 @@ class Ros1Bag(Bag):
             [(p.pose.orientation.x, p.pose.orientation.y, p.pose.orientation.z,
               p.pose.orientation.w) for p in last.poses])
 
+    def message_count(self, topic):
+        bag = self._rosbag()
+        try:
+            return int(bag.get_message_count(topic_filters=[topic]))
+        finally:
+            bag.close()
+
     def point_clouds(self, topic):
         bag = self._rosbag()
         try:
