@@ -135,7 +135,7 @@ set(SIM src/${PROJECT_NAME}/sim)
 # the short sample run the rostests play (2 MB, a few seconds)
 subt_generated_bag(sample_run artifacts/sample_sr.bag scripts/make_sample_run
   ARGS --out-dir ${PROJECT_SOURCE_DIR}/artifacts --bag-only
-  DEPENDS ${SIM}/run.py)
+  DEPENDS ${SIM}/run.py ${SIM}/portable.py)
 # fault variants of the sample run for the faults_*.test rostests (artifacts/faults/)
 subt_generated_bag(fault_bags artifacts/faults/sample_sr_tf.bag test/make_fault_bags.py
   ARGS --out-dir ${PROJECT_SOURCE_DIR}/artifacts/faults
@@ -143,20 +143,20 @@ subt_generated_bag(fault_bags artifacts/faults/sample_sr_tf.bag test/make_fault_
 # sr_B_loop with its SLAM-like estimate (the demo and sample_run_slam)
 subt_generated_bag(sample_run_sr_B_loop artifacts/sr_B_loop.bag scripts/make_sample_run
   ARGS --run sr_B_loop --out-dir ${PROJECT_SOURCE_DIR}/artifacts --bag-only
-  DEPENDS ${SIM}/run.py ${SIM}/runs.py ${SIM}/course.py)
+  DEPENDS ${SIM}/run.py ${SIM}/runs.py ${SIM}/course.py ${SIM}/portable.py)
 # sr_lidar (simulated Ouster) for KISS-ICP: 140 MB, about a minute
 subt_generated_bag(sample_run_sr_lidar artifacts/sr_lidar.bag scripts/make_lidar_run
   ARGS --out-dir ${PROJECT_SOURCE_DIR}/artifacts --bag-only
   DEPENDS ${SIM}/lidar_run.py ${SIM}/lidar.py ${SIM}/tunnel.py ${SIM}/run.py ${SIM}/runs.py
-          ${SIM}/course.py)
+          ${SIM}/course.py ${SIM}/portable.py)
 # sr_team: two robots (chinook, husky) in one run, in a few seconds
 subt_generated_bag(sample_run_sr_team artifacts/sr_team.bag scripts/make_team_run
   ARGS --out-dir ${PROJECT_SOURCE_DIR}/artifacts --bag-only
-  DEPENDS ${SIM}/team_run.py ${SIM}/bagwriting.py ${SIM}/run.py ${SIM}/runs.py)
+  DEPENDS ${SIM}/team_run.py ${SIM}/bagwriting.py ${SIM}/run.py ${SIM}/runs.py ${SIM}/portable.py)
 # the sample run's rendered camera bag, for the coding page
 subt_generated_bag(sample_run_camera artifacts/sample_sr_camera.bag scripts/make_camera_bag
   ARGS --out-dir ${PROJECT_SOURCE_DIR}/artifacts --run sample_sr
-  DEPENDS ${SIM}/camera.py ${SIM}/run.py)
+  DEPENDS ${SIM}/camera.py ${SIM}/run.py ${SIM}/portable.py)
 # one camera window in every colour and depth encoding the coding node reads, for the
 # same rostest (a few seconds)
 subt_generated_bag(sample_run_camera_encodings artifacts/sample_sr_camera_encodings.bag
@@ -168,10 +168,10 @@ subt_generated_bag(sample_run_camera_encodings artifacts/sample_sr_camera_encodi
 # tunnels' surfaces, 1 M points and 12 MB each, about 10 s each
 subt_generated_bag(course_cloud_sr artifacts/sr_course_cloud.pcd scripts/make_course_cloud
   ARGS --course sr --out ${PROJECT_SOURCE_DIR}/artifacts/sr_course_cloud.pcd
-  DEPENDS ${SIM}/tunnel_cloud.py ${SIM}/tunnel.py ${SIM}/course.py)
+  DEPENDS ${SIM}/tunnel_cloud.py ${SIM}/tunnel.py ${SIM}/course.py ${SIM}/portable.py)
 subt_generated_bag(course_cloud_ex artifacts/ex_course_cloud.pcd scripts/make_course_cloud
   ARGS --course ex --out ${PROJECT_SOURCE_DIR}/artifacts/ex_course_cloud.pcd
-  DEPENDS ${SIM}/tunnel_cloud.py ${SIM}/tunnel.py ${SIM}/course.py)
+  DEPENDS ${SIM}/tunnel_cloud.py ${SIM}/tunnel.py ${SIM}/course.py ${SIM}/portable.py)
 # the sample run with a SLAM map topic (partial and whole maps of the SR course's
 # surveyed-cloud stand-in), for the map scoring tests
 subt_generated_bag(sample_run_map artifacts/sample_sr_map.bag test/make_map_bag.py

@@ -31,6 +31,8 @@ import math
 
 import numpy as np
 
+from . import portable
+
 #: Typical drift (entry) width, m: a route stays within DRIFT_WIDTH / 2 of a centre-line.
 DRIFT_WIDTH = 6.0
 
@@ -48,7 +50,7 @@ class Drift:
 
     def length(self):
         p = np.asarray(self.points)
-        return float(np.sum(np.linalg.norm(np.diff(p, axis=0), axis=1)))
+        return float(np.sum(portable.norm(np.diff(p, axis=0), axis=-1)))
 
     def as_dict(self):
         return {'name': self.name, 'width_m': self.width, 'points': [list(p) for p in self.points]}
@@ -62,7 +64,7 @@ def distance_to_polyline(xy, points):
         dx, dy = bx - ax, by - ay
         L2 = dx * dx + dy * dy
         t = 0.0 if L2 == 0.0 else max(0.0, min(1.0, ((px - ax) * dx + (py - ay) * dy) / L2))
-        best = min(best, math.hypot(px - ax - t * dx, py - ay - t * dy))
+        best = min(best, portable.hypot(px - ax - t * dx, py - ay - t * dy))
     return best
 
 
@@ -122,8 +124,8 @@ def floor_height_ex(x, y):
     """The EX floor's z, m: a ~1 % grade up the drifts (config-B artifacts rise from
     z ~ 1.9 at x ~ 100 to ~ 3.5 at x ~ 340) with gentle undulations.
     Returns (z, dz/dx, dz/dy)."""
-    z = 0.009 * x + 0.08 * math.sin(x / 9.0) + 0.01 * y
-    return z, 0.009 + 0.08 * math.cos(x / 9.0) / 9.0, 0.01
+    z = 0.009 * x + 0.08 * portable.sin(x / 9.0) + 0.01 * y
+    return z, 0.009 + 0.08 * portable.cos(x / 9.0) / 9.0, 0.01
 
 
 # --------------------------------------------------------------------------- routes

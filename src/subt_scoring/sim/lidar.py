@@ -7,12 +7,16 @@ one pose (the TRUE pose at its stamp: no motion distortion, so the SLAM need not
 deskew). Points are in the sensor frame `chinook/ouster` (x forward, y left, z up),
 mounted on `chinook/base` at MOUNT_XYZ with no rotation. The cloud is unorganised
 (height 1): dropped returns are left out. Noise and dropouts are seeded per scan
-(seed, scan index), so a run is deterministic.
+(seed, scan index), so a run is deterministic. Ranges are whole millimetres, as an Ouster
+reports them; the geometry is `sim.portable` arithmetic, so the clouds are the same bytes
+on every processor.
 """
 
 import math
 
 import numpy as np
+
+from . import portable
 
 FRAME = 'chinook/ouster'
 TOPIC = '/chinook/ouster/points'
@@ -39,8 +43,8 @@ def beam_directions(beams=BEAMS, columns=COLUMNS, elevation_deg=ELEVATION_DEG):
     el = np.radians(np.linspace(-elevation_deg, elevation_deg, beams))
     az = np.arange(columns) * (2.0 * math.pi / columns)
     E, A = np.meshgrid(el, az, indexing='ij')
-    return np.stack([np.cos(E) * np.cos(A), np.cos(E) * np.sin(A), np.sin(E)],
-                    axis=-1).reshape(-1, 3)
+    (sE, cE), (sA, cA) = portable.sincos(E), portable.sincos(A)
+    return np.stack([cE * cA, cE * sA, sE], axis=-1).reshape(-1, 3)
 
 
 class Lidar:
@@ -58,12 +62,15 @@ class Lidar:
         """(points N x 3 float32 in the sensor frame, ring per point, true ranges) of one
         scan from the world pose of the sensor."""
         R, o = T_world_sensor[:3, :3], T_world_sensor[:3, 3]
-        r = self.tunnel.cast(o, self.dirs @ R.T, self.max_range)
+        r = self.tunnel.cast(o, portable.matmul(self.dirs, R.T), self.max_range)
         keep = np.isfinite(r) & (r >= self.min_range)
         if not noiseless:
             rng = np.random.RandomState((self.seed * 1000003 + index) % (2 ** 32))
-            r = r + self.noise * rng.standard_normal(len(r))
+            r = r + self.noise * portable.standard_normal(rng, len(r))
             keep &= rng.uniform(size=len(r)) >= self.dropout
+        # whole millimetres, as an Ouster reports its ranges
+        r = np.where(keep, r, 0.0)
+        r = np.rint(r * 1000.0) / 1000.0
         pts = (self.dirs[keep] * r[keep, None]).astype(np.float32)
         return pts, self.rings[keep], r[keep]
 

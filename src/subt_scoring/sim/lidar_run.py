@@ -34,7 +34,7 @@ import time
 import numpy as np
 
 from .. import formats
-from . import bagwriting, course
+from . import bagwriting, course, portable
 from . import lidar as lidar_mod
 from . import run as base
 from . import runs
@@ -111,7 +111,7 @@ class LidarRun(runs.CourseRun):
         self._plan()
 
     def sensor_pose(self, k):
-        return self.poses[k] @ lidar_mod.mount_transform()
+        return portable.matmul(self.poses[k], lidar_mod.mount_transform())
 
     def artifacts_header(self):
         return ["Coded artifacts of the LiDAR run '%s' (robot %s, DARPA SubT Tunnel Circuit, "

@@ -29,6 +29,8 @@ import numpy as np
 
 from .. import formats
 from . import bagwriting
+from . import portable
+from .portable import matmul, mul
 
 ROUTE_VERSION = 1
 GENERATOR = 'make_sample_run'
@@ -184,23 +186,23 @@ class OdometryModel:
                                'translation_noise ds (n1, n2, 0); dR_est = dR Rz(e), '
                                'e = heading_bias ds + turn_scale_error dyaw + '
                                'heading_noise sqrt(ds) n3, dyaw = atan2(dR[1,0], dR[0,0]); n ~ N(0, 1) '
-                               'from numpy RandomState(seed), three draws per step'}
+                               'by Box-Muller from numpy RandomState(seed) uniforms (sim.portable), three per step'}
 
 
 # --------------------------------------------------------------------------- geometry
 
 def rot_x(a):
-    c, s = math.cos(a), math.sin(a)
+    c, s = portable.cos(a), portable.sin(a)
     return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
 
 
 def rot_y(a):
-    c, s = math.cos(a), math.sin(a)
+    c, s = portable.cos(a), portable.sin(a)
     return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
 
 
 def rot_z(a):
-    c, s = math.cos(a), math.sin(a)
+    c, s = portable.cos(a), portable.sin(a)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
@@ -213,11 +215,11 @@ def make_transform(R, t):
 
 def invert(T):
     R, t = T[:3, :3], T[:3, 3]
-    return make_transform(R.T, -R.T @ t)
+    return make_transform(R.T, -matmul(R.T, t))
 
 
 def apply(T, p):
-    return T[:3, :3] @ np.asarray(p, dtype=float) + T[:3, 3]
+    return matmul(T[:3, :3], np.asarray(p, dtype=float)) + T[:3, 3]
 
 
 def quaternion_from_matrix(R):
@@ -239,13 +241,13 @@ def quaternion_from_matrix(R):
     q = np.array(q)
     if q[3] < 0.0:
         q = -q
-    return q / np.linalg.norm(q)
+    return q / portable.norm(q)
 
 
 def matrix_from_tq(tq):
     """4x4 from (tx, ty, tz, qx, qy, qz, qw); the quaternion is normalised first."""
     t = np.asarray(tq[:3], dtype=float)
-    x, y, z, w = np.asarray(tq[3:], dtype=float) / np.linalg.norm(tq[3:])
+    x, y, z, w = np.asarray(tq[3:], dtype=float) / portable.norm(tq[3:])
     R = np.array([
         [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
         [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
@@ -277,14 +279,14 @@ def floor_height(x, y):
     """The tunnel floor's z (sr frame), m: flat at the gate, rising ~1.6 m into the course,
     with a cross slope and gentle undulations. Returns (z, dz/dx, dz/dy)."""
     def rise(u):
-        return 1.6 / (1.0 + math.exp(-(u - 55.0) / 14.0))
+        return 1.6 / (1.0 + portable.exp(-(u - 55.0) / 14.0))
 
     def drise(u):
         r = rise(u)
         return r * (1.0 - r / 1.6) / 14.0
 
     g, dg = rise(x) - rise(0.0), drise(x)
-    wave, dwave = 0.1 * math.sin(x / 8.0), 0.1 * math.cos(x / 8.0) / 8.0
+    wave, dwave = 0.1 * portable.sin(x / 8.0), 0.1 * portable.cos(x / 8.0) / 8.0
     env, denv = rise(x) / 1.6, drise(x) / 1.6
     z = g + 0.015 * y + wave * env
     dzdx = dg + dwave * env + wave * denv
@@ -319,24 +321,24 @@ def simulate_route():
             omega = 0.0
         else:
             tx, ty = WAYPOINTS[target]
-            dist = math.hypot(tx - x, ty - y)
+            dist = portable.hypot(tx - x, ty - y)
             while target < last and dist < SWITCH_RADIUS:
                 target += 1
                 tx, ty = WAYPOINTS[target]
-                dist = math.hypot(tx - x, ty - y)
+                dist = portable.hypot(tx - x, ty - y)
             if target == last and dist < ARRIVE_RADIUS:
                 arrived_at = k
                 omega = 0.0
                 v = max(0.0, v - ACCEL * DT)
             else:
-                err = _wrap(math.atan2(ty - y, tx - x) - yaw)
+                err = _wrap(portable.atan2(ty - y, tx - x) - yaw)
                 omega = max(-V_MAX_TURN, min(V_MAX_TURN, HEADING_GAIN * err))
-                v_cmd = V_NOMINAL * (1.0 + 0.1 * math.sin(t / 7.0)) * max(0.0, math.cos(err)) ** 3
+                v_cmd = V_NOMINAL * (1.0 + 0.1 * portable.sin(t / 7.0)) * max(0.0, portable.cos(err)) ** 3
                 if target == last:
                     v_cmd = min(v_cmd, 0.5 * dist)
                 v += max(-ACCEL * DT, min(ACCEL * DT, v_cmd - v))
-        x += v * math.cos(yaw + 0.5 * omega * DT) * DT
-        y += v * math.sin(yaw + 0.5 * omega * DT) * DT
+        x += v * portable.cos(yaw + 0.5 * omega * DT) * DT
+        y += v * portable.sin(yaw + 0.5 * omega * DT) * DT
         yaw = _wrap(yaw + omega * DT)
         k += 1
         if k > 10 * 60 * 50:
@@ -351,12 +353,12 @@ def true_poses(states):
     for k, (x, y, yaw, _) in enumerate(states):
         t = k * DT
         z, dzdx, dzdy = floor_height(x, y)
-        c, s = math.cos(yaw), math.sin(yaw)
+        c, s = portable.cos(yaw), portable.sin(yaw)
         along = dzdx * c + dzdy * s
         left = -dzdx * s + dzdy * c
-        pitch = -math.atan(along) + math.radians(0.5) * math.sin(2 * math.pi * t / 3.7 + 0.4)
-        roll = math.atan(left) + math.radians(0.8) * math.sin(2 * math.pi * t / 5.3 + 1.0)
-        R = rot_z(yaw) @ rot_y(pitch) @ rot_x(roll)
+        pitch = -portable.atan(along) + math.radians(0.5) * portable.sin(2 * math.pi * t / 3.7 + 0.4)
+        roll = portable.atan(left) + math.radians(0.8) * portable.sin(2 * math.pi * t / 5.3 + 1.0)
+        R = mul(rot_z(yaw), rot_y(pitch), rot_x(roll))
         poses.append(make_transform(R, (x, y, z)))
     return poses
 
@@ -370,16 +372,16 @@ def integrate_odometry(poses, model, seed):
     T = np.eye(4)
     estimates = [T]
     for k in range(len(poses) - 1):
-        D = invert(poses[k]) @ poses[k + 1]
+        D = matmul(invert(poses[k]), poses[k + 1])
         dp = D[:3, 3]
-        ds = float(np.linalg.norm(dp))
-        n = rng.standard_normal(3)
+        ds = float(portable.norm(dp))
+        n = portable.standard_normal(rng, 3)
         dp_est = dp * (1.0 + model.scale_error) + \
             model.translation_noise * ds * np.array([n[0], n[1], 0.0])
-        dyaw = math.atan2(D[1, 0], D[0, 0])
+        dyaw = portable.atan2(D[1, 0], D[0, 0])
         e = (model.heading_bias_rad_per_m * ds + model.turn_scale_error * dyaw +
              model.heading_noise * math.sqrt(ds) * n[2])
-        T = T @ make_transform(D[:3, :3] @ rot_z(e), dp_est)
+        T = matmul(T, make_transform(matmul(D[:3, :3], rot_z(e)), dp_est))
         estimates.append(T)
     tqs = [tq_from_matrix(E) for E in estimates]
     return tqs, [matrix_from_tq(tq) for tq in tqs]
@@ -410,8 +412,8 @@ def _find_sighting(poses, states, p_darpa, rng_m, first_k, waypoint_min=0, waypo
         target = states[k][3]
         if target < waypoint_min or (waypoint_max is not None and target > waypoint_max):
             continue
-        cam_pos = apply(poses[k] @ cam, (0.0, 0.0, 0.0))
-        if np.linalg.norm(cam_pos - np.asarray(p_darpa)) > rng_m:
+        cam_pos = apply(matmul(poses[k], cam), (0.0, 0.0, 0.0))
+        if portable.norm(cam_pos - np.asarray(p_darpa)) > rng_m:
             continue
         seen = observe(poses[k], p_darpa)
         if seen is None:
@@ -527,11 +529,11 @@ class SampleRun:
     # -- lengths
     def true_path_length(self):
         p = np.array([T[:3, 3] for T in self.poses])
-        return float(np.sum(np.linalg.norm(np.diff(p, axis=0), axis=1)))
+        return float(np.sum(portable.norm(np.diff(p, axis=0), axis=-1)))
 
     def odom_path_length(self):
         p = np.array([tq[:3] for tq in self.odom_tq])
-        return float(np.sum(np.linalg.norm(np.diff(p, axis=0), axis=1)))
+        return float(np.sum(portable.norm(np.diff(p, axis=0), axis=-1)))
 
     # -- files
     def artifacts_header(self, faults=False):

@@ -32,7 +32,8 @@ import os
 import numpy as np
 
 from .. import formats
-from . import bagwriting, course
+from . import bagwriting, course, portable
+from .portable import matmul, mul
 from . import run as base
 
 GENERATOR = 'make_sample_run'
@@ -224,26 +225,26 @@ def simulate_route(spec):
             while True:
                 A, B = W[leg], W[leg + 1]
                 d = B - A
-                L = float(np.linalg.norm(d))
+                L = float(portable.norm(d))
                 u = d / L
-                s = float(np.dot(np.array([x, y]) - A, u))
+                s = float(portable.dot(np.array([x, y]) - A, u))
                 if leg < last_leg and s >= L - SWITCH:
                     leg += 1
                     continue
                 break
-            dist_end = math.hypot(B[0] - x, B[1] - y)
+            dist_end = portable.hypot(B[0] - x, B[1] - y)
             if leg == last_leg and (dist_end < ARRIVE or s >= L):
                 arrived_at = k
             else:
                 target = A + u * min(L, max(0.0, s) + LOOKAHEAD)
-                err = base._wrap(math.atan2(target[1] - y, target[0] - x) - yaw)
+                err = base._wrap(portable.atan2(target[1] - y, target[0] - x) - yaw)
                 omega = max(-V_MAX_TURN, min(V_MAX_TURN, HEADING_GAIN * err))
-                v_cmd = spec.speed * (1.0 + 0.1 * math.sin(t / 7.0)) * max(0.0, math.cos(err)) ** 3
+                v_cmd = spec.speed * (1.0 + 0.1 * portable.sin(t / 7.0)) * max(0.0, portable.cos(err)) ** 3
                 if leg == last_leg:
                     v_cmd = min(v_cmd, 0.5 * dist_end)
                 v += max(-ACCEL * base.DT, min(ACCEL * base.DT, v_cmd - v))
-        x += v * math.cos(yaw + 0.5 * omega * base.DT) * base.DT
-        y += v * math.sin(yaw + 0.5 * omega * base.DT) * base.DT
+        x += v * portable.cos(yaw + 0.5 * omega * base.DT) * base.DT
+        y += v * portable.sin(yaw + 0.5 * omega * base.DT) * base.DT
         yaw = base._wrap(yaw + omega * base.DT)
         k += 1
         if k > spec.max_minutes * 60 * 50:
@@ -258,12 +259,12 @@ def true_poses(states, floor):
     for k, (x, y, yaw, _) in enumerate(states):
         t = k * base.DT
         z, dzdx, dzdy = floor(x, y)
-        c, s = math.cos(yaw), math.sin(yaw)
+        c, s = portable.cos(yaw), portable.sin(yaw)
         along = dzdx * c + dzdy * s
         left = -dzdx * s + dzdy * c
-        pitch = -math.atan(along) + math.radians(0.5) * math.sin(2 * math.pi * t / 3.7 + 0.4)
-        roll = math.atan(left) + math.radians(0.8) * math.sin(2 * math.pi * t / 5.3 + 1.0)
-        R = base.rot_z(yaw) @ base.rot_y(pitch) @ base.rot_x(roll)
+        pitch = -portable.atan(along) + math.radians(0.5) * portable.sin(2 * math.pi * t / 3.7 + 0.4)
+        roll = portable.atan(left) + math.radians(0.8) * portable.sin(2 * math.pi * t / 5.3 + 1.0)
+        R = mul(base.rot_z(yaw), base.rot_y(pitch), base.rot_x(roll))
         poses.append(base.make_transform(R, (x, y, z)))
     return poses
 
@@ -280,7 +281,7 @@ def slam_estimate(poses, T_darpa_odom, odom, model, seed):
     yaw_sign = 1.0 if rng.uniform() < 0.5 else -1.0
     T_odom_darpa = base.invert(T_darpa_odom)
     P = np.array([T[:3, 3] for T in poses])
-    s_all = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(P[:, :2], axis=0), axis=1))])
+    s_all = np.concatenate([[0.0], np.cumsum(portable.norm(np.diff(P[:, :2], axis=0), axis=-1))])
     delta, theta = np.zeros(3), 0.0
     last_s, last_closure_s = 0.0, -math.inf
     tqs, mats, closures, est = {}, {}, [], {}
@@ -291,26 +292,26 @@ def slam_estimate(poses, T_darpa_odom, odom, model, seed):
         last_s = s
         if ds > 0.0:
             phi = phi0 + model.turn_per_m * s
-            n = rng.standard_normal(3)
-            delta = delta + model.drift_per_m * ds * np.array([math.cos(phi), math.sin(phi), 0.1]) \
+            n = portable.standard_normal(rng, 3)
+            delta = delta + model.drift_per_m * ds * np.array([portable.cos(phi), portable.sin(phi), 0.1]) \
                 + model.noise_per_sqrt_m * math.sqrt(ds) * np.array([n[0], n[1], 0.2 * n[2]])
             theta += yaw_sign * model.yaw_per_m * ds
         # loop closure: back near a place passed long enough ago
         if s - last_closure_s >= model.closure_gap:
             earlier = s_all[:k] <= s - model.closure_min_travel
             if np.any(earlier):
-                d = np.linalg.norm(P[:k][earlier, :2] - P[k, :2], axis=1)
+                d = portable.norm(P[:k][earlier, :2] - P[k, :2], axis=-1)
                 if d.min() <= model.closure_radius:
                     delta = delta * model.closure_keep
                     theta *= model.closure_keep
                     closures.append(k)
                     last_closure_s = s
-        M = T_odom_darpa @ poses[k]
+        M = matmul(T_odom_darpa, poses[k])
         E = M.copy()
-        E[:3, :3] = base.rot_z(theta) @ M[:3, :3]
+        E[:3, :3] = matmul(base.rot_z(theta), M[:3, :3])
         E[:3, 3] = M[:3, 3] + delta
         est[k] = E
-        tq = base.tq_from_matrix(E @ base.invert(odom[k]))
+        tq = base.tq_from_matrix(matmul(E, base.invert(odom[k])))
         tqs[k] = tq
         mats[k] = base.matrix_from_tq(tq)
     return tqs, mats, closures, est
@@ -320,7 +321,7 @@ def posterior_path(poses, T_darpa_odom, model):
     """[(k, tq)] of the posterior T_map_base every PATH_EVERY samples (and the last one)."""
     T_odom_darpa = base.invert(T_darpa_odom)
     P = np.array([T[:3, 3] for T in poses])
-    s_all = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(P[:, :2], axis=0), axis=1))])
+    s_all = np.concatenate([[0.0], np.cumsum(portable.norm(np.diff(P[:, :2], axis=0), axis=-1))])
     ks = list(range(0, len(poses), PATH_EVERY))
     if ks[-1] != len(poses) - 1:
         ks.append(len(poses) - 1)
@@ -328,11 +329,11 @@ def posterior_path(poses, T_darpa_odom, model):
     out = []
     for k in ks:
         s = float(s_all[k])
-        M = T_odom_darpa @ poses[k]
+        M = matmul(T_odom_darpa, poses[k])
         E = M.copy()
-        E[:3, :3] = base.rot_z(0.002 * math.sin(s / 70.0)) @ M[:3, :3]
-        E[:3, 3] = M[:3, 3] + a * np.array([math.sin(s / 40.0), math.cos(s / 55.0) - 1.0,
-                                            0.2 * math.sin(s / 30.0)])
+        E[:3, :3] = matmul(base.rot_z(0.002 * portable.sin(s / 70.0)), M[:3, :3])
+        E[:3, 3] = M[:3, 3] + a * np.array([portable.sin(s / 40.0), portable.cos(s / 55.0) - 1.0,
+                                            0.2 * portable.sin(s / 30.0)])
         out.append((k, base.tq_from_matrix(E)))
     return out
 
@@ -396,7 +397,7 @@ class CourseRun:
                 continue
             if leg > leg_max:
                 break
-            r = np.linalg.norm(base.apply(self.poses[k] @ cam, (0.0, 0.0, 0.0)) - np.asarray(p))
+            r = portable.norm(base.apply(matmul(self.poses[k], cam), (0.0, 0.0, 0.0)) - np.asarray(p))
             if r > rng_m or r < 2.0:
                 continue
             seen = base.observe(self.poses[k], p)
@@ -437,11 +438,11 @@ class CourseRun:
 
     def true_path_length(self):
         p = np.array([T[:3, 3] for T in self.poses])
-        return float(np.sum(np.linalg.norm(np.diff(p, axis=0), axis=1)))
+        return float(np.sum(portable.norm(np.diff(p, axis=0), axis=-1)))
 
     def odom_path_length(self):
         p = np.array([tq[:3] for tq in self.odom_tq])
-        return float(np.sum(np.linalg.norm(np.diff(p, axis=0), axis=1)))
+        return float(np.sum(portable.norm(np.diff(p, axis=0), axis=-1)))
 
     def duration_s(self):
         return (self.last_ns - self.first_ns) * 1e-9

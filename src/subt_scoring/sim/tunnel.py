@@ -37,6 +37,8 @@ import math
 import numpy as np
 
 from . import course
+from . import portable
+from .portable import matmul
 
 WIDTH = 4.0
 WIDTH_JITTER = 0.3
@@ -62,12 +64,13 @@ def sr_floor(x, y):
     y = np.asarray(y, dtype=float)
 
     def rise(u):
-        return 1.6 / (1.0 + np.exp(-(u - 55.0) / 14.0))
+        return 1.6 / (1.0 + portable.exp(-(u - 55.0) / 14.0))
 
     r = rise(x)
     dr = r * (1.0 - r / 1.6) / 14.0
-    g = r - 1.6 / (1.0 + math.exp(55.0 / 14.0))
-    wave, dwave = 0.1 * np.sin(x / 8.0), 0.1 * np.cos(x / 8.0) / 8.0
+    g = r - 1.6 / (1.0 + portable.exp(55.0 / 14.0))
+    sin, cos = portable.sincos(x / 8.0)
+    wave, dwave = 0.1 * sin, 0.1 * cos / 8.0
     env, denv = r / 1.6, dr / 1.6
     z = g + 0.015 * y + wave * env
     return z, dr + dwave * env + wave * denv, np.full_like(z, 0.015)
@@ -77,8 +80,9 @@ def ex_floor(x, y):
     """Vectorised `course.floor_height_ex` (the EX floor): (z, dz/dx, dz/dy) arrays."""
     x = np.asarray(x, dtype=float)
     y = np.asarray(y, dtype=float)
-    z = 0.009 * x + 0.08 * np.sin(x / 9.0) + 0.01 * y
-    return z, 0.009 + 0.08 * np.cos(x / 9.0) / 9.0, np.full_like(z, 0.01)
+    sin, cos = portable.sincos(x / 9.0)
+    z = 0.009 * x + 0.08 * sin + 0.01 * y
+    return z, 0.009 + 0.08 * cos / 9.0, np.full_like(z, 0.01)
 
 
 def flat_floor(x, y):
@@ -95,14 +99,15 @@ class Rect:
 
     def __init__(self, c, u, a, b, name):
         self.c = np.asarray(c, dtype=float)
-        self.u = np.asarray(u, dtype=float) / np.linalg.norm(u)
+        self.u = np.asarray(u, dtype=float) / portable.norm(u)
         self.v = np.array([-self.u[1], self.u[0]])
         self.a, self.b, self.name = float(a), float(b), name
 
     def distance(self, p):
         d = np.asarray(p[:2], dtype=float) - self.c
-        q = np.maximum(np.abs([d @ self.u, d @ self.v]) - [self.a, self.b], 0.0)
-        return float(np.hypot(*q))
+        q = np.maximum(np.abs([portable.dot(d, self.u), portable.dot(d, self.v)])
+                       - [self.a, self.b], 0.0)
+        return float(portable.hypot(float(q[0]), float(q[1])))
 
 
 class Box:
@@ -114,7 +119,7 @@ class Box:
         self.R = np.asarray(R, dtype=float)
         self.h = np.asarray(h, dtype=float)
         self.name = name
-        self.radius = float(np.linalg.norm(self.h))
+        self.radius = portable.norm(self.h)
 
 
 class Roughness:
@@ -122,28 +127,29 @@ class Roughness:
 
     def __init__(self, seed, n=ROUGHNESS_WAVES, rms=ROUGHNESS_RMS):
         rng = np.random.RandomState(seed + 4001)
-        dirs = rng.standard_normal((n, 3))
-        dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
-        wl = np.exp(rng.uniform(math.log(ROUGHNESS_WAVELENGTHS[0]),
-                                math.log(ROUGHNESS_WAVELENGTHS[1]), n))
+        dirs = portable.standard_normal(rng, (n, 3))
+        dirs /= portable.norm(dirs, axis=-1)[:, None]
+        wl = portable.exp(rng.uniform(portable.log(ROUGHNESS_WAVELENGTHS[0]),
+                                      portable.log(ROUGHNESS_WAVELENGTHS[1]), n))
         self.k = dirs * (2.0 * math.pi / wl)[:, None]
         self.phase = rng.uniform(0.0, 2.0 * math.pi, n)
         # amplitude in proportion to the wavelength: every wave has the same slope, and
         # the surface's slope stays moderate (|grad h| RMS ~0.27 at 15 cm RMS)
-        amp = wl ** 0.75
-        self.amp = amp * rms / math.sqrt(0.5 * np.sum(amp ** 2)) if np.sum(amp) else amp
+        amp = portable.power(wl, 0.75)
+        self.amp = amp * rms / math.sqrt(0.5 * float(portable.dot(amp, amp))) if n else amp
         self.amp32 = self.amp.astype(np.float32)
         self.k32 = self.k.astype(np.float32)
 
     def __call__(self, p):
         p = np.asarray(p, dtype=float)
-        return np.sin(p @ self.k.T + self.phase) @ self.amp
+        return matmul(portable.sin(matmul(p, self.k.T) + self.phase), self.amp)
 
     def value_and_gradient(self, p):
-        """h and its gradient, in float32 (the caster's inner loop; errors ~1e-6 m)."""
-        arg = (np.asarray(p, dtype=float) @ self.k.T + self.phase).astype(np.float32)
-        return (np.sin(arg) @ self.amp32).astype(float), \
-            (np.cos(arg) * self.amp32) @ self.k32
+        """h and its gradient, in float32 (the caster's inner loop; errors ~1e-6 m), by
+        `portable` arithmetic: the same bits on every processor."""
+        s, c = portable.sincos32(matmul(np.asarray(p, dtype=float), self.k.T) + self.phase)
+        c *= self.amp32
+        return matmul(s, self.amp32).astype(float), matmul(c, self.k32)
 
 
 class Tunnel:
@@ -159,7 +165,7 @@ class Tunnel:
             self.drift_widths[drift.name] = w
             pts = np.asarray(drift.points)
             for i, (A, B) in enumerate(zip(pts[:-1], pts[1:])):
-                L = float(np.linalg.norm(B - A))
+                L = portable.norm(B - A)
                 u = (B - A) / L
                 name = '%s/%d' % (drift.name, i)
                 self.rects.append(Rect((A + B) / 2.0, u, L / 2.0 + w / 2.0, w / 2.0, name))
@@ -168,8 +174,8 @@ class Tunnel:
 
     def _timber(self, rng, A, u, L, w, name):
         v = np.array([-u[1], u[0]])
-        yaw = math.atan2(u[1], u[0])
-        c, s = math.cos(yaw), math.sin(yaw)
+        yaw = portable.atan2(float(u[1]), float(u[0]))
+        s, c = portable.sincos(yaw)
         R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
         half = TIMBER_SECTION / 2.0
         s_along = 3.0 + rng.uniform(0.0, TIMBER_SPACING[1] - TIMBER_SPACING[0])
@@ -222,7 +228,7 @@ class Tunnel:
         # return.
         idx = np.flatnonzero(np.isfinite(t))
         df, t0 = d[idx], t[idx]
-        cf = np.abs(np.sum(n[idx] * df, axis=1))
+        cf = np.abs(portable.dot(n[idx], df))
         kind = np.where(use_f[idx], np.where(df[:, 2] < 0.0, -1.0, 1.0), 0.0)  # -1 floor, 1 ceiling
         wall, flo = kind == 0.0, kind != 0.0
         offset = np.where(kind > 0.0, self.height, 0.0)
@@ -234,7 +240,7 @@ class Tunnel:
             g = np.where(wall, cf * (tr - t0) - h, p[:, 2] - z - offset - kind * h)
             if not gradient:
                 return g
-            ghd = np.sum(gh * df, axis=1)
+            ghd = portable.dot(gh, df)
             dg = np.where(wall, cf - ghd,
                           df[:, 2] - fx * df[:, 0] - fy * df[:, 1] - kind * ghd)
             return g, dg
@@ -264,8 +270,8 @@ class Tunnel:
         V = np.array([r.v for r in rects])
         H = np.array([[r.a, r.b] for r in rects])
         rel = o[:2] - C                                   # M x 2
-        p0 = np.stack([np.sum(rel * U, 1), np.sum(rel * V, 1)], axis=1)     # M x 2
-        dd = np.stack([d[:, :2] @ U.T, d[:, :2] @ V.T], axis=2)             # N x M x 2
+        p0 = np.stack([portable.dot(rel, U), portable.dot(rel, V)], axis=1)  # M x 2
+        dd = np.stack([matmul(d[:, :2], U.T), matmul(d[:, :2], V.T)], axis=2)  # N x M x 2
         with np.errstate(divide='ignore', invalid='ignore'):
             t1 = (-H - p0) / dd
             t2 = (H - p0) / dd
@@ -320,7 +326,7 @@ class Tunnel:
         good = (np.abs(p[:, 2] - z - offset) < 1e-3) & (t > 0) & (np.abs(d[:, 2]) > 1e-9)
         n = np.stack([fx, fy, -np.ones(N)], axis=1)
         n = np.where(down[:, None], n, -n)
-        n /= np.linalg.norm(n, axis=1, keepdims=True)
+        n /= portable.norm(n, axis=-1)[:, None]
         return np.where(good, t, np.inf), n
 
     def _timber_hits(self, o, d, max_range):
@@ -330,17 +336,18 @@ class Tunnel:
                                 np.array([b.h for b in self.boxes]).reshape(-1, 3),
                                 np.array([b.radius for b in self.boxes]))
         C, R, Hh, rad = self._box_arrays
-        near = np.linalg.norm(C - o, axis=1) <= max_range + rad
+        near = portable.norm(C - o, axis=-1) <= max_range + rad
         N = len(d)
         if not near.any():
             return np.full(N, np.inf)
         C, R, Hh = C[near], R[near], Hh[near]
-        p0 = np.einsum('mji,mj->mi', R, o - C)            # M x 3, box frame
+        rel = o - C
+        p0 = R[:, 0, :] * rel[:, 0:1] + R[:, 1, :] * rel[:, 1:2] + R[:, 2, :] * rel[:, 2:3]  # box frame
         t_in = np.full((N, len(C)), -np.inf)
         t_out = np.full((N, len(C)), np.inf)
         with np.errstate(divide='ignore', invalid='ignore'):
             for i in range(3):
-                inv = 1.0 / (d @ R[:, :, i].T)            # N x M; +-inf when parallel
+                inv = 1.0 / matmul(d, R[:, :, i].T)       # N x M; +-inf when parallel
                 t1 = (-Hh[:, i] - p0[:, i]) * inv
                 t2 = (Hh[:, i] - p0[:, i]) * inv
                 # fmin/fmax skip the NaN of a ray parallel to a slab face it lies in

@@ -24,14 +24,17 @@ on the same rough surfaces the simulated LiDAR sees (`Tunnel.cast`):
 Sample positions are cell centres of each face's grid, the grid's step the face's length
 divided by ceil(length / spacing): deterministic, uniform to within a few percent on the
 smooth surface (the roughness stretches it by ~8 % on average). Coordinates are rounded
-to 1 mm, a real survey's resolution, which also makes the bytes the same on every x86-64
-CPU: numpy's sin may differ in the last bit with the SIMD it picks (AVX-512 or not), far
-below a millimetre.
+to 1 mm, a real survey's resolution. Rounding alone would not make the bytes the same
+on every x86-64 processor (a value a last bit from a millimetre boundary rounds either
+way), so the arithmetic is `sim.portable`'s, which does not depend on the processor.
 """
 
 import math
 
 import numpy as np
+
+from . import portable
+from .portable import matmul
 
 from .tunnel import HEIGHT
 
@@ -56,31 +59,33 @@ def _in_rects(xy, rects, margin=_MARGIN):
     inside = np.zeros(len(xy), dtype=bool)
     for r in rects:
         d = xy - r.c
-        inside |= (np.abs(d @ r.u) < r.a - margin) & (np.abs(d @ r.v) < r.b - margin)
+        inside |= (np.abs(portable.dot(d, r.u)) < r.a - margin) & \
+            (np.abs(portable.dot(d, r.v)) < r.b - margin)
     return inside
 
 
 def _in_boxes(p, boxes, margin=_MARGIN):
     inside = np.zeros(len(p), dtype=bool)
     for b in boxes:
-        local = (p - b.c) @ b.R
+        local = matmul(p - b.c, b.R)
         inside |= np.all(np.abs(local) < b.h - margin, axis=1)
     return inside
 
 
 def _near(items, centre, radius, item_radius):
     return [it for it in items
-            if np.linalg.norm(np.asarray(it.c[:2]) - centre[:2]) <= radius + item_radius(it)]
+            if portable.norm(np.asarray(it.c[:2]) - centre[:2]) <= radius + item_radius(it)]
 
 
 def _rect_radius(r):
-    return math.hypot(r.a, r.b)
+    return portable.hypot(r.a, r.b)
 
 
 def _h_and_gradient(roughness, p):
-    """h(p) and its gradient in float64 (the surface, not the caster's float32 steps)."""
-    arg = p @ roughness.k.T + roughness.phase
-    return np.sin(arg) @ roughness.amp, (np.cos(arg) * roughness.amp) @ roughness.k
+    """h(p) and its gradient in float64 (the surface, not the caster's float32 steps), by
+    `portable` arithmetic (the same bits on every processor)."""
+    sin, cos = portable.sincos(matmul(p, roughness.k.T) + roughness.phase)
+    return matmul(sin, roughness.amp), matmul(cos * roughness.amp, roughness.k)
 
 
 def _displace_walls(roughness, q, n):
@@ -89,7 +94,7 @@ def _displace_walls(roughness, q, n):
     d = roughness(q)
     for _ in range(NEWTON_ITERATIONS):
         h, g = _h_and_gradient(roughness, q + d[:, None] * n)
-        slope = np.sum(g * n, axis=1)
+        slope = portable.dot(g, n)
         d = d - (d - h) / np.where(np.abs(1.0 - slope) > 1e-6, 1.0 - slope, 1.0)
     return q + d[:, None] * n
 
@@ -136,11 +141,11 @@ def _in_rock(p, h, tunnel, r, others, skip=None, vertical=True):
         if k == skip:
             continue
         rel = p[:, :2] - centre
-        beyond = rel @ normal
+        beyond = portable.dot(rel, normal)
         near = beyond >= h
         if not near.any():
             continue
-        foot = centre + np.clip(rel[near] @ along, -length / 2, length / 2)[:, None] * along
+        foot = centre + np.clip(portable.dot(rel[near], along), -length / 2, length / 2)[:, None] * along
         idx = np.flatnonzero(near)
         rock[idx[~_in_rects(foot, others)]] = True
     return rock
@@ -150,7 +155,7 @@ def _rect_surfaces(tunnel, i, spacing, region):
     """The kept rough samples of rectangle i's walls, floor and ceiling."""
     r = tunnel.rects[i]
     rough = tunnel.roughness
-    reach = float(np.sum(rough.amp))          # |h| <= the sum of the amplitudes
+    reach = math.fsum(rough.amp.tolist())     # |h| <= the sum of the amplitudes
     radius = _rect_radius(r) + spacing
     others = _near([o for j, o in enumerate(tunnel.rects) if j != i], r.c, radius, _rect_radius)
     earlier = _near(tunnel.rects[:i], r.c, radius, _rect_radius)
@@ -202,7 +207,7 @@ def _box_faces(tunnel, k, spacing, region):
             local = np.zeros((U.size, 3))
             local[:, axis] = side * b.h[axis]
             local[:, a1], local[:, a2] = U.ravel(), V.ravel()
-            out.append(b.c + local @ b.R.T)
+            out.append(b.c + matmul(local, b.R.T))
     p = np.concatenate(out)
     f = tunnel.floor(p[:, 0], p[:, 1])[0]
     rects = _near(tunnel.rects, b.c, b.radius + spacing, _rect_radius)
@@ -227,5 +232,5 @@ def surface_points(tunnel, spacing=DEFAULT_SPACING, timber=True, region=None):
     if timber:
         parts += [_box_faces(tunnel, k, spacing, region) for k in range(len(tunnel.boxes))]
     p = np.concatenate(parts) if parts else np.zeros((0, 3))
-    # 1 mm, as a survey: also the same bytes whatever SIMD numpy's sin used
+    # 1 mm, as a survey
     return np.round(p, 3)
