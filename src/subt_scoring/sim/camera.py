@@ -64,8 +64,9 @@ import numpy as np
 
 from ..coding import image_codecs
 from ..errors import SubtScoringError
-from . import bagwriting
+from . import bagwriting, portable
 from . import run as sample_run
+from .portable import matmul
 
 WIDTH, HEIGHT = sample_run.WIDTH, sample_run.HEIGHT
 FX, FY, CX, CY = sample_run.FX, sample_run.FY, sample_run.CX, sample_run.CY
@@ -126,10 +127,10 @@ class TagPlate:
         self.tag_id = int(tag_id)
         self.centre = np.asarray(centre, dtype=float)
         n = np.asarray(normal, dtype=float)
-        self.normal = n / np.linalg.norm(n)
+        self.normal = n / portable.norm(n)
         up = np.asarray(up, dtype=float)
-        up = up - self.normal * (up @ self.normal)
-        self.up = up / np.linalg.norm(up)
+        up = up - self.normal * portable.dot(up, self.normal)
+        self.up = up / portable.norm(up)
         # A viewer looking at the tag (along -normal) with `up` up has its right along:
         self.right = np.cross(-self.normal, self.up)
         self.size = float(size)
@@ -149,11 +150,11 @@ class TagPlate:
         return np.array([c + sr * h * r + su * h * u for sr in (-1, 1) for su in (-1, 1)])
 
     def hit(self, o, d):
-        denom = d @ self.normal
+        denom = portable.dot(d, self.normal)
         with np.errstate(divide='ignore', invalid='ignore'):
-            t = ((self.centre - o) @ self.normal) / denom
+            t = portable.dot(self.centre - o, self.normal) / denom
         p = o + t[:, None] * d - self.centre
-        x, y = p @ self.right, p @ self.up
+        x, y = portable.dot(p, self.right), portable.dot(p, self.up)
         ok = (t > 0) & (np.abs(x) < self.half) & (np.abs(y) < self.half) & (denom < 0)
         col = np.clip(np.floor(x / self.cell + 0.5 * self.cells), 0, self.cells - 1).astype(int)
         row = np.clip(np.floor(0.5 * self.cells - y / self.cell), 0, self.cells - 1).astype(int)
@@ -199,14 +200,14 @@ class Sphere:
 
     def hit(self, o, d):
         oc = o - self.centre
-        a = np.einsum('ij,ij->i', d, d)
-        b = d @ oc
-        disc = b * b - a * (oc @ oc - self.radius ** 2)
+        a = portable.dot(d, d)
+        b = portable.dot(d, oc)
+        disc = b * b - a * (portable.dot(oc, oc) - self.radius ** 2)
         sq = np.sqrt(np.maximum(disc, 0.0))
         t = (-b - sq) / a
         ok = (disc > 0) & (t > 0)
         p = o + t[:, None] * d - self.centre
-        cos = np.abs(np.einsum('ij,ij->i', p, d)) / self.radius
+        cos = np.abs(portable.dot(p, d)) / self.radius
         albedo = np.broadcast_to(self.colour, d.shape)
         return np.where(ok, t, np.inf), albedo, cos
 
@@ -223,10 +224,10 @@ class Tunnel:
         self.origin = np.asarray(origin, dtype=float)
         a = np.asarray(axis, dtype=float)
         a = np.array([a[0], a[1], 0.0])
-        self.axis = a / np.linalg.norm(a)
+        self.axis = a / portable.norm(a)
         self.lateral = np.cross([0.0, 0.0, 1.0], self.axis)
         n = np.asarray(floor_normal, dtype=float)
-        self.floor_normal = n / np.linalg.norm(n)
+        self.floor_normal = n / portable.norm(n)
         self.half_width = float(half_width)
         self.height = float(height)
 
@@ -245,9 +246,9 @@ class Tunnel:
     def hit(self, o, d):
         """First hit of rays o + t d (t > 0) from inside: (t, albedo, |cos| * |d|)."""
         n, lat, ax = (v.astype(d.dtype) for v in (self.floor_normal, self.lateral, self.axis))
-        dn, dl = d @ n, d @ lat
-        h0 = float((self.origin - o) @ self.floor_normal)   # the floor along n (< 0)
-        w0 = float((self.origin - o) @ self.lateral)
+        dn, dl = matmul(d, n), matmul(d, lat)
+        h0 = float(portable.dot(self.origin - o, self.floor_normal))   # the floor along n (< 0)
+        w0 = float(portable.dot(self.origin - o, self.lateral))
         with np.errstate(divide='ignore', invalid='ignore'):
             down = dn < 0
             tv = np.where(down, h0, h0 + self.height) / dn
@@ -259,10 +260,10 @@ class Tunnel:
         kind = np.where(wall, 2, np.where(down, 0, 1))
         cos = np.abs(np.where(wall, dl, dn))
         tt = np.where(np.isfinite(t), t, 0.0)
-        s1 = float(o @ self.axis) + tt * (d @ ax)
-        s2 = float(o @ self.lateral + o[2]) + tt * (dl + d[:, 2])
-        tex = (1.0 + 0.10 * np.sin(1.7 * s1 + 0.3) * np.sin(2.3 * s2) +
-               0.06 * np.sin(4.1 * s1 - 2.9 * s2)).astype(d.dtype)
+        s1 = float(portable.dot(o, self.axis)) + tt * matmul(d, ax)
+        s2 = float(portable.dot(o, self.lateral) + o[2]) + tt * (dl + d[:, 2])
+        tex = (1.0 + 0.10 * portable.sin(1.7 * s1 + 0.3) * portable.sin(2.3 * s2) +
+               0.06 * portable.sin(4.1 * s1 - 2.9 * s2)).astype(d.dtype)
         albedo = self.ALBEDO[kind] * tex[:, None]
         return t, albedo, cos
 
@@ -339,13 +340,13 @@ def marker_texture(tag_id, quiet_cells=QUIET_CELLS):
 
 def camera_pose(T_darpa_base):
     """T_darpa_camera (optical frame) of a base pose."""
-    return np.asarray(T_darpa_base) @ sample_run.camera_transform()
+    return matmul(np.asarray(T_darpa_base), sample_run.camera_transform())
 
 
 def project(T_darpa_camera, p_darpa):
     """(u, v, z) of darpa points (N x 3) in the image (pixel centres at integers)."""
     T = sample_run.invert(np.asarray(T_darpa_camera))
-    p = np.atleast_2d(p_darpa) @ T[:3, :3].T + T[:3, 3]
+    p = matmul(np.atleast_2d(p_darpa), T[:3, :3].T) + T[:3, 3]
     with np.errstate(divide='ignore', invalid='ignore'):
         return np.stack([CX + FX * p[:, 0] / p[:, 2], CY + FY * p[:, 1] / p[:, 2], p[:, 2]], axis=1)
 
@@ -390,10 +391,10 @@ def render_frame(T_darpa_camera, scene=None, tunnel=None):
     T = np.asarray(T_darpa_camera, dtype=float)
     scene = scene or default_scene()
     if tunnel is None:
-        tunnel = Tunnel.at_pose(T @ sample_run.invert(sample_run.camera_transform()))
+        tunnel = Tunnel.at_pose(matmul(T, sample_run.invert(sample_run.camera_transform())))
     R, o = T[:3, :3], T[:3, 3]
     rays = _camera_rays(1).reshape(-1, 3)
-    d = rays @ R.T.astype(np.float32)
+    d = matmul(rays, R.T.astype(np.float32))
     t, albedo, cos = tunnel.hit(o, d)
     colour = _radiance(albedo, cos, t, _ray_norms()).reshape(HEIGHT, WIDTH, 3)
     depth = t.reshape(HEIGHT, WIDTH).copy()
@@ -410,7 +411,7 @@ def render_frame(T_darpa_camera, scene=None, tunnel=None):
 
 def _ray_norms():
     if 'norms' not in _RAYS:
-        _RAYS['norms'] = np.linalg.norm(_camera_rays(1).reshape(-1, 3), axis=1)
+        _RAYS['norms'] = portable.norm(_camera_rays(1).reshape(-1, 3), axis=-1)
     return _RAYS['norms']
 
 
@@ -424,7 +425,7 @@ def _background_image():
 def _draw(obj, ss, T, colour, depth):
     """Ray-cast one object over its image bounding rectangle, in place."""
     pts = obj.bound_points()
-    if np.min(np.linalg.norm(pts - T[:3, 3], axis=1)) > FOG_END:
+    if np.min(portable.norm(pts - T[:3, 3], axis=-1)) > FOG_END:
         return                     # fully in the fog
     uvz = project(T, pts)
     if np.all(uvz[:, 2] <= 0.05):
@@ -441,18 +442,22 @@ def _draw(obj, ss, T, colour, depth):
     R, o = T[:3, :3], T[:3, 3]
     h, w = v1 - v0, u1 - u0
     # the pixel's own ray decides depth; subsamples blend colour (anti-aliasing)
-    centre = _camera_rays(1)[v0:v1, u0:u1].reshape(-1, 3) @ R.T
+    centre = matmul(_camera_rays(1)[v0:v1, u0:u1].reshape(-1, 3), R.T)
     t_c, _, _ = obj.hit(o, centre)
     cur = depth[v0:v1, u0:u1].reshape(-1)
     nearer = t_c < cur
-    sub = _camera_rays(ss)[v0:v1, u0:u1].reshape(-1, 3) @ R.T
+    sub = matmul(_camera_rays(ss)[v0:v1, u0:u1].reshape(-1, 3), R.T)
     t_s, alb, cos = obj.hit(o, sub)
-    rad = _radiance(alb, cos, np.where(np.isfinite(t_s), t_s, 0.0), np.linalg.norm(sub, axis=1))
+    rad = _radiance(alb, cos, np.where(np.isfinite(t_s), t_s, 0.0), portable.norm(sub, axis=-1))
     old = colour[v0:v1, u0:u1].reshape(-1, 3)
     old_s = np.repeat(old, ss * ss, axis=0)
     cur_s = np.repeat(cur, ss * ss)
     wins = (t_s < cur_s)[:, None]
-    mixed = np.where(wins, rad, old_s).reshape(h * w, ss * ss, 3).mean(axis=1)
+    samples = np.where(wins, rad, old_s).reshape(h * w, ss * ss, 3)
+    mixed = samples[:, 0]
+    for j in range(1, ss * ss):     # the mean in a fixed order
+        mixed = mixed + samples[:, j]
+    mixed = mixed / (ss * ss)
     if not np.any(wins):
         return
     colour[v0:v1, u0:u1] = mixed.reshape(h, w, 3)
@@ -503,7 +508,7 @@ def _window_tunnel(run, win):
         for e in run.fiducials + run.reports:
             if e['k'] == k:
                 p = np.asarray(e['true_position']) - tunnel.origin
-                need = max(need, abs(p @ tunnel.lateral) + 0.8)
+                need = max(need, abs(float(portable.dot(p, tunnel.lateral))) + 0.8)
     tunnel.half_width = need
     return tunnel
 
