@@ -19,8 +19,8 @@ The estimators and the frame algebra are the ROS-free `subt_scoring.lidar_odomet
   scoring_node compares with the bag's count (the results' "slam_input").
 
 Parameters: ~cloud_topic, ~robot (chinook), ~map_frame (map), ~odom_frame
-(<robot>/odom), ~base_frame (<robot>/base), ~path_every (10), ~tf_timeout (2 s, ROS
-time), and the estimator's own (`subt_scoring.lidar_odometry.<System>.PARAMETERS`,
+(<robot>/odom), ~base_frame (<robot>/base), ~path_every (10), ~tf_timeout (10 s, wall
+time: how long a cloud waits for its TF), and the estimator's own (`subt_scoring.lidar_odometry.<System>.PARAMETERS`,
 e.g. ~voxel_size, ~max_range).
 """
 
@@ -47,7 +47,7 @@ class LidarOdometryNode:
         self.odom_frame = rospy.get_param('~odom_frame', robot + '/odom')
         self.base_frame = rospy.get_param('~base_frame', robot + '/base')
         self.path_every = max(1, int(rospy.get_param('~path_every', 10)))
-        self.tf_timeout = rospy.Duration(float(rospy.get_param('~tf_timeout', 2.0)))
+        self.tf_timeout = float(rospy.get_param('~tf_timeout', 10.0))
         parameters = {p: rospy.get_param('~' + p) for p in ESTIMATORS[estimator_name].PARAMETERS
                       if rospy.has_param('~' + p)}
         self.estimator = make_estimator(estimator_name, parameters)
@@ -72,8 +72,20 @@ class LidarOdometryNode:
         return len(self.track.stamps_ns) if self.track else 0
 
     def lookup(self, parent, child, stamp):
-        return transform_to_matrix(
-            self.buffer.lookup_transform(parent, child, stamp, self.tf_timeout).transform)
+        """T_parent_child at `stamp`, waiting up to ~tf_timeout of WALL time for it: TF
+        relayed by tf_filter can arrive after the cloud on a loaded machine, and tf2's own
+        timeout sleeps in ROS time, which stops with the bag's /clock when the player ends
+        while this node is still behind (it then waited for ever, and the last scans were
+        never processed)."""
+        deadline = time.time() + self.tf_timeout
+        while True:
+            try:
+                return transform_to_matrix(
+                    self.buffer.lookup_transform(parent, child, stamp).transform)
+            except tf2_ros.TransformException:
+                if time.time() >= deadline or rospy.is_shutdown():
+                    raise
+                time.sleep(0.005)
 
     def on_cloud(self, msg):
         stamp = msg.header.stamp
