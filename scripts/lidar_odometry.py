@@ -6,8 +6,9 @@ The estimators and the frame algebra are the ROS-free `subt_scoring.lidar_odomet
 
 - subscribes to ~cloud_topic (/chinook/ouster/points, sensor_msgs/PointCloud2); clouds
   are never dropped on purpose (the odometries' constant-velocity prediction assumes
-  consecutive scans): the queue is deep, and `behind` counts clouds older than 1 s of
-  ROS time when processed;
+  consecutive scans): the callback only queues them (unbounded), one worker thread
+  registers them in order, and `behind` counts clouds older than 1 s of ROS time when
+  processed;
 - looks the static base -> sensor mount and the wheel odometry T_odom_base up in TF at
   each cloud's own stamp;
 - publishes `map -> <robot>/odom` on /tf at the cloud's stamp (the live correction) and
@@ -24,6 +25,8 @@ time: how long a cloud waits for its TF), and the estimator's own (`subt_scoring
 e.g. ~voxel_size, ~max_range).
 """
 
+import queue
+import threading
 import time
 
 import rospy
@@ -62,7 +65,15 @@ class LidarOdometryNode:
         self.behind = 0
         self.seconds = 0.0
         topic = rospy.get_param('~cloud_topic', '/%s/ouster/points' % robot)
-        self.sub = rospy.Subscriber(topic, PointCloud2, self.on_cloud, queue_size=10000,
+        # rospy runs a subscriber's callback in the thread that reads its socket: a
+        # registration there stops the reading, the player's outgoing queue (rosbag play
+        # --queue, 100) fills and drops, and what is in it when the player exits is lost
+        # (on this machine KISS-ICP at 3x lost the last 25-127 scans). The callback only
+        # queues the cloud; one worker registers them in order.
+        self.inbox = queue.Queue()
+        self.worker = threading.Thread(target=self.work, name='registration', daemon=True)
+        self.worker.start()
+        self.sub = rospy.Subscriber(topic, PointCloud2, self.inbox.put, queue_size=10000,
                                     buff_size=2 ** 26, tcp_nodelay=True)
         rospy.loginfo('%s: %s on %s, publishing %s -> %s', self.name, estimator_name, topic,
                       self.map_frame, self.odom_frame)
@@ -86,6 +97,14 @@ class LidarOdometryNode:
                 if time.time() >= deadline or rospy.is_shutdown():
                     raise
                 time.sleep(0.005)
+
+    def work(self):
+        while not rospy.is_shutdown():
+            try:
+                msg = self.inbox.get(timeout=0.5)
+            except queue.Empty:
+                continue
+            self.on_cloud(msg)
 
     def on_cloud(self, msg):
         stamp = msg.header.stamp
