@@ -69,14 +69,29 @@ def _kernels(r):
     return r + r * z * _horner(_SIN, z), 1.0 + z * _horner(_COS, z)
 
 
+def _sincos_float(x):
+    """sincos of a Python float: the same operations as the array path, unrolled (the
+    route's loops call it a few hundred thousand times)."""
+    n = math.floor(x * TWO_OVER_PI + 0.5)
+    f = float(n)
+    r = ((x - f * PIO2_1) - f * PIO2_2) - f * PIO2_3
+    z = r * r
+    s1, s2, s3, s4, s5, s6, s7, s8, s9 = _SIN
+    c1, c2, c3, c4, c5, c6, c7, c8, c9, c10 = _COS
+    s = r + r * z * (((((((((s9 * z + s8) * z + s7) * z + s6) * z + s5) * z + s4) * z + s3)
+                         * z + s2) * z + s1))
+    c = 1.0 + z * ((((((((((c10 * z + c9) * z + c8) * z + c7) * z + c6) * z + c5) * z + c4)
+                         * z + c3) * z + c2) * z + c1))
+    q = n & 3
+    return ((s, c), (c, -s), (-s, -c), (-c, s))[q]
+
+
 def sincos(x):
     """(sin x, cos x), x in radians."""
+    if type(x) is float:            # noqa: E721  (the fast path; np.float64 goes below)
+        return _sincos_float(x)
     if _is_scalar(x):
-        x = float(x)
-        n = math.floor(x * TWO_OVER_PI + 0.5)
-        s, c = _kernels(_reduce_pio2(x, float(n)))
-        q = n & 3
-        return ((s, c), (c, -s), (-s, -c), (-c, s))[q]
+        return _sincos_float(float(x))
     x = np.asarray(x, dtype=float)
     n = np.floor(x * TWO_OVER_PI + 0.5)
     s, c = _kernels(_reduce_pio2(x, n))
@@ -242,9 +257,15 @@ def matmul(A, B):
     a1, b1 = A.ndim == 1, B.ndim == 1
     A2 = A[None, :] if a1 else A
     B2 = B[:, None] if b1 else B
-    out = A2[..., :, 0:1] * B2[..., 0:1, :]
-    for j in range(1, A2.shape[-1]):
-        out = out + A2[..., :, j:j + 1] * B2[..., j:j + 1, :]
+    k = A2.shape[-1]
+    if k <= 4 and A2.ndim == 2 and B2.ndim == 2:
+        # poses: one product array, summed over k by add.reduce, which adds fewer than
+        # 8 terms one after the other in index order (numpy's pairwise sum starts at 8)
+        out = (A2[:, :, None] * B2[None, :, :]).sum(axis=1)
+    else:
+        out = A2[..., :, 0:1] * B2[..., 0:1, :]
+        for j in range(1, k):
+            out = out + A2[..., :, j:j + 1] * B2[..., j:j + 1, :]
     if b1:
         out = out[..., 0]
     if a1:
