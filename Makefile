@@ -236,11 +236,12 @@ slam-venv: | system
 	  touch $(SLAM_VENV)/.installed; \
 	fi
 
-# The heavier LiDAR rostests, out of `make test` (its budget): GenZ-ICP on sr_lidar
+# The heavier LiDAR tests, out of `make test` (its budget): GenZ-ICP on sr_lidar
 # (sample_run_genz_icp.test, about 1.5 minutes) and KISS-SLAM's loop closure on the loop
 # run (sample_run_kiss_slam.test, about 2 minutes), which needs .venv-slam and the loop
 # run's bag (sr_lidar_loop, 180 s with a simulated Ouster, 204 MB, generated here the
-# first time in about 3 minutes).
+# first time in about 3 minutes); then test/slam: the KISS-ICP and GenZ-ICP cells on sr_lidar
+# quiet and beside two CPU hogs give the same Table I numbers and report positions.
 LOOP_BAG := $(ROOT)/artifacts/sr_lidar_loop.bag
 $(LOOP_BAG): | build
 	@$(STEP) "bags: artifacts/sr_lidar_loop.bag (about 3 minutes)" $(WS)/bags.log bash -c "$(ROSENV) \
@@ -254,6 +255,11 @@ test-slam: build slam-venv $(LOOP_BAG)
 	    echo "$$t: passed ($$(( $$(date +%s) - start )) s)"; \
 	  else rc=1; grep -E "FAILURE|ERROR|RESULT" $(WS)/$$t.log | tail -n 20; \
 	    echo "$$t: FAILED (see $(WS)/$$t.log)"; fi; done; \
+	start=$$(date +%s); \
+	if $(ROSENV) $(PY) -m pytest -q test/slam > $(WS)/test_slam_reproducible.log 2>&1; then \
+	  echo "test/slam (KISS-ICP and GenZ-ICP quiet and beside two CPU hogs): passed ($$(( $$(date +%s) - start )) s)"; \
+	else rc=1; tail -n 30 $(WS)/test_slam_reproducible.log; \
+	  echo "test/slam: FAILED (see $(WS)/test_slam_reproducible.log)"; fi; \
 	echo "make test-slam: $$([ $$rc = 0 ] && echo passed || echo failed)"; exit $$rc
 
 # Benchmarks: every plain script under bench/, run with the workspace sourced; each
