@@ -192,7 +192,9 @@ RUNS = {
             ('backpack', 2, 5, 5, 6.0),
             ('fire_extinguisher', 8, 5, 5, 4.0),
         ),
-        odometry=ODOMETRY, seed_offset=100, floor=course.floor_height_ex,
+        # 108, not 100, since the odometry's normal deviates are portable.standard_normal's:
+        # with 100 its drift stayed under 4.4 m and no report was missed, as the run must
+        odometry=ODOMETRY, seed_offset=108, floor=course.floor_height_ex,
         t0_ns=1566250803 * 1000000000 + 120000000),
 }
 
