@@ -33,14 +33,19 @@ def cells(tmp_path_factory):
     manifest.write_text(textwrap.dedent('''\
         runs:
           - bag: %s
+            name: sr_lidar_3x
             rate: 3
+          - bag: %s
+            name: sr_lidar_2x
+            rate: 2
         systems:
           - name: KISS-ICP
             system: kiss_icp
+            runs: [sr_lidar_3x]
           - name: GenZ-ICP
             system: genz_icp
-            args: {rate: 2}
-        ''' % BAG))
+            runs: [sr_lidar_2x]
+        ''' % (BAG, BAG)))
     return {spec.system: spec for spec in plan(read_manifest(str(manifest)))}
 
 
@@ -76,8 +81,12 @@ def test_every_scan_processed(quiet, loaded, system):
 @pytest.mark.parametrize('system', SYSTEMS)
 def test_same_table_row_beside_two_hogs(quiet, loaded, system):
     assert table_rows(loaded[system], system) == table_rows(quiet[system], system)
-    for key in ('score', 'reports', 'rmse', 'min_error', 'max_error', 'score_2d', 'rmse_2d'):
+    for key in ('score', 'reports', 'score_2d'):
         assert loaded[system][key] == quiet[system][key], key
+    # the unrounded metrics: measured to differ by ~1e-16 m between runs (the scoring's
+    # own float sums), never in what Table I prints
+    for key in ('rmse', 'min_error', 'max_error', 'rmse_2d', 'min_error_2d', 'max_error_2d'):
+        assert abs(loaded[system][key] - quiet[system][key]) <= POSITION_TOLERANCE, key
 
 
 @pytest.mark.parametrize('system', SYSTEMS)
