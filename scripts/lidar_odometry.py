@@ -6,22 +6,27 @@ The estimators and the frame algebra are the ROS-free `subt_scoring.lidar_odomet
 
 - subscribes to ~cloud_topic (/chinook/ouster/points, sensor_msgs/PointCloud2); clouds
   are never dropped on purpose (the odometries' constant-velocity prediction assumes
-  consecutive scans): the queue is deep, and `behind` counts clouds older than 1 s of
-  ROS time when processed;
+  consecutive scans): the callback only queues them (unbounded), one worker thread
+  registers them in order, and `behind` counts clouds older than 1 s of ROS time when
+  processed;
 - looks the static base -> sensor mount and the wheel odometry T_odom_base up in TF at
   each cloud's own stamp;
 - publishes `map -> <robot>/odom` on /tf at the cloud's stamp (the live correction) and
   ~path (nav_msgs/Path of `<robot>/base` in `map`, latched) every ~path_every clouds
   and within a second of wall time after the last one; for a system that revises its
   past (KISS-SLAM's pose graph) the Path holds the revised poses: the final one is the
-  posterior trajectory (`subt_score score --posterior-topic /<node>/path`).
+  posterior trajectory (`subt_score score --posterior-topic /<node>/path`);
+- publishes ~processed (std_msgs/UInt32, latched): the clouds registered so far, which
+  scoring_node compares with the bag's count (the results' "slam_input").
 
 Parameters: ~cloud_topic, ~robot (chinook), ~map_frame (map), ~odom_frame
-(<robot>/odom), ~base_frame (<robot>/base), ~path_every (10), ~tf_timeout (2 s, ROS
-time), and the estimator's own (`subt_scoring.lidar_odometry.<System>.PARAMETERS`,
+(<robot>/odom), ~base_frame (<robot>/base), ~path_every (10), ~tf_timeout (10 s, wall
+time: how long a cloud waits for its TF), and the estimator's own (`subt_scoring.lidar_odometry.<System>.PARAMETERS`,
 e.g. ~voxel_size, ~max_range).
 """
 
+import queue
+import threading
 import time
 
 import rospy
@@ -29,6 +34,7 @@ import tf2_ros
 from geometry_msgs.msg import TransformStamped
 from nav_msgs.msg import Path
 from sensor_msgs.msg import PointCloud2
+from std_msgs.msg import UInt32
 
 from subt_scoring.errors import SubtScoringError
 from subt_scoring.lidar_odometry import ESTIMATORS, OdometryTrack, make_estimator, xyz_from_cloud
@@ -44,7 +50,7 @@ class LidarOdometryNode:
         self.odom_frame = rospy.get_param('~odom_frame', robot + '/odom')
         self.base_frame = rospy.get_param('~base_frame', robot + '/base')
         self.path_every = max(1, int(rospy.get_param('~path_every', 10)))
-        self.tf_timeout = rospy.Duration(float(rospy.get_param('~tf_timeout', 2.0)))
+        self.tf_timeout = float(rospy.get_param('~tf_timeout', 10.0))
         parameters = {p: rospy.get_param('~' + p) for p in ESTIMATORS[estimator_name].PARAMETERS
                       if rospy.has_param('~' + p)}
         self.estimator = make_estimator(estimator_name, parameters)
@@ -52,12 +58,22 @@ class LidarOdometryNode:
         self.listener = tf2_ros.TransformListener(self.buffer)
         self.broadcaster = tf2_ros.TransformBroadcaster()
         self.path_pub = rospy.Publisher('~path', Path, queue_size=2, latch=True)
+        self.processed_pub = rospy.Publisher('~processed', UInt32, queue_size=1, latch=True)
+        self.processed_pub.publish(UInt32(0))
         self.track = None
         self.dirty = False
         self.behind = 0
         self.seconds = 0.0
         topic = rospy.get_param('~cloud_topic', '/%s/ouster/points' % robot)
-        self.sub = rospy.Subscriber(topic, PointCloud2, self.on_cloud, queue_size=10000,
+        # rospy runs a subscriber's callback in the thread that reads its socket: a
+        # registration there stops the reading, the player's outgoing queue (rosbag play
+        # --queue, 100) fills and drops, and what is in it when the player exits is lost
+        # (on this machine KISS-ICP at 3x lost the last 25-127 scans). The callback only
+        # queues the cloud; one worker registers them in order.
+        self.inbox = queue.Queue()
+        self.worker = threading.Thread(target=self.work, name='registration', daemon=True)
+        self.worker.start()
+        self.sub = rospy.Subscriber(topic, PointCloud2, self.inbox.put, queue_size=10000,
                                     buff_size=2 ** 26, tcp_nodelay=True)
         rospy.loginfo('%s: %s on %s, publishing %s -> %s', self.name, estimator_name, topic,
                       self.map_frame, self.odom_frame)
@@ -67,8 +83,28 @@ class LidarOdometryNode:
         return len(self.track.stamps_ns) if self.track else 0
 
     def lookup(self, parent, child, stamp):
-        return transform_to_matrix(
-            self.buffer.lookup_transform(parent, child, stamp, self.tf_timeout).transform)
+        """T_parent_child at `stamp`, waiting up to ~tf_timeout of WALL time for it: TF
+        relayed by tf_filter can arrive after the cloud on a loaded machine, and tf2's own
+        timeout sleeps in ROS time, which stops with the bag's /clock when the player ends
+        while this node is still behind (it then waited for ever, and the last scans were
+        never processed)."""
+        deadline = time.time() + self.tf_timeout
+        while True:
+            try:
+                return transform_to_matrix(
+                    self.buffer.lookup_transform(parent, child, stamp).transform)
+            except tf2_ros.TransformException:
+                if time.time() >= deadline or rospy.is_shutdown():
+                    raise
+                time.sleep(0.005)
+
+    def work(self):
+        while not rospy.is_shutdown():
+            try:
+                msg = self.inbox.get(timeout=0.5)
+            except queue.Empty:
+                continue
+            self.on_cloud(msg)
 
     def on_cloud(self, msg):
         stamp = msg.header.stamp
@@ -92,6 +128,7 @@ class LidarOdometryNode:
         ts.child_frame_id = self.odom_frame
         ts.transform = matrix_to_transform(T_map_odom)
         self.broadcaster.sendTransform(ts)
+        self.processed_pub.publish(UInt32(self.count))
         self.dirty = True
         if self.count % self.path_every == 1 or self.path_every == 1:
             self.publish_path()
