@@ -329,7 +329,9 @@ ONLINE_ONLY = {
     'src/subt_scoring/tf_delivery.py': ['rate', 'bag_samples', 'received', 'missing',
                                         'backlog_s', 'hint', 'of', 'first_missing',
                                         'last_received', 'last_in_bag'],
-    'scripts/scoring_node': ['tf_delivery', 'path_darpa'],
+    'scripts/scoring_node': ['tf_delivery', 'path_darpa', 'slam_input'],
+    # a LiDAR SLAM's input and what it took (scoring_node, with slam:=)
+    'src/subt_scoring/slam_input.py': ['topic', 'scans', 'processed', 'dropped'],
     # map_scoring's ~finish: the results' "map" block of a live run
     'scripts/map_scoring': ['comparisons', 'skipped_states', 'thinned', 'export'],
 }
