@@ -138,6 +138,22 @@ class LidarOdometryRunCheck(RecordingChecks, unittest.TestCase):
         self.assertEqual(res.get('slam_input'), {'topic': topic, 'scans': scans,
                                                  'processed': scans, 'dropped': 0})
 
+    def test_the_map_has_every_scan(self):
+        """map_scoring (map_topic:= the scans): every scan of the bag (counted here from its
+        index) placed by the system's TF, none given up on, however far the SLAM lagged."""
+        import rosbag
+        topic = rospy.get_param('~map_topic', '')
+        if not topic:
+            self.skipTest('no map_topic')
+        block = self.results().get('map')
+        self.assertIsNotNone(block, 'the results have no "map" block')
+        with rosbag.Bag(rospy.get_param('~bag')) as bag:
+            scans = bag.get_message_count(topic_filters=[topic])
+        self.assertEqual((block['messages'], block['messages_used'], block['messages_skipped']),
+                         (scans, scans, []))
+        self.assertGreater(block['coverage'], 0.0)
+        self.assertLess(block['deviation'], 50.0)
+
     def test_nodes_stay_up(self):
         self.results()
         master = rosgraph.Master(rospy.get_name())
