@@ -248,6 +248,17 @@ def aligner_steps(reports: Sequence[CodedReport], surveyed: Dict[str, Sequence[f
     return steps
 
 
+def bag_aligner_steps(reports, surveyed, source, map_frame, fiducials_path, aligner=None,
+                      use_optical_frame_report=False, tf_timeout_s=5.0) -> List[AlignmentStep]:
+    """`aligner_steps` over a bag's TF (`source`, a BagTf) as playback would reach them:
+    up to the run's last message, an observation without TF within `tf_timeout_s` of it
+    stopping the aligner there, and the edge rule tried for the rest."""
+    return aligner_steps(reports, surveyed, source.lookup(map_frame), map_frame, fiducials_path,
+                         aligner, use_optical_frame_report, horizon_ns=source.last_ns,
+                         tf_timeout_ns=int(tf_timeout_s * 1e9),
+                         edge_lookup=source.lookup(map_frame, at_edge=True))
+
+
 @dataclass
 class OfflineRun:
     """Everything one offline scoring produced; `results` is the JSON contract."""
@@ -559,10 +570,8 @@ def export_tum(tf: TfOptions, fiducials, artifacts, out, frame='chinook/base', r
     cfg = ScoringConfig()
     source = read_bags(tf.bags, tf.slam_bags, tf.strip_frames(map_frame, odom_frame),
                        tf.identity(map_frame, odom_frame), cfg.tf_cache_time, progress)
-    steps = aligner_steps(reports, surveyed, source.lookup(map_frame), map_frame, fiducials,
-                          aligner, use_optical_frame_report,
-                          horizon_ns=source.last_ns, tf_timeout_ns=int(cfg.tf_timeout * 1e9),
-                          edge_lookup=source.lookup(map_frame, at_edge=True))
+    steps = bag_aligner_steps(reports, surveyed, source, map_frame, fiducials, aligner,
+                              use_optical_frame_report, cfg.tf_timeout)
     valid = [s for s in steps if s.alignment is not None]
     if not valid:
         why = steps[-1].reason if steps else 'it has no fiducial line'

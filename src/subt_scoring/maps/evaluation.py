@@ -175,11 +175,8 @@ def run_placement(cfg, tf, aligner=None, source=None):
         source = offline.load_tf(cfg, tf)
     if source.first_ns is None:
         raise SubtScoringError('%s: no TF message read' % ', '.join(tf.bags or tf.slam_bags))
-    steps = offline.aligner_steps(reports, surveyed, source.lookup(cfg.map_frame), cfg.map_frame,
-                                  cfg.fiducials, aligner, cfg.use_optical_frame_report,
-                                  horizon_ns=source.last_ns,
-                                  tf_timeout_ns=int(cfg.tf_timeout * 1e9),
-                                  edge_lookup=source.lookup(cfg.map_frame, at_edge=True))
+    steps = offline.bag_aligner_steps(reports, surveyed, source, cfg.map_frame, cfg.fiducials,
+                                      aligner, cfg.use_optical_frame_report, cfg.tf_timeout)
     valid = [s for s in steps if s.alignment is not None]
     if not valid:
         why = steps[-1].reason if steps else '%s has no fiducial line' % cfg.artifacts
@@ -190,17 +187,13 @@ def run_placement(cfg, tf, aligner=None, source=None):
 
 def darpa_path(source, placement: sources.Placement, frame, period_s=0.5):
     """(N, 3) darpa positions of `frame` every `period_s` of the run (TF and the final
-    alignment), for the pictures; None without TF or alignment."""
-    if source is None or not hasattr(source, 'position_lookup') or placement is None \
-            or placement.T_darpa_map is None or source.first_ns is None:
+    alignment, `offline.darpa_path`), for the pictures; None without TF or alignment."""
+    from ..offline import darpa_path as path_rows
+    if source is None or placement is None:
         return None
-    lookup = source.position_lookup(placement.map_frame, frame)
-    out = []
-    for stamp in range(source.first_ns, source.last_ns + 1, int(period_s * 1e9)):
-        T, _ = lookup(stamp)
-        if T is not None:
-            out.append(placement.T_darpa_map[:3, :3] @ T[:3, 3] + placement.T_darpa_map[:3, 3])
-    return np.array(out) if out else None
+    # (a Placement carries the alignment's T_darpa_map, all offline.darpa_path reads of it)
+    rows = path_rows(source, placement.map_frame, frame, placement, period_s)
+    return np.array(rows)[:, 1:] if rows else None
 
 
 def build_map(opts: MapOptions, placement: sources.Placement) -> sources.BuiltMap:
