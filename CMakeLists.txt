@@ -16,7 +16,8 @@ find_package(Threads REQUIRED)
 
 catkin_python_setup()
 
-add_message_files(FILES AlignmentHistory.msg ArtifactReport.msg FiducialAlignment.msg MapMetrics.msg)
+add_message_files(FILES AlignmentHistory.msg ArtifactReport.msg FiducialAlignment.msg MapMetrics.msg
+                  PlaybackProgress.msg)
 add_service_files(FILES FinishMap.srv ReportArtifact.srv)
 generate_messages(DEPENDENCIES geometry_msgs std_msgs)
 
@@ -212,6 +213,7 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/rostest/sample_run_rviz.test DEPENDENCIES frame_aligner sample_run)
   add_rostest(test/rostest/sample_run_kill.test DEPENDENCIES frame_aligner sample_run)
   add_rostest(test/rostest/sample_run_rate50.test DEPENDENCIES frame_aligner sample_run)
+  add_rostest(test/rostest/sample_run_lockstep.test DEPENDENCIES frame_aligner sample_run)
   add_rostest(test/rostest/online_offline_agree.test DEPENDENCIES frame_aligner sample_run)
   add_rostest(test/rostest/live_reports.test DEPENDENCIES frame_aligner sample_run)
   add_rostest(test/rostest/live_report_client.test DEPENDENCIES frame_aligner sample_run)

@@ -66,6 +66,13 @@
   <arg name="scoring_required" default="true"/>
   <!-- extra rosbag play options, e.g. "-u 60" (play 60 s of bag) or "-l" (loop) -->
   <arg name="play_args" default=""/>
+  <!-- playback in lockstep with scoring_node (rosbag play -\-rate-control-topic on its
+       ~progress): the player holds its clock while it is more than lockstep_lead bag
+       seconds (or 500 TF messages) ahead of the TF scoring_node has taken, so a loaded
+       machine makes the run slower, never different; false: the player never waits -->
+  <arg name="lockstep" default="true"/>
+  <arg name="lockstep_lead" default="5.0"/>
+  <arg name="lockstep_args" value="$(eval '--queue 10000 --rate-control-topic /scoring_node/progress --rate-control-max-delay %s' % lockstep_lead if str(lockstep).lower() == 'true' else '')"/>
   <!-- record:=PATH.bag: scoring_node writes what the scoring depended on (no sensor
        data), from what it took: every TF sample its listener put into its buffer (/tf
        after tf_filter, the SLAM's corrections included, and /tf_static), the aligner's
@@ -107,7 +114,7 @@
   <!-- The bag starts paused; scoring_node unpauses it once every listener is up,
        so nothing misses the start of the run at any rate. -->
   <node pkg="rosbag" type="play" name="player" required="false"
-        args="--clock --pause -r $(arg rate) $(arg play_args) $(arg bag) /tf:=/tf_bag /tf_static:=/tf_static_bag"/>
+        args="--clock --pause -r $(arg rate) $(arg lockstep_args) $(arg play_args) $(arg bag) /tf:=/tf_bag /tf_static:=/tf_static_bag"/>
 
   <node unless="$(eval len(robots.split()) > 1)" pkg="subt_scoring" type="tf_filter" name="tf_filter">
     <param name="robot" value="$(arg robot)"/>
@@ -197,6 +204,8 @@
     <!-- the bag's own TF tells what must reach the node (lost TF is reported) -->
     <param name="bag" value="$(arg bag)"/>
     <param name="rate" value="$(arg rate)"/>
+    <param name="lockstep" value="$(arg lockstep)"/>
+    <param name="lockstep_lead" value="$(arg lockstep_lead)"/>
     <param name="unpause_player" value="true"/>
     <param name="exit_when_done" value="$(arg exit_when_done)"/>
     <!-- draws the course's drifts (approximate, src/subt_scoring/sim/course.py) in rviz -->

@@ -28,6 +28,8 @@
 //     .add_static_identity(parent, child, authority)
 //     .has_frame(frame) -> bool
 //     .edges() -> [(parent, child, is_static, numpy int64 stamps_ns)], for TF-gap checks
+//     .schedule() -> [(parent, child, numpy int64 stamps_ns, numpy int64 record_ns)] of the
+//         dynamic transforms, in record-time order: when playback publishes each sample
 //     .repeated_stamps() -> [("parent -> child", n)]: samples not inserted, their stamp repeated
 //     .invalid_transforms() -> [("parent -> child", n)]: samples not inserted, tf2 refuses them
 //     .lookup(target, source, stamp_ns, at_edge=False) -> ((x, y, z, qx, qy, qz, qw), "") or
@@ -396,7 +398,10 @@ public:
       auto& edge = edges_[{parent, child}];
       edge.is_static = edge.is_static || e.is_static;
       if (!e.is_static)
+      {
         edge.stamps.push_back(static_cast<std::int64_t>(e.sec) * 1000000000 + e.nsec);
+        edge.records.push_back(e.record_ns);
+      }
     }
     out["transforms"] = static_cast<long long>(entries.size()) - repeated - repeated_stamps - invalid;
     out["repeated"] = repeated;
@@ -419,6 +424,27 @@ public:
       std::copy(stamps.begin(), stamps.end(), a.mutable_data());
       out.append(py::make_tuple(printable(names_[kv.first.first]), printable(names_[kv.first.second]),
                                 kv.second.is_static, a));
+    }
+    return out;
+  }
+
+  // [(parent, child, numpy int64 stamps_ns, numpy int64 record_ns)] of every dynamic
+  // transform read, its samples in the order rosbag plays them (record time) with the
+  // record time of each: when the player publishes what (lockstep.py)
+  py::list schedule() const
+  {
+    py::list out;
+    for (const auto& kv : edges_)
+    {
+      if (kv.second.is_static || kv.second.stamps.empty())
+        continue;
+      const std::vector<std::int64_t>& stamps = kv.second.stamps;
+      py::array_t<std::int64_t> s(static_cast<py::ssize_t>(stamps.size()));
+      py::array_t<std::int64_t> r(static_cast<py::ssize_t>(stamps.size()));
+      std::copy(stamps.begin(), stamps.end(), s.mutable_data());
+      std::copy(kv.second.records.begin(), kv.second.records.end(), r.mutable_data());
+      out.append(py::make_tuple(printable(names_[kv.first.first]), printable(names_[kv.first.second]),
+                                s, r));
     }
     return out;
   }
@@ -518,7 +544,8 @@ private:
   struct Edge
   {
     bool is_static = false;
-    std::vector<std::int64_t> stamps;
+    std::vector<std::int64_t> stamps;   // as inserted: in record-time order
+    std::vector<std::int64_t> records;  // each one's record time (a static identity: none)
   };
   std::uint32_t intern(const std::string& frame)
   {
@@ -565,6 +592,8 @@ PYBIND11_MODULE(_bag_tf, m)
            py::arg("authority"))
       .def("has_frame", &BagTf::hasFrame, py::arg("frame"))
       .def("edges", &BagTf::edges, "[(parent, child, is_static, stamps_ns)] of the transforms read")
+      .def("schedule", &BagTf::schedule,
+           "[(parent, child, stamps_ns, record_ns)] of the dynamic transforms, in record-time order")
       .def("repeated_stamps", &BagTf::repeated_stamps,
            "[(\"parent -> child\", n)] of samples whose stamp repeated")
       .def("invalid_transforms", &BagTf::invalid_transforms,

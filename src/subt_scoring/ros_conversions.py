@@ -29,6 +29,15 @@ def time_to_ns(t):
     return int(t.secs) * 1000000000 + int(t.nsecs)
 
 
+def progress_message(stamp_ns, clock_ns):
+    """scoring_node's ~progress (lockstep.Lockstep): a subt_scoring/PlaybackProgress."""
+    from subt_scoring.msg import PlaybackProgress
+    out = PlaybackProgress()
+    out.header.stamp = ns_to_time(stamp_ns)
+    out.clock = ns_to_time(clock_ns)
+    return out
+
+
 def transform_to_matrix(t: Transform):
     return transform_matrix((t.translation.x, t.translation.y, t.translation.z),
                             (t.rotation.x, t.rotation.y, t.rotation.z, t.rotation.w))
@@ -181,10 +190,13 @@ class TfListener:
     """
 
     def __init__(self, buffer, gaps=None, on_first_repeat=None, on_first_invalid=None,
-                 record=None):
+                 record=None, on_taken=None):
         from tf2_msgs.msg import TFMessage
         self._message_type = TFMessage
         self.buffer = buffer
+        # on_taken([(child, stamp_ns)]): the dynamic samples of each message that went
+        # into the buffer, after the lock is released (the node's lockstep.Lockstep)
+        self.on_taken = on_taken
         # record(topic, TFMessage, clock_ns): what went into the buffer, per message
         # received (the node's recording, recording.Recording.put)
         self.record = record
@@ -246,11 +258,19 @@ class TfListener:
         self._add(data, static=True)
 
     def _add(self, data, static):
+        samples = self._take(data, static)
+        if samples and self.on_taken is not None:
+            self.on_taken(samples)
+
+    def _take(self, data, static):
+        """Put `data`'s transforms into the buffer by the rules; returns the (child,
+        stamp_ns) of the dynamic samples taken."""
         who = data._connection_header.get('callerid', 'default_authority')
+        samples = []
         with self._lock:
             clock_ns = self._clock_ns()
             if self.jump is not None:
-                return  # the run ended at the jump: the next pass is not read
+                return samples  # the run ended at the jump: the next pass is not read
             wall = time.time()
             if self._held:
                 self._release_held(wall - LATE_REPEAT_WALL_S)
@@ -287,11 +307,13 @@ class TfListener:
                     self.buffer.set_transform_static(t, who)
                 else:
                     self.buffer.set_transform(t, who)
+                    samples.append((child, stamp_ns))
                 taken.append(t)
             if taken and self.record is not None:
                 # (under the lock: the recording has the buffer's order and clock)
                 self.record((self.tf_static_sub if static else self.tf_sub).resolved_name,
                             self._message_type(transforms=taken), clock_ns)
+        return samples
 
 
 # ---------------------------------------------------------------------- the recording

@@ -113,6 +113,13 @@ class BagTf:
             gaps.add_many(parent, child, stamps.tolist(), static)
         return gaps
 
+    def schedule(self):
+        """{child: (parent, stamps_ns, record_ns)} of every dynamic transform read: its
+        samples (int64 arrays) in the order playback publishes them, with the record time
+        of each (lockstep.Lockstep)."""
+        return {child.lstrip('/'): (parent.lstrip('/'), stamps, records)
+                for parent, child, stamps, records in self.core.schedule()}
+
     @property
     def repeated_stamps(self):
         """{"parent -> child": samples not read because their child already had a sample

@@ -164,6 +164,31 @@ class SampleRunCheck(unittest.TestCase):
         self.assertAlmostEqual(res['relative_rmse'], brute_force_relative_rmse(placed, self.gt),
                                delta=1e-6)
 
+    def test_every_tf_sample_reached_the_node(self):
+        # (playback in lockstep: however fast the rate and busy the machine, nothing is
+        # dropped on the way; the bag's sample count is the checker's own reading)
+        res = self.results()
+        if not rospy.has_param('~bag'):
+            self.skipTest('~bag (the played bag) not given')
+        expected = self.bag_tf_samples()
+        delivery = res['tf_delivery']
+        self.assertFalse(res['tf_dropped'], delivery)
+        self.assertEqual(delivery['bag_samples'], expected)
+        self.assertEqual(delivery['received'], expected, delivery)
+
+    def bag_tf_samples(self):
+        """The dynamic TF samples of the played bag after the strip rule (map frames),
+        read with rosbag itself."""
+        import rosbag
+        stamps = set()
+        with rosbag.Bag(rospy.get_param('~bag')) as bag:
+            for _, msg, _ in bag.read_messages(topics=['/tf']):
+                for t in msg.transforms:
+                    frames = (t.header.frame_id.lstrip('/'), t.child_frame_id.lstrip('/'))
+                    if not any(f == 'map' or f.endswith('/map') for f in frames):
+                        stamps.add((frames[1], t.header.stamp.to_nsec()))
+        return len(stamps)
+
     def test_nodes_stay_up(self):
         self.results()
         master = rosgraph.Master('/check_sample_run')
