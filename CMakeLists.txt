@@ -53,8 +53,11 @@ target_link_libraries(_bag_tf PRIVATE subt_bag_reader ${catkin_LIBRARIES})
 set_target_properties(_bag_tf PROPERTIES
   LIBRARY_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_PYTHON_DESTINATION})
 
-# LZF for PCD's DATA binary_compressed (subt_scoring._cloud_io), for maps.cloud_io.
+# LZF for PCD's DATA binary_compressed (subt_scoring._cloud_io), for maps.cloud_io, and
+# maps.metrics's voxel filter. Its centroid sums must be the same bits on any processor:
+# no contraction of a multiply and an add into an FMA (gnu++14's default allows it).
 pybind11_add_module(_cloud_io src/cloud_io_py.cpp)
+target_compile_options(_cloud_io PRIVATE -ffp-contract=off)
 set_target_properties(_cloud_io PROPERTIES
   LIBRARY_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_PYTHON_DESTINATION})
 
