@@ -201,6 +201,104 @@ def test_voxel_order_and_centroids_do_not_depend_on_the_key_packing():
     assert len(np.unique(ijk, axis=0)) == len(w)
 
 
+def reference_voxels(points, leaf):
+    """An independent voxel filter, a plain loop: {cell: [sum x, sum y, sum z, count]},
+    each sum +0.0 plus the voxel's points in input order (as np.bincount adds), cell =
+    floor(p * (1 / leaf)), in voxel_filter's documented order: by block of
+    round(1 m / leaf) voxels a side, then by cell."""
+    inv = 1.0 / leaf
+    block = max(1, int(round(1.0 / leaf)))
+    voxels = {}
+    for x, y, z in np.asarray(points).tolist():
+        cell = (math.floor(x * inv), math.floor(y * inv), math.floor(z * inv))
+        v = voxels.setdefault(cell, [0.0, 0.0, 0.0, 0])
+        v[0] += x
+        v[1] += y
+        v[2] += z
+        v[3] += 1
+    order = sorted(voxels, key=lambda c: tuple(i // block for i in c) + c)
+    return order, voxels
+
+
+def reference_filter(points, leaf):
+    order, voxels = reference_voxels(points, leaf)
+    return np.array([[voxels[c][k] / voxels[c][3] for k in range(3)] for c in order]).reshape(-1, 3)
+
+
+def test_voxel_filter_equals_a_plain_loop_bit_for_bit():
+    rng = np.random.default_rng(23)
+    for leaf in (0.05, 0.1, 0.3, 1.0, 0.4, 2.5):
+        spread = rng.uniform(-7.0, 7.0, (4000, 3))          # negative coordinates too
+        dense = rng.normal(0.0, 3.0 * leaf, (3000, 3))      # many points per voxel
+        edges = rng.integers(-40, 40, (2000, 3)) * leaf     # on voxel boundaries
+        one = rng.uniform(0.25, 0.75, (500, 3)) * leaf + 3 * leaf     # a single voxel
+        far = np.concatenate([spread[:300], [[1e12 * leaf, -3e11 * leaf, 7.0]]])  # no one key
+        for p in (spread, dense, edges, one, far, np.concatenate([edges, spread, edges])):
+            v, ref = voxel_filter(p, leaf), reference_filter(p, leaf)
+            assert v.shape == ref.shape and v.tobytes() == ref.tobytes(), leaf
+        assert len(voxel_filter(one, leaf)) == 1
+    # any memory layout of the (N, 3) array
+    p = rng.uniform(-5.0, 5.0, (3000, 6))
+    ref = reference_filter(p[:, ::2], 0.3)
+    assert voxel_filter(p[:, ::2], 0.3).tobytes() == ref.tobytes()
+    assert voxel_filter(np.asfortranarray(p[:, ::2]), 0.3).tobytes() == ref.tobytes()
+    assert voxel_filter(p[::-1, ::2], 0.3).tobytes() == reference_filter(p[::-1, ::2], 0.3).tobytes()
+    # -0.0: the sum starts at +0.0, so the centroid is +0.0 as np.bincount's
+    assert np.signbit(voxel_filter(np.array([[-0.0, -0.0, -0.0]]), 0.05)).sum() == 0
+
+
+def test_voxel_filter_errors_and_empty_input():
+    with pytest.raises(ConfigError, match='too large for a 0.05 m leaf'):
+        voxel_filter(np.array([[0.0, 0.0, 0.0], [0.0, 2.0 ** 50 * 0.05, 0.0]]), 0.05)
+    with pytest.raises(ConfigError, match='too large'):
+        voxel_filter(np.array([[-math.inf, 0.0, 0.0]]), 1.0)
+    # just below 2**50 cells is a voxel
+    edge = np.array([[(2.0 ** 50 - 1.0) * 0.5, -(2.0 ** 50 - 1.0) * 0.5, 0.0]])
+    assert np.array_equal(voxel_filter(edge, 0.5), edge)
+    # a NaN coordinate is a ValueError (a cloud read from a file has none: they are dropped)
+    with pytest.raises(ValueError, match='NaN'):
+        voxel_filter(np.array([[0.0, math.nan, 0.0]]), 0.05)
+    for leaf in (0.05, 0, None):
+        assert voxel_filter(np.zeros((0, 3)), leaf).shape == (0, 3)
+        assert voxel_filter([], leaf).shape == (0, 3)
+    g = VoxelGrid(0.05)
+    with pytest.raises(ConfigError, match='too large'):
+        g.add(np.array([[1e300, 0.0, 0.0]]))
+        len(g)
+
+
+def test_voxel_grid_equals_a_plain_loop_batch_by_batch():
+    # VoxelGrid merges what it gathered once it holds `batch` points (an add larger than
+    # that a batch at a time): per merge the loop's sums, then (+0.0 + the earlier sum) +
+    # this merge's and the counts added, in voxel_filter's order
+    rng = np.random.default_rng(29)
+    q = np.concatenate([rng.uniform(-3, 3, (20000, 3)), rng.normal(0, 0.2, (5000, 3))])
+    for leaf, batch, pieces in ((0.1, 4096, 7), (0.3, 1000, 3), (1.0, 9000, 2), (0.05, 7, 40)):
+        p = q if batch > 7 else q[:400]
+        g = VoxelGrid(leaf, batch=batch)
+        merges, pending = [], []
+        for piece in np.array_split(p, pieces):
+            g.add(piece)
+            for start in range(0, len(piece), batch):
+                pending.append(piece[start:start + batch])
+                if sum(len(x) for x in pending) >= batch:
+                    merges.append(np.concatenate(pending))
+                    pending = []
+        merges += [np.concatenate(pending)] if pending else []
+        total = {}
+        for m in merges:
+            order, voxels = reference_voxels(m, leaf)
+            for c in order:
+                old = total.get(c, [0.0, 0.0, 0.0, 0])
+                total[c] = [0.0 + old[k] + voxels[c][k] for k in range(3)] + [old[3] + voxels[c][3]]
+        block = max(1, int(round(1.0 / leaf)))
+        cells = sorted(total, key=lambda c: tuple(i // block for i in c) + c)
+        ref = np.array([[total[c][k] / total[c][3] for k in range(3)] for c in cells])
+        assert len(merges) > 1 and len(g) == len(cells), leaf
+        assert g.points().tobytes() == ref.tobytes(), leaf
+        assert len(voxel_filter(p, leaf)) == len(cells)
+
+
 def test_voxel_grid_equals_voxel_filter_added_in_batches():
     rng = np.random.default_rng(13)
     # coordinates on a 1/64 m grid: every partial sum is exact, so bit-for-bit equal

@@ -1,5 +1,6 @@
 """Map metrics: a SLAM map against the surveyed point cloud, as DARPA's `map_analysis`
-scored the SubT Final (ROS-free; numpy and scipy's k-d tree).
+scored the SubT Final (ROS-free; numpy, scipy's k-d tree, and the voxel filter's grouping
+in the package's C++ module `_cloud_io`).
 
 - coverage: % of ground-truth points within `tolerance` (default 1 m) of a map point
   (distance <= tolerance);
@@ -14,7 +15,8 @@ the centroid of its points, as PCL's VoxelGrid). Cropping first costs less and g
 same kind of cloud: a centroid of points inside a box is inside it.
 
 Every number is the same bit for bit on every x86-64 CPU, whatever SIMD numpy picks:
-voxel sums are sequential (np.bincount with weights), the mean is `math.fsum` (exact, order
+voxel sums are sequential in input order (C++ without FMA contraction, as np.bincount
+with weights adds), the mean is `math.fsum` (exact, order
 free), the median and the 95th percentile are order statistics (np.percentile's 'linear'
 method, numpy's default, Hyndman & Fan type 7), counts are integers, and each k-d tree
 query is independent of the others (so `workers` does not change a result).
@@ -22,7 +24,8 @@ query is independent of the others (so `workers` does not change a result).
 Speed (bench/bench_map.py: 10 M ground-truth points against a 5 M-point map): the k-d
 trees are built and queried with the points ordered in memory by 1 m cells (a filtered
 cloud comes out of voxel_filter in that order), and the ground truth's distances to the
-map are searched only up to the largest tolerance, which is all coverage needs.
+map are searched only up to the largest tolerance, which is all coverage needs; the
+voxel filter groups the points by a radix sort of their voxel keys in C++.
 """
 
 import math
@@ -109,87 +112,30 @@ def _check_tolerances(tolerance, curve):
 
 
 # ------------------------------------------------------------------ voxel filter
-def _voxel_cells(points, leaf):
-    """Voxel coordinates (i, j, k) = floor(p / leaf) as PCL's VoxelGrid computes them
-    (p * (1 / leaf), then floor): three contiguous float64 columns holding integers (as
-    floats, since numpy converts floats to int64 ten times slower than it floors them)."""
-    cols = []
-    for c in range(3):
-        col = np.multiply(points[:, c], 1.0 / leaf)
-        np.floor(col, out=col)
-        if len(col) and max(-col.min(), col.max()) >= 2.0 ** 50:
-            raise ConfigError('voxel filter: coordinates too large for a %g m leaf' % leaf)
-        cols.append(col)
-    return cols
-
-
 def _block(leaf):
     """Voxels per edge of the blocks (about _ORDER_CELL, 1 m) that order voxel_filter's
-    output."""
-    return float(max(1, int(round(_ORDER_CELL / leaf)))) if leaf > 0.0 else 1.0
+    output. At most 2**50: every cell is below it in magnitude, so a larger block would
+    put the cells in the same blocks (0 and -1) and the same order."""
+    if leaf <= 0.0:
+        return 1
+    return max(1, int(round(min(_ORDER_CELL / leaf, 2.0 ** 50))))
 
 
-def _group(cols, block):
-    """(unique voxels of the voxel coordinates `cols` (three columns of float integers) in
-    voxel-key order (M, 3), inverse (N,): the row of each). The voxel key orders by the
-    block of `block` voxels a side first, floor((i, j, k) / block), then by (i, j, k)
-    inside it: neighbours in space are neighbours in memory, which the k-d trees need.
-    Consumes `cols` (the list is emptied once the key is made: 240 MB of 10 M points)."""
-    n = len(cols[0])
-    if n == 0:
-        return np.zeros((0, 3)), np.zeros(0, dtype=np.intp)
-    # integers below 2**50 divided by an integer: the rounded quotient floors exactly,
-    # and floor is monotonic, so the blocks' range is the cells' range divided
-    lo = [math.floor(float(c.min()) / block) for c in cols]
-    dims = [math.floor(float(c.max()) / block) - lo[k] + 1.0 for k, c in enumerate(cols)]
-    b3 = block ** 3
-    if dims[0] * dims[1] * dims[2] * b3 >= 2.0 ** 52:
-        blk = [np.floor(c / block) for c in cols]
-        order = np.lexsort((cols[2], cols[1], cols[0], blk[2], blk[1], blk[0]))
-        s = np.stack(cols, axis=1)[order]
-        new = np.ones(n, dtype=bool)
-        new[1:] = np.any(s[1:] != s[:-1], axis=1)
-        inverse = np.empty(n, dtype=np.intp)
-        inverse[order] = np.cumsum(new) - 1
-        return s[new], inverse
-    # one integer key in float64, exact, made in place (10 M points: every temporary
-    # array is 80 MB of fresh pages)
-    key, inner, blk, rest = np.zeros(n), np.zeros(n), np.empty(n), np.empty(n)
-    for c in range(3):
-        np.divide(cols[c], block, out=blk)
-        np.floor(blk, out=blk)
-        np.multiply(blk, block, out=rest)
-        np.subtract(cols[c], rest, out=rest)            # i - block * floor(i / block)
-        inner *= block
-        inner += rest
-        blk -= lo[c]
-        key *= dims[c]
-        key += blk
-    del blk, rest
-    cols.clear()
-    key *= b3
-    key += inner
-    del inner
-    # a non-negative float's bits read as an int64 sort as the float does; sorting
-    # integers has one answer whichever algorithm numpy picks
-    ukey, inverse = np.unique(key.view(np.int64), return_inverse=True)
-    del key
-    u = ukey.view(np.float64)
-    inner, outer = np.fmod(u, b3), np.floor(u / b3)
-    r2, r01 = np.fmod(inner, block), np.floor(inner / block)
-    r1, r0 = np.fmod(r01, block), np.floor(r01 / block)
-    b2, b01 = np.fmod(outer, dims[2]), np.floor(outer / dims[2])
-    b1, b0 = np.fmod(b01, dims[1]), np.floor(b01 / dims[1])
-    uniq = np.stack([(b0 + lo[0]) * block + r0, (b1 + lo[1]) * block + r1,
-                     (b2 + lo[2]) * block + r2], axis=1)
-    return uniq, inverse
-
-
-def _sums(inverse, values, m):
-    """Per-group sums of the columns of `values`, (m, 3), each a sequential sum in input
-    order (np.bincount), so the same bits on any CPU."""
-    return np.stack([np.bincount(inverse, weights=values[:, c], minlength=m)
-                     for c in range(values.shape[1])], axis=1)
+def _voxel_sums(points, leaf, cells=False):
+    """(cells (M, 3) int64, None unless `cells`; sums (M, 3); counts (M,) int64) of the
+    voxels of edge `leaf` that the (N, 3) `points` occupy, in voxel-key order (C++:
+    _cloud_io.voxel_sums, a radix sort of the keys). Cell (i, j, k) = floor(p * (1 / leaf)),
+    as PCL's VoxelGrid computes it. The key orders by the block of `_block(leaf)` voxels a
+    side first, floor((i, j, k) / block), then by (i, j, k) inside it: neighbours in space
+    are neighbours in memory, which the k-d trees need. Each sum is +0.0 plus the voxel's
+    points one by one in input order (as np.bincount with weights), so the same bits on
+    any CPU. ConfigError for a cell of 2**50 or more (in a column without NaN), else
+    ValueError for a NaN coordinate."""
+    from .. import _cloud_io
+    try:
+        return _cloud_io.voxel_sums(points, leaf, _block(leaf), cells)
+    except _cloud_io.VoxelRangeError:
+        raise ConfigError('voxel filter: coordinates too large for a %g m leaf' % leaf) from None
 
 
 def voxel_filter(points, leaf):
@@ -202,9 +148,9 @@ def voxel_filter(points, leaf):
     leaf = _check_leaf(leaf)
     if leaf == 0.0 or len(p) == 0:
         return p
-    uniq, inverse = _group(_voxel_cells(p, leaf), _block(leaf))
-    counts = np.bincount(inverse, minlength=len(uniq)).astype(np.float64)
-    return _sums(inverse, p, len(uniq)) / counts[:, None]
+    _, sums, counts = _voxel_sums(p, leaf)
+    sums /= counts[:, None]         # each count exactly as a float64
+    return sums
 
 
 class VoxelGrid:
@@ -225,7 +171,7 @@ class VoxelGrid:
         self.batch = int(batch)
         if self.batch < 1:
             raise ConfigError('VoxelGrid batch: expected >= 1 points, got %r' % (batch,))
-        self._ijk = np.zeros((0, 3))           # voxel coordinates (float integers)
+        self._ijk = np.zeros((0, 3), dtype=np.int64)     # voxel coordinates (i, j, k)
         self._sum = np.zeros((0, 3))
         self._count = np.zeros(0, dtype=np.int64)
         self._pending, self._pending_n = [], 0
@@ -249,23 +195,16 @@ class VoxelGrid:
             return
         p = np.concatenate(self._pending) if len(self._pending) > 1 else self._pending[0]
         self._pending, self._pending_n = [], 0
-        ijk = _voxel_cells(p, self.leaf)
-        uniq, inverse = _group(ijk, _block(self.leaf))
-        s = _sums(inverse, p, len(uniq))
-        counts = np.bincount(inverse, minlength=len(uniq)).astype(np.int64)
-        del p, ijk, inverse
+        cells, sums, counts = _voxel_sums(p, self.leaf, cells=True)
+        del p
         if len(self._count) == 0:
-            self._ijk, self._sum, self._count = uniq, s, counts
+            self._ijk, self._sum, self._count = cells, sums, counts
             return
-        # old voxels first, so each voxel's sum is (its earlier sum) + (this batch's)
-        allk = np.concatenate([self._ijk, uniq])
-        uniq2, inv2 = _group([allk[:, c].copy() for c in range(3)], _block(self.leaf))
-        m = len(uniq2)
-        self._sum = _sums(inv2, np.concatenate([self._sum, s]), m)
-        # counts are integers below 2**53: their float sums are exact
-        self._count = np.bincount(inv2, weights=np.concatenate([self._count, counts]).astype(
-            np.float64), minlength=m).astype(np.int64)
-        self._ijk = uniq2
+        # both in key order: merged in one pass, old voxels first, so each voxel's sum is
+        # (+0.0 + its earlier sum) + (this batch's)
+        from .. import _cloud_io
+        self._ijk, self._sum, self._count = _cloud_io.voxel_merge(
+            self._ijk, self._sum, self._count, cells, sums, counts, _block(self.leaf))
 
     def points(self):
         """(M, 3) centroids, sorted by voxel as voxel_filter's."""
