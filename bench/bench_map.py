@@ -221,10 +221,14 @@ def main():
                 rc = 1
         print('  (each peak RSS includes the two clouds as loaded: %.0f MB; CPU s above time s: '
               'the queries\' 2 threads)' % ours['loaded_mb'])
-        rate = n / ours['seconds']
-        print('  points/s %.2fM (target >= 1M): %s; peak RSS %.0f MB (target < 2048): %s'
-              % (rate / 1e6, 'ok' if rate >= 1e6 else 'MISSED', ours['peak_mb'],
-                 'ok' if ours['peak_mb'] < 2048 else 'MISSED'))
+        # the targets hold for the scorer as it runs by default and without the filter
+        for label, r in (('without the filter', ours), ('with the 5 cm filter', voxel)):
+            if r is None:
+                continue
+            rate = n / r['seconds']
+            print('  %s: points/s %.2fM (target >= 1M): %s; peak RSS %.0f MB (target < 2048): '
+                  '%s' % (label, rate / 1e6, 'ok' if rate >= 1e6 else 'MISSED', r['peak_mb'],
+                          'ok' if r['peak_mb'] < 2048 else 'MISSED'))
     return rc
 
 
