@@ -68,10 +68,10 @@
   <arg name="play_args" default=""/>
   <!-- playback in lockstep with scoring_node (rosbag play -\-rate-control-topic on its
        ~progress): the player holds its clock while it is more than lockstep_lead bag
-       seconds (or 500 TF messages) ahead of the TF scoring_node has taken, so a loaded
+       seconds (or 1000 TF messages) ahead of the TF scoring_node has taken, so a loaded
        machine makes the run slower, never different; false: the player never waits -->
   <arg name="lockstep" default="true"/>
-  <arg name="lockstep_lead" default="5.0"/>
+  <arg name="lockstep_lead" default="10.0"/>
   <arg name="lockstep_args" value="$(eval '--queue 10000 --rate-control-topic /scoring_node/progress --rate-control-max-delay %s' % lockstep_lead if str(lockstep).lower() == 'true' else '')"/>
   <!-- record:=PATH.bag: scoring_node writes what the scoring depended on (no sensor
        data), from what it took: every TF sample its listener put into its buffer (/tf

@@ -16,12 +16,15 @@ bag's own TF, read offline with every sample's record time (`tf_source.BagTf.sch
   node has not yet received, less 1 ns: the player may run `lead_s` (D) past it, no
   further;
 - and never more than `lead_messages` of the bag's TF messages past it (a bag with
-  1 kHz TF would otherwise put a second of it, 1000 messages, into a 100-message queue);
+  1 kHz TF would otherwise put 10 s of it, 10,000 messages, into the player's queue);
 - everything received: a stamp that never holds the player (`NEVER_HOLD_NS`).
 
 So the player's lead over the slowest link, bag to tf_filter to this node, is bounded
 well inside the queues, and no TF is dropped however slow the machine; playback just
-takes longer.
+takes longer. Why 10 s: a held player looks again only every 0.1 s of wall time, so a
+lead shorter than what the node takes in 0.1 s leaves the node idle while the player
+sleeps (`sr_B_loop` at 300x played at 50x with a 5 s lead, 84x with 10 s; rosbag play
+alone, which lost TF there, gets through it at about 90x).
 
 One wait cannot end by itself. rosbag's clock catches up with the wall clock in one
 step after its process was descheduled (at 500x, 70 ms off the CPU moved it 35 s of
@@ -46,8 +49,8 @@ import numpy as np
 #: a progress stamp that never holds the player (rosbag reads the header's seconds as an
 #: int32)
 NEVER_HOLD_NS = (2 ** 31 - 1) * 1000000000
-DEFAULT_LEAD_S = 5.0
-DEFAULT_LEAD_MESSAGES = 500
+DEFAULT_LEAD_S = 10.0
+DEFAULT_LEAD_MESSAGES = 1000
 DEFAULT_GIVE_UP_S = 2.0
 DEFAULT_QUIET_S = 0.2
 
@@ -115,9 +118,11 @@ class Lockstep:
             np.zeros(0, dtype=np.int64)
         self._lock = threading.Lock()
         self.released = 0           # times the player was let past samples not received
-        self.held_s = 0.0           # wall seconds this node saw the player held
         self._held_since: Optional[float] = None
-        self._last_check: Optional[float] = None
+        # the clock's first and latest moves seen (clock ns, wall s): the rate played
+        self._first_move: Optional[Tuple[int, float]] = None
+        self._last_move: Optional[Tuple[int, float]] = None
+        self._last_clock: Optional[Tuple[int, float]] = None
         self._last_sample_wall: Optional[float] = None
 
     def received(self, samples, wall_now):
@@ -157,9 +162,11 @@ class Lockstep:
         again)."""
         with self._lock:
             held = clock_ns - self._progress_ns() > self.lead_ns
-            if self._held_since is not None and self._last_check is not None:
-                self.held_s += wall_now - self._last_check
-            self._last_check = wall_now
+            if self._last_clock is not None and clock_ns > self._last_clock[0]:
+                if self._first_move is None:
+                    self._first_move = self._last_clock     # (it stood there until then)
+                self._last_move = (clock_ns, wall_now)
+            self._last_clock = (clock_ns, wall_now)
             if not held:
                 self._held_since = None
                 return False
@@ -176,8 +183,20 @@ class Lockstep:
             self._held_since = None
             return True
 
+    def played_rate(self):
+        """Bag seconds per wall second from the first to the last move of the clock seen
+        (what playback achieved: below the rate asked when the player was held; None
+        before the clock has moved twice)."""
+        with self._lock:
+            if self._first_move is None or self._last_move[1] <= self._first_move[1]:
+                return None
+            return ((self._last_move[0] - self._first_move[0]) / 1e9
+                    / (self._last_move[1] - self._first_move[1]))
+
     def summary(self):
         """The results' `tf_delivery.lockstep` block."""
+        rate = self.played_rate()
         with self._lock:
             return {'lead_s': self.lead_s, 'lead_messages': self.lead_messages,
-                    'held_s': round(self.held_s, 3), 'released': self.released}
+                    'played_rate': None if rate is None else round(rate, 2),
+                    'released': self.released}

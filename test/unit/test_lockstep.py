@@ -127,14 +127,25 @@ def test_a_player_held_while_samples_still_come_waits_until_the_give_up():
         assert not ls.check_held(clock, wall)
     ls.received([('base', stamps[19])], 12.0)
     assert ls.check_held(clock, 12.01)      # held 2 s in all
-    assert ls.summary()['held_s'] == pytest.approx(2.01)
+
+
+def test_the_rate_played_is_bag_time_over_wall_time_while_the_clock_moves():
+    ls = Lockstep({'base': link(ten_hz(10))}, lead_s=1.0)
+    assert ls.played_rate() is None
+    ls.check_held(T0, 5.0)                  # not moving yet (paused at the start)
+    ls.check_held(T0, 6.0)
+    ls.check_held(T0 + 10 * S, 7.0)         # first move: from 6.0
+    ls.check_held(T0 + 40 * S, 8.0)
+    ls.check_held(T0 + 40 * S, 9.5)         # the player has ended: no more moves
+    assert ls.played_rate() == pytest.approx(20.0)
+    assert ls.summary()['played_rate'] == 20.0
 
 
 def test_nothing_to_wait_for_never_holds():
     ls = Lockstep({}, lead_s=1.0)
     assert ls.progress_ns() == NEVER_HOLD_NS
     assert not ls.check_held(T0, 0.0)
-    assert ls.summary() == {'lead_s': 1.0, 'lead_messages': 500, 'held_s': 0.0,
+    assert ls.summary() == {'lead_s': 1.0, 'lead_messages': 1000, 'played_rate': None,
                             'released': 0}
 
 
