@@ -19,6 +19,12 @@ bag's own TF, read offline with every sample's record time (`tf_source.BagTf.sch
   1 kHz TF would otherwise put 10 s of it, 10,000 messages, into the player's queue);
 - everything received: a stamp that never holds the player (`NEVER_HOLD_NS`).
 
+A SLAM joins the lockstep when it says how many scans it has processed (the package's
+LiDAR adapters' latched `~processed`; `processed(count)`): with `scan_times`, the record
+times of its input topic's messages in the bag, the stamp is also never past the record
+time of the first scan it has not processed, less 1 ns. Playback then waits for the SLAM
+too, and a SLAM never lags the bag by more than the lead, whatever the machine.
+
 So the player's lead over the slowest link, bag to tf_filter to this node, is bounded
 well inside the queues, and no TF is dropped however slow the machine; playback just
 takes longer. Why 10 s: a held player looks again only every 0.1 s of wall time, so a
@@ -33,7 +39,7 @@ progress only they can bring (measured: a hold of 2 s, then those messages in on
 burst). `check_held` lets the player go: held while no sample has come for `quiet_s`
 wall seconds (so the player has nothing more in flight), or for `give_up_s` in all (a
 sample that will never come: `rosbag play -s` skipped it), the player is let past
-every sample recorded up to its clock (`released` counts the times). The burst that
+every sample (and scan) recorded up to its clock (`released` counts the times). The burst that
 follows is what score.launch's `--queue` (10,000 messages a subscriber) is for. A sample
 let past that still arrives is taken as usual; one that never does is what
 `tf_delivery` reports missing.
@@ -41,6 +47,7 @@ let past that still arrives is taken as usual; one that never does is what
 Plain Python and numpy, no ROS: the node feeds it samples, its clock and wall time.
 """
 
+import bisect
 import threading
 from typing import Dict, Optional, Tuple
 
@@ -99,7 +106,7 @@ class Lockstep:
 
     def __init__(self, schedule: Dict[str, Tuple[str, np.ndarray, np.ndarray]],
                  lead_s=DEFAULT_LEAD_S, lead_messages=DEFAULT_LEAD_MESSAGES,
-                 give_up_s=DEFAULT_GIVE_UP_S, quiet_s=DEFAULT_QUIET_S):
+                 give_up_s=DEFAULT_GIVE_UP_S, quiet_s=DEFAULT_QUIET_S, scan_times=None):
         self.lead_s = float(lead_s)
         self.lead_ns = int(round(self.lead_s * 1e9))
         self.lead_messages = int(lead_messages)
@@ -116,6 +123,11 @@ class Lockstep:
         # the record times of the bag's TF messages (samples of one message share one)
         self._messages = np.unique(np.concatenate(records)) if records else \
             np.zeros(0, dtype=np.int64)
+        # the SLAM's input (None: not in the lockstep): its scans' record times, the count
+        # it has processed, and the first scan the player was let past without it
+        self._scans = None if scan_times is None else [int(t) for t in scan_times]
+        self._processed = 0
+        self._scan_floor = 0
         self._lock = threading.Lock()
         self.released = 0           # times the player was let past samples not received
         self._held_since: Optional[float] = None
@@ -124,6 +136,13 @@ class Lockstep:
         self._last_move: Optional[Tuple[int, float]] = None
         self._last_clock: Optional[Tuple[int, float]] = None
         self._last_sample_wall: Optional[float] = None
+
+    def processed(self, count, wall_now):
+        """The SLAM has processed `count` scans of its input (its latched count)."""
+        with self._lock:
+            if count != self._processed:
+                self._processed = int(count)
+                self._last_sample_wall = wall_now
 
     def received(self, samples, wall_now):
         """Note samples the node took at wall time `wall_now`: (child, stamp_ns) of
@@ -147,9 +166,15 @@ class Lockstep:
                 r = link.records[link.next]
                 if first is None or r < first:
                     first = r
-        if first is None:
+        stamp = None if first is None else first - 1
+        if self._scans is not None:
+            k = max(self._processed, self._scan_floor)
+            if k < len(self._scans) and (stamp is None or self._scans[k] - 1 < stamp):
+                stamp = self._scans[k] - 1
+        if stamp is None:
             return NEVER_HOLD_NS
-        stamp = first - 1
+        if first is None:
+            return stamp
         j = int(np.searchsorted(self._messages, first)) + self.lead_messages
         if j < len(self._messages):
             stamp = min(stamp, int(self._messages[j]) - self.lead_ns)
@@ -179,6 +204,9 @@ class Lockstep:
                 return False
             for link in self._links.values():
                 link.release(clock_ns)
+            if self._scans is not None:
+                self._scan_floor = max(self._scan_floor,
+                                       bisect.bisect_right(self._scans, clock_ns))
             self.released += 1
             self._held_since = None
             return True

@@ -11,7 +11,7 @@ None where a count is unknown (a bag container without per-topic counts, no coun
 the SLAM).
 """
 
-from typing import Optional
+from typing import List, Optional
 
 
 
@@ -26,6 +26,19 @@ def bag_scans(bags, topic) -> Optional[int]:
             return None
         total += count
     return total
+
+
+def bag_scan_times(bags, topic) -> Optional[List[int]]:
+    """The record times (ns, sorted) of the messages on `topic` over the bags (paths),
+    from their index; None when a bag's container does not say."""
+    from .bags import open_bag
+    times = []
+    for path in bags:
+        t = open_bag(path, need_tf=False).record_times(topic)
+        if t is None:
+            return None
+        times.extend(t)
+    return sorted(times)
 
 
 def slam_input_block(topic, scans: Optional[int], processed: Optional[int]) -> dict:

@@ -169,3 +169,48 @@ def test_the_bag_readers_schedule_is_rosbags():
     for child, (parent, stamps, records) in schedule.items():
         assert parent == 'chinook/odom'
         assert list(zip(stamps.tolist(), records.tolist())) == expected[child]
+
+
+def test_a_slam_that_says_what_it_processed_holds_the_player_too():
+    stamps = ten_hz(100)
+    scans = ten_hz(20, T0 + S // 20)         # 10 Hz scans between the TF samples
+    ls = Lockstep({'base': link(stamps)}, lead_s=1.0, lead_messages=1000, scan_times=scans)
+    ls.received([('base', s) for s in stamps[:50]], 0.0)   # TF is ahead
+    assert ls.progress_ns() == scans[0] - 1                 # the SLAM has processed none
+    ls.processed(7, 0.0)
+    assert ls.progress_ns() == scans[7] - 1
+    ls.processed(20, 0.0)                                   # every scan: TF sets it again
+    assert ls.progress_ns() == stamps[50] - 1
+    ls.received([('base', s) for s in stamps[50:]], 0.0)
+    assert ls.progress_ns() == NEVER_HOLD_NS
+
+
+def test_a_slam_still_processing_is_waited_for_an_idle_one_let_past():
+    stamps = ten_hz(100)
+    scans = ten_hz(50)
+    ls = Lockstep({'base': link(stamps)}, lead_s=1.0, lead_messages=1000, give_up_s=2.0,
+                  quiet_s=0.2, scan_times=scans)
+    ls.received([('base', s) for s in stamps], 10.0)        # all TF in: only the SLAM holds
+    clock = scans[30]
+    assert not ls.check_held(clock, 10.0)                   # held from now
+    for i in range(1, 10):                                  # a scan every 0.1 s
+        ls.processed(i, 10.0 + 0.1 * i)
+        assert not ls.check_held(clock, 10.0 + 0.1 * i)
+    assert ls.progress_ns() == scans[9] - 1
+    assert ls.check_held(clock, 11.15)                      # idle for 0.25 s: let go
+    assert ls.progress_ns() == scans[31] - 1
+    ls.processed(12, 11.2)                                  # its count still behind: no matter
+    assert ls.progress_ns() == scans[31] - 1
+
+
+def test_a_bags_record_times_of_a_topic_are_rosbags():
+    rosbag = pytest.importorskip('rosbag')
+    from subt_scoring.slam_input import bag_scan_times
+    path = os.path.join(ROOT, 'artifacts', 'sample_sr.bag')
+    if not os.path.exists(path):
+        pytest.skip('make bags first')
+    with rosbag.Bag(path) as bag:
+        expected = sorted(t.to_nsec() for _, _, t in bag.read_messages(topics=['/tf']))
+    assert bag_scan_times([path], '/tf') == expected
+    assert bag_scan_times([path, path], '/tf') == sorted(expected + expected)
+    assert bag_scan_times([path], '/no/such/topic') == []

@@ -112,6 +112,11 @@ class Bag:
         index; None when the container does not say."""
         return None
 
+    def record_times(self, topic) -> Optional[List[int]]:
+        """The record times (ns) of the bag's messages on `topic`, in the order playback
+        publishes them, from its index; None when the container does not say."""
+        return None
+
     def point_clouds(self, topic) -> Iterator[CloudMessage]:
         """The sensor_msgs/PointCloud2 messages on `topic` in record order (stamps from
         their headers); FormatError when the topic carries another type."""

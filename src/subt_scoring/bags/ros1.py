@@ -80,6 +80,15 @@ class Ros1Bag(Bag):
         finally:
             bag.close()
 
+    def record_times(self, topic):
+        bag = self._rosbag()
+        try:
+            # (rosbag's index entries: the record times without reading the messages)
+            return sorted(e.time.to_nsec() for e in bag._get_entries(
+                list(bag._get_connections(topics=[topic]))))
+        finally:
+            bag.close()
+
     def point_clouds(self, topic):
         bag = self._rosbag()
         try:
