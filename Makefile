@@ -97,10 +97,14 @@ make_bags = $(STEP) "bags: $(1)" $(WS)/bags.log sh -c \
 TEST_JOBS ?= $(shell nproc)
 # gtest and rostest through catkin, then the unit tests (no ROS master); catkin_make
 # run_tests exits 0 even when tests fail, so catkin_test_results is the verdict.
+# The rostests run ROSTEST_JOBS at a time (each rostest has a master of its own on a
+# free port): with playback in lockstep none depends on the machine keeping up, and two
+# at a time passed beside two CPU hogs, in 6 minutes instead of 9 (2026-12-20).
+ROSTEST_JOBS ?= 2
 test: bags
 	@rm -f $(WS)/.pytest_failed
 	@$(STEP) "test: catkin_make run_tests (gtest, rostest)" $(WS)/run_tests.log \
-	  sh -c "cd $(WS) && $(CATKIN) run_tests $(CATKIN_ARGS)"
+	  sh -c "cd $(WS) && $(CATKIN) run_tests $(CATKIN_ARGS) -j$(ROSTEST_JOBS) -l$$(( 8 * $(ROSTEST_JOBS) ))"
 	$(ROSENV) $(PY) -m pytest -q -n $(TEST_JOBS) --dist loadfile test/unit \
 	  --junitxml=$(WS)/build/test_results/subt_scoring/pytest-unit.xml || touch $(WS)/.pytest_failed
 	$(ROSENV) $(PY) -m pytest -q test/workspace \
