@@ -68,10 +68,11 @@ class _Link:
 
     def __init__(self, stamps, records):
         order = np.argsort(records, kind='stable')
-        self.stamps = stamps[order].tolist()
+        stamps = stamps[order]
+        self.stamps = stamps.tolist()
         self.records = records[order].tolist()
-        self.by_stamp = np.argsort(stamps[order], kind='stable')
-        self.sorted_stamps = stamps[order][self.by_stamp]
+        self.by_stamp = np.argsort(stamps, kind='stable')
+        self.sorted_stamps = stamps[self.by_stamp]
         self.got = bytearray(len(self.stamps))
         self.next = 0               # the first sample (playback order) not yet received
 
@@ -160,25 +161,19 @@ class Lockstep:
             return self._progress_ns()
 
     def _progress_ns(self):
-        first = None
-        for link in self._links.values():
-            if link.next < len(link.records):
-                r = link.records[link.next]
-                if first is None or r < first:
-                    first = r
-        stamp = None if first is None else first - 1
+        bounds = []
+        first = min((link.records[link.next] for link in self._links.values()
+                     if link.next < len(link.records)), default=None)
+        if first is not None:
+            bounds.append(first - 1)
+            j = int(np.searchsorted(self._messages, first)) + self.lead_messages
+            if j < len(self._messages):
+                bounds.append(int(self._messages[j]) - self.lead_ns)
         if self._scans is not None:
             k = max(self._processed, self._scan_floor)
-            if k < len(self._scans) and (stamp is None or self._scans[k] - 1 < stamp):
-                stamp = self._scans[k] - 1
-        if stamp is None:
-            return NEVER_HOLD_NS
-        if first is None:
-            return stamp
-        j = int(np.searchsorted(self._messages, first)) + self.lead_messages
-        if j < len(self._messages):
-            stamp = min(stamp, int(self._messages[j]) - self.lead_ns)
-        return stamp
+            if k < len(self._scans):
+                bounds.append(self._scans[k] - 1)
+        return min(bounds) if bounds else NEVER_HOLD_NS
 
     def check_held(self, clock_ns, wall_now):
         """Called now and then with the node's clock (the player's /clock, ns) and wall
