@@ -13,8 +13,12 @@ Every reader is a `Bag`: what its index or metadata says (`path`, `container`,
 `tf_messages`, `static_messages`, `start_ns`, `end_ns`, `topics`), `read_tf(load, ...)`,
 which decodes its `/tf` and `/tf_static` into a `_bag_tf.TfLoad` (the transforms with
 their record times, stripped), `last_path(topic)`, the last `nav_msgs/Path` on a
-topic, and `point_clouds(topic)`, its `sensor_msgs/PointCloud2` messages (a map, scans). What happens to the transforms after that (tf2, gaps, repeats, lookups) is the
-same for every container: `tf_source.BagTf`.
+topic, `point_clouds(topic)`, its `sensor_msgs/PointCloud2` messages (a map, scans), and
+`raw_messages(topic)`, a topic's messages as stored, each with the bag's own definition
+of its type, for a message kind the package has no ROS message package for (the SubT
+Challenge's artifact reports, `bags.typed` decodes them). What happens to the transforms
+after that (tf2, gaps, repeats, lookups) is the same for every container:
+`tf_source.BagTf`.
 """
 
 import os
@@ -37,6 +41,18 @@ EXPECTED = 'a ROS bag (a ROS 1 .bag, a rosbag2 directory, an .mcap or a .db3 fil
 
 def no_such_file(path, what='file'):
     return SubtScoringError('%s: no such %s' % (path, what))
+
+
+def one_line(error):
+    """A third-party exception as one line: its type and its text."""
+    text = ' '.join(str(error).split()) or 'no detail'
+    return '%s: %s' % (type(error).__name__, text)
+
+
+def needs_rosbags(path, error):
+    """The error for a missing rosbags (pip-only: no rosdep key installs it)."""
+    return SubtScoringError('%s: reading it needs the pip package rosbags (pip install '
+                            'rosbags==0.11.9, see the README): %s' % (path, error))
 
 
 POINTCLOUD2_TYPE = 'sensor_msgs/PointCloud2'
@@ -68,6 +84,32 @@ def cloud_message(path, topic, frame_id, stamp_ns, fields, data, width, height, 
                   row_step, is_bigendian) -> CloudMessage:
     return CloudMessage(path, topic, frame_id, stamp_ns,
                         (fields, data, width, height, point_step, row_step, is_bigendian))
+
+
+@dataclass
+class RawMessage:
+    """One message of a bag as it is stored, with the bag's own definition of its type.
+
+    `msgtype` in ROS 2 spelling (`subt_ros/msg/ArtifactReport`); `definition` the type's
+    definition as the bag holds it (ROS 1: the connection's `message_definition`, its
+    dependencies after `MSG:` lines; ROS 2: the schema of MCAP or of a recent sqlite3
+    bag), '' when it holds none; `definition_format` 'msg', 'idl' or ''; `encoding`
+    'ros1' or 'cdr'; `record_ns` the record time (ns); `index` its place on the topic
+    (0-based)."""
+    path: str
+    topic: str
+    msgtype: str
+    definition: str
+    definition_format: str
+    encoding: str
+    record_ns: int
+    data: bytes
+    index: int = 0
+
+    def where(self):
+        return '%s:%s message %d (t=%d.%09d)' % (self.path, self.topic, self.index + 1,
+                                               self.record_ns // 1000000000,
+                                               self.record_ns % 1000000000)
 
 
 @dataclass
@@ -120,6 +162,11 @@ class Bag:
     def point_clouds(self, topic) -> Iterator[CloudMessage]:
         """The sensor_msgs/PointCloud2 messages on `topic` in record order (stamps from
         their headers); FormatError when the topic carries another type."""
+        raise NotImplementedError
+
+    def raw_messages(self, topic) -> Iterator[RawMessage]:
+        """Every message on `topic` in record order, as stored (`RawMessage`), read with
+        rosbags (PyPI) and no ROS message package; FormatError for a damaged bag."""
         raise NotImplementedError
 
     def check_tf(self, need_tf=True):

@@ -4,14 +4,19 @@ It checks every offset and length, so a damaged bag is a FormatError naming the 
 where it is damaged, never a crash. An uncompressed chunk is read through its index
 records, only the TF message records of it (a real robot's LiDAR and camera bytes are
 never read); a bz2 or lz4 chunk is decompressed whole, by two threads where there are
-several. A nav_msgs/Path (`last_path`) is read with rosbag's Python API.
+several. A nav_msgs/Path (`last_path`) is read with rosbag's Python API; a topic's
+messages as stored (`raw_messages`, each with the bag's own definition of its type) with
+rosbags' pure-Python ROS 1 reader, which needs no ROS and no message package.
 """
+
+from contextlib import contextmanager
 
 import rosbag
 
 from .. import _bag_tf
 from ..errors import FormatError, SubtScoringError
-from . import POINTCLOUD2_TYPE, Bag, PathMessage, Progress, cloud_message
+from . import (POINTCLOUD2_TYPE, Bag, PathMessage, Progress, RawMessage, cloud_message,
+               needs_rosbags, no_such_file, one_line)
 
 
 def format_error(path, error: '_bag_tf.BagTfError'):
@@ -103,3 +108,30 @@ class Ros1Bag(Bag):
                                     msg.row_step, msg.is_bigendian)
         finally:
             bag.close()
+
+    def raw_messages(self, topic):
+        with self._rosbags_reading():
+            from rosbags.rosbag1 import Reader
+            with Reader(self.path) as reader:
+                connections = [c for c in reader.connections if c.topic == topic]
+                if not connections:
+                    return
+                for i, (connection, stamp, data) in enumerate(reader.messages(connections)):
+                    yield RawMessage(self.path, topic, connection.msgtype,
+                                     connection.msgdef.data or '', 'msg', 'ros1', int(stamp),
+                                     bytes(data), i)
+
+    @contextmanager
+    def _rosbags_reading(self):
+        """Whatever rosbags raises on this bag, as the package's one-line error."""
+        try:
+            yield
+        except (SubtScoringError, KeyboardInterrupt, GeneratorExit):
+            raise
+        except ImportError as e:
+            raise needs_rosbags(self.path, e) from None
+        except FileNotFoundError:
+            raise no_such_file(self.path) from None
+        except Exception as e:  # rosbags on damaged bytes: ReaderError, struct, lz4, bz2...
+            raise FormatError(self.path, 0, 'a readable ROS 1 bag',
+                              detail='it is damaged: %s' % one_line(e)) from None

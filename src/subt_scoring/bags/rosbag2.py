@@ -23,7 +23,8 @@ import yaml
 
 from .. import _bag_tf
 from ..errors import FormatError, SubtScoringError
-from . import TF_TOPICS, Bag, PathMessage, Progress, cloud_message, no_such_file
+from . import (TF_TOPICS, Bag, PathMessage, Progress, RawMessage, cloud_message, needs_rosbags,
+               no_such_file, one_line)
 from .ros1 import format_error
 
 TF_TYPE = 'tf2_msgs/msg/TFMessage'
@@ -32,11 +33,6 @@ POINTCLOUD2_TYPE_2 = 'sensor_msgs/msg/PointCloud2'
 BATCH = 4096  # messages handed to the C++ decoder at a time
 STORAGES = ('sqlite3', 'mcap')
 COMPRESSION_MODES = ('', 'none', 'file', 'message')
-
-
-def _one_line(error):
-    text = ' '.join(str(error).split()) or 'no detail'
-    return '%s: %s' % (type(error).__name__, text)
 
 
 class Rosbag2Bag(Bag):
@@ -85,13 +81,11 @@ class Rosbag2Bag(Bag):
             raise no_such_file(e.filename or self.path) from None
         except ImportError as e:  # rosbags is pip-only: no rosdep key installs it
             self.close()
-            raise SubtScoringError('%s: reading a ROS 2 bag needs the pip package rosbags (pip '
-                                   'install rosbags==0.11.9, see the README): %s'
-                                   % (self.path, e)) from None
+            raise needs_rosbags(self.path, e) from None
         except Exception as e:  # rosbags on damaged bytes: ReaderError, struct, zstd, apsw...
             self.close()
             raise FormatError(self.path, 0, self._expected,
-                              detail='it is damaged: %s' % _one_line(e)) from None
+                              detail='it is damaged: %s' % one_line(e)) from None
 
     def _open(self):
         if self._reader is None:
@@ -172,6 +166,17 @@ class Rosbag2Bag(Bag):
                                     msg.row_step, msg.is_bigendian)
         self.close()
 
+    def raw_messages(self, topic):
+        from rosbags.interfaces import MessageDefinitionFormat
+        formats = {MessageDefinitionFormat.MSG: 'msg', MessageDefinitionFormat.IDL: 'idl'}
+        with self._reading():
+            for i, (connection, stamp, data) in enumerate(self._messages((topic,))):
+                msgdef = connection.msgdef
+                yield RawMessage(self.path, topic, connection.msgtype, msgdef.data or '',
+                                 formats.get(msgdef.format, ''), 'cdr', int(stamp),
+                                 bytes(data), i)
+        self.close()
+
 
 class Sqlite3Bag(Rosbag2Bag):
     storage = 'sqlite3'
@@ -204,7 +209,7 @@ def _metadata(path):
         line = e.problem_mark.line + 1 if e.problem_mark else 0
         raise FormatError(meta_path, line, 'YAML', detail=' '.join(str(e.problem).split())) from None
     except (yaml.YAMLError, ValueError) as e:
-        raise FormatError(meta_path, 0, 'YAML', detail=_one_line(e)) from None
+        raise FormatError(meta_path, 0, 'YAML', detail=one_line(e)) from None
     except OSError as e:
         raise SubtScoringError('%s: %s' % (meta_path, e.strerror or e)) from None
     info = doc.get('rosbag2_bagfile_information') if isinstance(doc, dict) else None
