@@ -61,6 +61,10 @@ class ScoringConfig:
     robots: List[str] = field(default_factory=list)
     artifacts_pattern: str = ''
     team_mode: str = 'unique'         # the team row's mode (DARPA: each artifact once)
+    # SubT Challenge data: artifact reports already in darpa, DARPA's scoring message
+    # (subt_scoring.darpa_reports), on this topic instead of coded artifacts: no
+    # fiducials, no aligner ('': coded artifacts)
+    reports_topic: str = ''
     problems: List[str] = field(default_factory=list, repr=False)
 
     def __post_init__(self):
@@ -102,12 +106,20 @@ class ScoringConfig:
             out.append((name, path))
         return out
 
-    def validate(self):
-        """Raise ConfigError listing every contradiction or missing input."""
+    def validate(self, given_reports=None):
+        """Raise ConfigError listing every contradiction or missing input.
+        `given_reports` (default: a `reports_topic` is set): the reports are given in
+        darpa, so only the ground truth is needed."""
         problems = []
+        given = bool(self.reports_topic) if given_reports is None else given_reports
         files = ('ground_truth', 'fiducials') if self.is_team else ('ground_truth', 'fiducials',
                                                                      'artifacts')
-        if self.is_team:
+        if given:
+            files = ('ground_truth',)
+            if self.is_team or self.artifacts:
+                problems.append('reports_topic: the reports are given in darpa (SubT Challenge '
+                                'data), so no coded artifacts (artifacts, robots) go with them')
+        elif self.is_team:
             problems += self._team_problems()
         for name in files:
             path = getattr(self, name)

@@ -9,6 +9,8 @@ Layouts (positions in metres):
   ground truth      label x y z                      (darpa frame)
   fiducials         fiducial_<tag id> x y z          (darpa frame)
   coded artifacts   label time u v image_frame xc yc zc report_frame xb yb zb
+  given reports     type x y z  or  time type x y z  (darpa frame; SubT Challenge data;
+                    whitespace- or comma-separated)
   object classes    label r g b                      (0-255)
   time series       Time residual points RMSE min_err max_err residual2d points2d
                     RMSE2d min_err2d max_err2d relative_RMSE
@@ -37,6 +39,7 @@ LABEL_ALIASES = {
 }
 
 GROUND_TRUTH_COLUMNS = 'label x y z'
+GIVEN_REPORT_COLUMNS = ('type x y z', 'time type x y z')
 FIDUCIAL_COLUMNS = 'fiducial_<tag id> x y z'
 CODED_COLUMNS = 'label time u v image_frame xc yc zc report_frame xb yb zb'
 OBJECT_CLASS_COLUMNS = 'label r g b'
@@ -52,8 +55,10 @@ _FRAME = re.compile(r'^[A-Za-z0-9_/\-.]+$', re.ASCII)
 
 
 def canonical_label(label):
-    """Our spelling of an artifact label (aliases of the original files mapped)."""
-    low = label.lower()
+    """Our spelling of an artifact label: lower case, spaces as `_` (DARPA's `Cell
+    Phone` is `cell_phone`), the original files' aliases mapped; any other name (`cube`,
+    `gas`, `rope`, ...) is kept as given."""
+    low = '_'.join(label.lower().split())
     return LABEL_ALIASES.get(low, low)
 
 
@@ -274,6 +279,61 @@ def read_coded_artifacts(path) -> List[CodedReport]:
     return reports
 
 
+@dataclass(frozen=True)
+class GivenReport:
+    """An artifact report already in the darpa frame (SubT Challenge data), as a reports
+    file gives it: `reported_type` as written, `position` (darpa, metres), `stamp_ns`
+    (None: the file has no time column; the reports are then in the file's order)."""
+    reported_type: str
+    stamp_ns: Optional[int]
+    position: Tuple[float, float, float]
+    line_number: int = field(default=0, compare=False)
+
+
+def _report_tokens(raw):
+    """A reports-file line's fields: split at commas when it has any (CSV, where a type
+    may hold a space: `Cell Phone`), else at whitespace."""
+    data = raw.split('#', 1)[0]
+    if ',' in data:
+        return [t.strip() for t in data.split(',')]
+    return data.split()
+
+
+def read_given_reports(path) -> List[GivenReport]:
+    """Artifact reports given in darpa: `type x y z` or `time type x y z` lines (one
+    layout a file; a first line naming the columns is a header), whitespace- or
+    comma-separated. `time` is ROS time in seconds, read exactly."""
+    reports, layout = [], None
+    for number, raw, _ in _records(path):
+        tokens = _report_tokens(raw)
+        names = [t.lower() for t in tokens]
+        if not reports and layout is None and ' '.join(names) in GIVEN_REPORT_COLUMNS:
+            layout = len(tokens)
+            continue
+        expected = ' or '.join('%d columns %r' % (len(c.split()), c) for c in GIVEN_REPORT_COLUMNS)
+        if layout is not None:
+            expected = '%d columns %r (as the file\'s first line)' % (
+                layout, GIVEN_REPORT_COLUMNS[layout - 4])
+        if len(tokens) not in (4, 5) or (layout is not None and len(tokens) != layout):
+            raise FormatError(path, number, expected, raw, detail='got %d' % len(tokens))
+        layout = len(tokens)
+        stamp_ns = None
+        if layout == 5:
+            try:
+                stamp_ns = parse_stamp_ns(tokens[0])
+            except ValueError:
+                raise FormatError(path, number, expected, raw,
+                                  detail='time %r is not ROS time in seconds' % tokens[0]) from None
+        kind = tokens[-4]
+        if not _LABEL.match('_'.join(kind.split())):
+            raise FormatError(path, number, expected, raw,
+                              detail='type %r is not a word' % kind)
+        xyz = tuple(_number(path, number, raw, expected, t, n)
+                    for t, n in zip(tokens[-3:], 'xyz'))
+        reports.append(GivenReport(kind, stamp_ns, xyz, line_number=number))
+    return reports
+
+
 def _format_pixel(value):
     return '%d' % value if float(value).is_integer() else _format_float(value)
 
@@ -327,6 +387,12 @@ def write_object_classes(path, classes: Sequence[ObjectClass], header=()):
 def timeseries_header():
     """The time-series file's first line: the column names as a comment."""
     return '# ' + ' '.join(TIMESERIES_COLUMNS)
+
+
+def timeseries_text(rows):
+    """A whole time-series file: the header line, then a line per row."""
+    return ''.join(line + '\n' for line in [timeseries_header()] +
+                   [format_timeseries_row(r) for r in rows])
 
 
 def format_timeseries_row(row: Sequence[Optional[float]]):

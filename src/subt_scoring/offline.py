@@ -38,8 +38,8 @@ from .alignment import AlignmentStep, align_fiducials
 from .atomic import write_text_atomic
 from .config import ScoringConfig, default_strip_frames, frame_problem
 from .errors import AlignmentError, ConfigError, SubtScoringError
-from .formats import (CodedReport, fiducial_id, format_stamp, format_timeseries_row,
-                      read_coded_artifacts, read_fiducials, read_ground_truth, timeseries_header)
+from .formats import (CodedReport, fiducial_id, format_stamp, read_coded_artifacts,
+                      read_fiducials, read_ground_truth, timeseries_text)
 from .geometry import apply_transform
 from .results import (build_results, format_table, path_rows, run_name, table_rows,
                       with_map_columns, write_json_atomic)
@@ -510,8 +510,7 @@ def write_outputs(run: OfflineRun, csv_path=None):
     rmse_file = run.cfg.derived_rmse_file()
 
     def timeseries(path, rows):  # all rows at once, atomically (the node appends as it goes)
-        lines = [timeseries_header()] + [format_timeseries_row(r) for r in rows]
-        write_text_atomic(path, ''.join(line + '\n' for line in lines))
+        write_text_atomic(path, timeseries_text(rows))
     _writing(rmse_file, timeseries, rmse_file, run.timeseries)
     for robot, rows in run.robots:  # a team: each robot's own time series too
         path = robot.cfg.derived_rmse_file()
