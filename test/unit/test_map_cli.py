@@ -113,6 +113,7 @@ def test_partial_maps_accumulated_as_the_reference(accumulated, expected, truth)
     assert [c['tolerance_m'] for c in block['curve']] == [0.1, 0.25, 0.5, 1.0, 2.0]
     assert block['voxel_m'] == 0.05 and block['tolerance_m'] == 1.0
     assert sorted(block['aligned_on']) == ['fiducial_4', 'fiducial_5', 'fiducial_6', 'fiducial_7']
+    assert block['alignment_given'] is False          # fitted on the fiducials
     # the terminal gets the numbers in two lines
     assert 'coverage %.1f %%' % block['coverage'] in p.stdout
     assert p.stdout.splitlines()[1].startswith('curve: 0.1 m ')
@@ -180,6 +181,29 @@ def test_a_map_frame_file_is_aligned_as_the_topic(accumulated, truth, tmp_path):
     # without the run's TF and fiducials it cannot be placed, and says so
     one_line_error(cli('map', '--cloud-file', path, '--ground-truth-cloud', GT_CLOUD),
                    'needs the run\'s TF', '--cloud-frame darpa')
+
+
+def test_a_topic_said_to_be_in_darpa_needs_no_tf(truth, tmp_path):
+    """--cloud-frame darpa takes a topic's clouds as they are, whatever their headers say
+    (here `map`): the reference's numbers on the raw points, nothing fitted; without it
+    and without the run's inputs, the error names the frame found."""
+    raw = bag_clouds(MAP_BAG, truth['topic'])
+    coverage, deviation, points, gt_points = map_expectations(raw, read_gt())
+    out = tmp_path / 'darpa.json'
+    block = map_json(cli('map', '--cloud-bag', MAP_BAG, '--cloud-topic', truth['topic'],
+                         '--cloud-frame', 'darpa', '--ground-truth-cloud', GT_CLOUD,
+                         '--json', out), out)
+    assert (block['points'], block['ground_truth_points']) == (points, gt_points)
+    assert block['coverage'] == pytest.approx(coverage, abs=1e-6)
+    assert block['deviation'] == pytest.approx(deviation, abs=1e-6)
+    assert block['alignment_given'] is True
+    one_line_error(cli('map', '--cloud-bag', MAP_BAG, '--cloud-topic', truth['topic'],
+                       '--ground-truth-cloud', GT_CLOUD),
+                   'needs the run\'s TF', '--cloud-frame darpa',
+                   'sample_sr_map.bag:%s at t=' % truth['topic'], 'is in map, not in darpa')
+    one_line_error(cli('map', '--scans-bag', MAP_BAG, '--scan-topic', truth['topic'],
+                       '--cloud-frame', 'darpa', '--ground-truth-cloud', GT_CLOUD),
+                   '--cloud-frame is the frame of a --cloud-file or of a --cloud-topic')
 
 
 def test_score_with_a_map_adds_the_block_and_the_columns(tmp_path):

@@ -169,3 +169,61 @@ def test_clouds_that_cannot_be_placed_are_counted_per_cause():
     assert line.startswith('2 of 4 clouds left out (first at t=0.000000002)')
     np.testing.assert_allclose(np.sort(built.cloud.points, axis=0),
                                np.sort(GT[:20] + T_DARPA_MAP[:3, 3], axis=0))
+
+
+# ---------------------------------------------------------------- messages already in darpa
+
+def test_placement_of_a_frame():
+    from subt_scoring.maps.live import AS_IT_IS, BY_TF, LEFT_OUT, placement
+    assert placement('darpa', 'map') == (AS_IT_IS, '')
+    assert placement('/darpa', 'map') == (AS_IT_IS, '')
+    assert placement('map', 'map') == (BY_TF, '')
+    assert placement('chinook/base', 'map')[0] == BY_TF
+    how, why = placement('map', 'map', aligner=False)
+    assert how == LEFT_OUT and 'it is in map, not in darpa' in why and '~alignment_topic' in why
+    assert placement('darpa', 'map', aligner=False) == (AS_IT_IS, '')
+    assert placement('', 'map')[0] == LEFT_OUT
+
+
+def test_darpa_messages_need_no_alignment_and_no_aligner():
+    """SubT Challenge data: every message in darpa. With no aligner (`given`) the map is
+    final from the start; with one that never aligns, darpa messages are compared all the
+    same. Both give the numbers counted by hand on the grid."""
+    for given in (True, False):
+        live = LiveMap(index(), 1.0, 0.05, given=given)
+        assert live.final == given
+        live.add(GT[:100], 1, in_darpa=True)
+        assert live.due
+        c = live.compare()
+        assert c.metrics.coverage == pytest.approx(100.0 * 120 / 400)
+        live.add(GT[100:] + (0.0, 0.0, 3.0), 2, in_darpa=True)   # 3 m above: all deviation
+        live.finish()
+        c = live.compare()
+        assert c.metrics.coverage == pytest.approx(100.0 * 120 / 400)
+        assert c.metrics.deviation == pytest.approx(100.0 * 300 / 400)
+        assert live.alignment_given and live.final and live.in_darpa == 2
+    with pytest.raises(ValueError, match='darpa only'):
+        LiveMap(index(), 1.0, 0.05, given=True).add(GT[:3], 1)
+
+
+def test_darpa_and_map_frame_messages_together():
+    """A darpa message is taken as it is, a map-frame one needs the alignment: nothing is
+    compared before it, and the final map is both, once."""
+    live = LiveMap(index(), 1.0, 0.05)
+    live.add(GT[:200], 1, in_darpa=True)
+    live.add(to_map(GT[200:]), 2)
+    assert not live.due and live.compare() is None        # the map-frame half waits
+    live.set_alignment(T_DARPA_MAP)
+    assert live.compare().metrics.coverage == pytest.approx(100.0)
+    live.finish()
+    final = live.compare()
+    assert final.metrics.coverage == pytest.approx(100.0) and final.metrics.points == 400
+    assert not live.alignment_given
+
+
+def test_without_an_alignment_a_map_frame_message_leaves_no_numbers():
+    live = LiveMap(index(), 1.0, 0.05)
+    live.add(GT[:200], 1, in_darpa=True)
+    live.add(to_map(GT[200:]), 2)
+    live.finish()
+    assert live.compare() is None and not live.final

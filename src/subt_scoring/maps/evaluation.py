@@ -4,7 +4,9 @@ One alignment for both halves of the paper's evaluation: the map is moved into d
 the run's final fiducial alignment, the same aligner and the same fiducial sightings as
 `subt_score score` (`offline.aligner_steps` over the coded-artifacts file's fiducial
 lines, TF from the same bags and options), then compared with the surveyed cloud
-(`metrics.GroundTruthIndex`). A cloud already in darpa needs none of that.
+(`metrics.GroundTruthIndex`). A cloud already in darpa (its header's frame, or
+`cloud_frame` darpa: SubT Challenge data) needs none of that; the results' map block
+says so (`alignment_given`).
 """
 
 import logging
@@ -27,8 +29,9 @@ log = logging.getLogger(__name__)
 @dataclass
 class MapOptions:
     """Where the map comes from (exactly one of a cloud topic, a cloud file, scans) and
-    how it is compared. `cloud_frame`: the frame of `cloud_file` (default the map frame;
-    `darpa` for a cloud already aligned)."""
+    how it is compared. `cloud_frame`: the frame of `cloud_file` (default the map frame)
+    or of a `cloud_topic`'s clouds (default their headers'); `darpa` for a map already
+    aligned."""
     ground_truth_cloud: str = ''
     cloud_bags: Sequence[str] = ()
     cloud_topic: Optional[str] = None
@@ -61,8 +64,9 @@ class MapOptions:
             out.append('--scans-bag and --scan-topic go together')
         if self.last and not self.cloud_topic:
             out.append('--last is for a map topic (--cloud-topic)')
-        if self.cloud_frame and not self.cloud_file:
-            out.append('--cloud-frame is the frame of a --cloud-file')
+        if self.cloud_frame and not (self.cloud_file or self.cloud_topic):
+            out.append('--cloud-frame is the frame of a --cloud-file or of a --cloud-topic\'s '
+                       'clouds (scans are placed by TF, each in its own frame)')
         if not self.ground_truth_cloud:
             out.append('--ground-truth-cloud: the surveyed cloud (PCD or PLY, darpa frame) is '
                        'required')
@@ -82,11 +86,6 @@ class MapOptions:
                 out.append('--crop: each min at most its max, got %s' % ' '.join('%g' % v for v in c))
         return out
 
-    @property
-    def needs_placement(self):
-        """False only for a cloud file said to be in darpa."""
-        return not (self.cloud_file and (self.cloud_frame or '').lstrip('/') == sources.DARPA)
-
 
 @dataclass
 class MapRun:
@@ -102,7 +101,8 @@ class MapRun:
         """The results' "map" block."""
         return map_block(self.comparison.metrics, self.ground_truth_cloud, self.built.messages,
                          self.built.used, self.built.skipped_lines(),
-                         raw_points=self.built.raw_points, nonfinite_points=self.built.dropped,
+                         self.built.alignment_given, raw_points=self.built.raw_points,
+                         nonfinite_points=self.built.dropped,
                          aligned_on=list(self.alignment_fiducials))
 
     def summary(self):
@@ -118,13 +118,15 @@ class MapRun:
         return '\n'.join([head, curve] + self.built.skipped_lines())
 
 
-def map_block(metrics, ground_truth_cloud, messages, used, skipped_lines, **more):
+def map_block(metrics, ground_truth_cloud, messages, used, skipped_lines, alignment_given,
+              **more):
     """The results' "map" block (offline and live alike): the metrics' keys, then the
-    ground-truth cloud, the clouds read, used and left out (one line per cause), and
-    `more`."""
+    ground-truth cloud, the clouds read, used and left out (one line per cause), whether
+    every cloud used was in darpa already (nothing fitted), and `more`."""
     block = metrics.to_json()
     block.update({'ground_truth_cloud': ground_truth_cloud, 'messages': messages,
-                  'messages_used': used, 'messages_skipped': list(skipped_lines)})
+                  'messages_used': used, 'messages_skipped': list(skipped_lines),
+                  'alignment_given': bool(alignment_given)})
     block.update(more)
     return block
 
@@ -135,6 +137,16 @@ def _percent(v):
 
 def _metres(v):
     return '-' if v is None else '%.3f m' % v
+
+
+MISSING_INPUTS = ('moving the map into darpa needs the run\'s TF (--bag, --slam-bag, '
+                  '--odom-only), --fiducials and --artifacts (their sightings align it)')
+
+
+def missing_inputs(opts: MapOptions):
+    """The error for a map outside darpa given without the inputs to align it."""
+    return MISSING_INPUTS + ('; or --cloud-frame darpa for a map already aligned'
+                             if opts.cloud_file or opts.cloud_topic else '')
 
 
 def check_options(opts: MapOptions):
@@ -201,7 +213,7 @@ def build_map(opts: MapOptions, placement: sources.Placement) -> sources.BuiltMa
         return sources.from_file(opts.cloud_file, placement, opts.voxel, opts.cloud_frame)
     if opts.cloud_topic:
         return sources.from_topic(opts.cloud_bags, opts.cloud_topic, placement, opts.voxel,
-                                  opts.last)
+                                  opts.last, opts.cloud_frame)
     return sources.from_scans(opts.scans_bags, opts.scan_topic, placement, opts.voxel)
 
 
@@ -217,9 +229,12 @@ def ground_truth_index(opts: MapOptions) -> GroundTruthIndex:
 
 def score(opts: MapOptions, placement: Optional[sources.Placement] = None,
           aligned_on: Sequence[str] = (), index: Optional[GroundTruthIndex] = None) -> MapRun:
-    """Build the map, move it into darpa and compare it with the surveyed cloud."""
+    """Build the map, move it into darpa and compare it with the surveyed cloud. Without
+    a `placement` only clouds in darpa can be scored: one in another frame stops with
+    `MISSING_INPUTS`."""
     check_options(opts)
-    placement = placement or sources.Placement(unaligned='no TF or fiducials were given')
+    placement = placement or sources.Placement(unaligned='no TF or fiducials were given',
+                                               missing=missing_inputs(opts))
     built = build_map(opts, placement)
     if built.used == 0:
         raise SubtScoringError('%s: no cloud could be placed in darpa: %s' % (

@@ -9,10 +9,13 @@ Three sources, one path into darpa:
 - the bag's LiDAR scans, each placed by the system's TF at its own stamp: the map of a
   SLAM that publishes only TF (KISS-ICP, GenZ-ICP), of `--odom-only`, of the bag's own map.
 
-A cloud is moved into darpa by `Placement`: a cloud in `darpa` as it is; one in the map
-frame by the run's final fiducial alignment T_darpa_map; one in any other frame by TF
-at its stamp (map <- frame) and then that alignment. A message that cannot be placed (no
-TF at its stamp, no alignment) is left out and counted per cause, never silently.
+A cloud is moved into darpa by `Placement`: a cloud in `darpa` as it is (SubT Challenge
+data: the alignment was given, nothing is fitted); one in the map frame by the run's
+final fiducial alignment T_darpa_map; one in any other frame by TF at its stamp (map <-
+frame) and then that alignment. A message that cannot be placed (no TF at its stamp, no
+alignment) is left out and counted per cause, never silently; a cloud outside darpa
+when the inputs to align it were not given at all (`Placement.missing`) stops with that
+error, naming its frame.
 The points are voxel-filtered in darpa as they come (`metrics.VoxelGrid`), so a map
 rebuilt from millions of scan points never holds them all, and the filter is the one
 the comparison applies (a point is filtered once, in the frame it is scored in).
@@ -44,12 +47,16 @@ class Placement:
     map_frame: str = 'map'
     lookup: Optional[Lookup] = None
     unaligned: str = 'no fiducial alignment was computed'
+    missing: str = ''   # the inputs to align a cloud were not given: this error, if one is not in darpa
 
-    def to_darpa(self, frame, stamp_ns) -> Tuple[Optional[np.ndarray], str]:
+    def to_darpa(self, frame, stamp_ns, where='') -> Tuple[Optional[np.ndarray], str]:
         """(T_darpa_frame at `stamp_ns` or None, why not)."""
         frame = frame.lstrip('/')
         if frame == DARPA:
             return np.eye(4), ''
+        if self.missing:
+            raise SubtScoringError('%s: %s is in %s, not in darpa' % (
+                self.missing, where or 'a cloud', frame or 'no frame (an empty frame_id)'))
         if not frame:
             return None, 'the cloud names no frame (an empty frame_id)'
         if self.T_darpa_map is None:
@@ -77,16 +84,23 @@ class BuiltMap:
     `messages`: clouds read; `used`: clouds placed; `skipped`: clouds left out, per cause
     (the cause text without stamps); `first_skipped`: the stamp (ns) of the first such
     cloud per cause; `raw_points`: points of the used clouds before the filter;
-    `dropped`: their points with a NaN or infinite coordinate."""
+    `dropped`: their points with a NaN or infinite coordinate; `given`: the used clouds
+    that were in darpa already (placed as they are)."""
     cloud: Cloud
     source: str
     messages: int = 0
     used: int = 0
+    given: int = 0
     skipped: Dict[str, int] = field(default_factory=dict)
     first_skipped: Dict[str, Optional[int]] = field(default_factory=dict)
     raw_points: int = 0
     dropped: int = 0
     voxel_m: float = 0.0
+
+    @property
+    def alignment_given(self):
+        """True when every cloud used was in darpa already: nothing was fitted."""
+        return self.used > 0 and self.given == self.used
 
     def skipped_lines(self):
         """One line per cause: "N clouds (first at t=...): cause"."""
@@ -137,20 +151,25 @@ def accumulate(messages: Iterable, placement: Placement, voxel, source, last=Fal
 
 def _add(built: BuiltMap, grid, message, placement: Placement):
     frame = message.frame_id if hasattr(message, 'frame_id') else message.frame
-    T, why = placement.to_darpa(frame, message.stamp_ns)
+    where = message.where() if hasattr(message, 'where') else message.source
+    T, why = placement.to_darpa(frame, message.stamp_ns, where)
     if T is None:
         _skip(built, why, message.stamp_ns)
         return
     cloud = message.cloud() if hasattr(message, 'cloud') else message
     built.used += 1
+    built.given += frame.lstrip('/') == DARPA
     built.raw_points += len(cloud)
     built.dropped += cloud.dropped
     if len(cloud):
         grid.add(apply(T, cloud.points))
 
 
-def from_topic(bag_paths, topic, placement: Placement, voxel, last=False) -> BuiltMap:
-    """A map topic (sensor_msgs/PointCloud2) of one or more bags, accumulated or last."""
+def from_topic(bag_paths, topic, placement: Placement, voxel, last=False,
+               frame=None) -> BuiltMap:
+    """A map topic (sensor_msgs/PointCloud2) of one or more bags, accumulated or last;
+    `frame`: the clouds' frame whatever their headers say (e.g. darpa)."""
+    from dataclasses import replace
     from ..bags import open_bag
     bags = [open_bag(p, need_tf=None) for p in bag_paths]
     for bag in bags:
@@ -160,7 +179,8 @@ def from_topic(bag_paths, topic, placement: Placement, voxel, last=False) -> Bui
 
     def messages():
         for bag in bags:
-            yield from bag.point_clouds(topic)
+            for message in bag.point_clouds(topic):
+                yield replace(message, frame_id=frame) if frame else message
     names = ', '.join(os.path.basename(p.rstrip('/')) for p in bag_paths)
     kind = 'last message' if last else 'accumulated'
     return accumulate(messages(), placement, voxel, '%s:%s (%s)' % (names, topic, kind), last)
