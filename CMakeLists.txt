@@ -64,7 +64,8 @@ set_target_properties(_cloud_io PROPERTIES
 
 catkin_install_python(PROGRAMS
   scripts/coding_node scripts/genz_icp_node scripts/kiss_icp_node scripts/kiss_slam_node
-  scripts/make_camera_bag scripts/make_course_cloud scripts/make_lidar_run scripts/make_sample_run
+  scripts/make_camera_bag scripts/make_challenge_run scripts/make_course_cloud
+  scripts/make_lidar_run scripts/make_sample_run
   scripts/make_team_run scripts/map_scoring
   scripts/report_client scripts/scoring_node scripts/slam_replay scripts/subt_score
   scripts/tf_filter
@@ -181,6 +182,12 @@ subt_generated_bag(course_cloud_ex artifacts/ex_course_cloud.pcd scripts/make_co
 subt_generated_bag(sample_run_map artifacts/sample_sr_map.bag test/make_map_bag.py
   ARGS --out ${PROJECT_SOURCE_DIR}/artifacts/sample_sr_map.bag
   DEPENDS sample_run course_cloud_sr ${SIM}/run.py)
+# subt_challenge: a SubT Challenge run as DARPA received it (reports with DARPA's verdicts
+# and map updates, all in darpa; its survey cloud beside it), 1 MB, a few seconds
+subt_generated_bag(challenge_run artifacts/subt_challenge.bag scripts/make_challenge_run
+  ARGS --out-dir ${PROJECT_SOURCE_DIR}/artifacts --bag-only
+  DEPENDS ${SIM}/challenge_run.py ${SIM}/tunnel.py ${SIM}/tunnel_cloud.py ${SIM}/portable.py
+          ${SIM}/bagwriting.py src/${PROJECT_NAME}/darpa_reports.py)
 
 # ---------------------------------------------------------------------------- tests
 # subt_test_scripts(file...): rostest checkers, runnable in devel space with the build's
@@ -208,7 +215,8 @@ if(CATKIN_ENABLE_TESTING)
     test/rostest/check_online_offline.py
     test/rostest/check_report_client.py test/rostest/check_rviz.py
     test/rostest/check_sample_run.py test/rostest/check_sample_run_slam.py
-    test/rostest/check_sweep.py test/rostest/check_team_run.py)
+    test/rostest/check_subt_challenge.py test/rostest/check_sweep.py
+    test/rostest/check_team_run.py)
 
   add_rostest(test/rostest/sample_run_odom_only.test DEPENDENCIES frame_aligner sample_run)
   add_rostest(test/rostest/sample_run_faults.test DEPENDENCIES frame_aligner sample_run)
@@ -231,6 +239,7 @@ if(CATKIN_ENABLE_TESTING)
   # and KISS-SLAM, are `make test-slam`'s: they would take make test over its budget)
   add_rostest(test/rostest/team_run.test DEPENDENCIES frame_aligner sample_run_sr_team)
   add_rostest(test/rostest/map_scoring.test DEPENDENCIES frame_aligner sample_run_map)
+  add_rostest(test/rostest/subt_challenge.test DEPENDENCIES challenge_run)
   # subt_score sweep on a small manifest, with a local pool and on a local Ray instance
   add_rostest(test/rostest/sweep.test DEPENDENCIES frame_aligner sample_run)
   add_rostest(test/rostest/coding_browser.test

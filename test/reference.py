@@ -136,6 +136,39 @@ def team_expected(per_robot, gt, report_limit=0, threshold=THRESHOLD):
     return out
 
 
+def given_expected(reports, published, threshold=THRESHOLD):
+    """Reports already in darpa scored by DARPA's rule as the tests compute it: each report
+    (kind, position) against the published artifacts [(kind, xyz)] of its kind, the
+    closest one (ties: the first listed), scoring within `threshold` unless that artifact
+    was found before. [(index in `published` or None, error or None, scored)]."""
+    found, out = set(), []
+    for kind, p in reports:
+        best = None
+        for j, (k, q) in enumerate(published):
+            if k == kind:
+                d = float(np.linalg.norm(np.asarray(q, float) - np.asarray(p, float)))
+                if best is None or d < best[1]:
+                    best = (j, d)
+        if best is None:
+            out.append((None, None, False))
+            continue
+        scored = best[1] <= threshold and best[0] not in found
+        if scored:
+            found.add(best[0])
+        out.append((best[0], best[1], scored))
+    return out
+
+
+def challenge_expected(truth, artifacts_csv, threshold=THRESHOLD):
+    """The subt_challenge run's reports (its generator's truth) scored by `given_expected`
+    against its published list (the types as the truth names them): in report order,
+    [(published index or None, error or None, scored)]."""
+    kind_of = {a['listed_as']: a['type'] for a in truth['artifacts']}
+    published = [(kind_of[label], xyz) for label, xyz in read_points(artifacts_csv)]
+    return given_expected([(r['darpa_type'], r['position']) for r in truth['reports']],
+                          published, threshold)
+
+
 # -- image_transport's compressedDepth, as compressed_depth_image_transport's codec.cpp
 #    writes and reads it (12-byte header {int32 format = 0, float32 A, float32 B}, then a
 #    16-bit PNG), for checking the package's encoder and decoder against.

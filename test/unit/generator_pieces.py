@@ -106,8 +106,18 @@ def course_cloud():
                                             region=(60.0, -40.0, 100.0, 10.0)))
 
 
+def subt_challenge():
+    """The SubT Challenge run whole: its survey, map updates and reports (as serialized)."""
+    from subt_scoring.sim import challenge_run
+    run = challenge_run.ChallengeRun()
+    reports, (definition, md5) = run.report_messages()
+    return _md5(run.survey, *[m[1] for m in run.maps], *[data for _, data in reports], md5,
+                run.artifacts_csv(), run.reports_csv())
+
+
 PIECES = {'sample_sr': sample_sr, 'course_runs': course_runs, 'sr_team': sr_team,
-          'sr_lidar': sr_lidar, 'camera': camera, 'course_cloud': course_cloud}
+          'sr_lidar': sr_lidar, 'camera': camera, 'course_cloud': course_cloud,
+          'subt_challenge': subt_challenge}
 
 
 def main(argv):

@@ -193,7 +193,7 @@ def test_plot_draws_a_scored_run_and_refuses_a_non_results_file(tmp_path):
 
 @pytest.mark.parametrize('args, fragment', [
     ([], 'the following arguments are required: command'),
-    (['score'], 'score: the following arguments are required: --fiducials, --ground-truth'),
+    (['score'], 'score: the following arguments are required: --ground-truth'),
     (['score', '--bag', BAG, '--threshold', 'x'], "argument --threshold: invalid float value: 'x'"),
     (['export-tum', '--rate'], 'argument --rate: expected one argument'),
     (['table'], 'table: the following arguments are required'),

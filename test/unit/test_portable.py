@@ -144,7 +144,7 @@ def test_the_switches_take_effect(fingerprints):
 def test_generators_make_the_same_bytes_everywhere(fingerprints):
     base = fingerprints['as is'][1]
     assert sorted(base) == ['camera', 'course_cloud', 'course_runs', 'sample_sr', 'sr_lidar',
-                            'sr_team']
+                            'sr_team', 'subt_challenge']
     for name, (_, pieces) in fingerprints.items():
         differ = sorted(k for k in base if pieces[k] != base[k])
         assert not differ, '%s: %s differ from the machine as it is' % (name, ', '.join(differ))
