@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 from reference import challenge_expected, map_expectations
+from test_map_cli import cli, one_line_error  # (the CLI as a user runs it)
 from subt_scoring import darpa_reports
 from subt_scoring.bags import RawMessage
 from subt_scoring.config import ScoringConfig
@@ -30,7 +31,6 @@ SURVEY = os.path.join(ART, 'subt_challenge_survey.pcd')
 LIST = os.path.join(ART, 'subt_challenge_artifacts.csv')
 REPORTS_CSV = os.path.join(ART, 'subt_challenge_reports.csv')
 TRUTH = os.path.join(ART, 'subt_challenge.truth.json')
-SCRIPT = os.path.join(REPO, 'scripts', 'subt_score')
 CONVERT = os.path.join(os.path.dirname(sys.executable), 'rosbags-convert')
 TOPIC = '/subt/artifact_reports'
 
@@ -42,20 +42,6 @@ needs_bag = pytest.mark.skipif(not (os.path.exists(BAG) and os.path.exists(SURVE
 def truth():
     with open(TRUTH) as f:
         return json.load(f)
-
-
-def cli(*args, cwd=None):
-    return subprocess.run([sys.executable, SCRIPT] + [str(a) for a in args], cwd=cwd,
-                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, timeout=300)
-
-
-def one_line_error(p, *fragments):
-    assert p.returncode == 1, (p.stdout, p.stderr)
-    lines = p.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith('subt_score: '), p.stderr
-    for f in fragments:
-        assert f in lines[0], lines[0]
-    return lines[0]
 
 
 def cfg(tmp_path, **kw):

@@ -384,7 +384,16 @@ def results_keys(tmp_path_factory):
         tmp, 'team', '--bag', bag('sr_team.bag'), '--odom-only',
         '--robot', 'chinook:' + os.path.join(ART, 'sr_team.chinook.artifacts'),
         '--robot', 'husky:' + os.path.join(ART, 'sr_team.husky.artifacts'))
-    keys = walk_keys(team, walk_keys(single, set()))
+    # SubT Challenge data: reports given in darpa with DARPA's verdicts, a map in darpa
+    out = tmp / 'challenge.json'
+    p = subprocess.run([sys.executable, os.path.join(ROOT, 'scripts', 'subt_score'), 'score',
+                        '--reports-bag', bag('subt_challenge.bag'), '--ground-truth',
+                        os.path.join(ART, 'subt_challenge_artifacts.csv'),
+                        '--ground-truth-cloud', bag('subt_challenge_survey.pcd'), '--cloud-bag',
+                        bag('subt_challenge.bag'), '--cloud-topic', '/cloud', '--json', str(out)],
+                       stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    keys = walk_keys(team, walk_keys(single, walk_keys(json.loads(out.read_text()), set())))
     for path, online in ONLINE_ONLY.items():
         source = read(os.path.join(ROOT, path))
         for key in online:
@@ -403,7 +412,8 @@ def undocumented_keys(keys, doc_text):
 
 def test_every_results_key_is_documented(results_keys):
     assert {'score', 'reports_detail', 'path_darpa', 'map', 'curve', 'team', 'final',
-            'tf_repeated', 'thresholds'} <= results_keys, sorted(results_keys)
+            'tf_repeated', 'thresholds', 'darpa_verdicts', 'points_scored',
+            'alignment_given'} <= results_keys, sorted(results_keys)
     missing = undocumented_keys(results_keys, read(os.path.join(DOC, 'formats.md')))
     assert not missing, 'results keys not in doc/formats.md: ' + ', '.join(missing)
 
