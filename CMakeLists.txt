@@ -17,7 +17,7 @@ find_package(Threads REQUIRED)
 catkin_python_setup()
 
 add_message_files(FILES AlignmentHistory.msg ArtifactReport.msg FiducialAlignment.msg MapMetrics.msg
-                  PlaybackProgress.msg)
+                  PlaybackProgress.msg RunStatus.msg)
 add_service_files(FILES FinishMap.srv ReportArtifact.srv)
 generate_messages(DEPENDENCIES geometry_msgs std_msgs)
 
@@ -208,7 +208,8 @@ if(CATKIN_ENABLE_TESTING)
     test/rostest/check_online_offline.py
     test/rostest/check_report_client.py test/rostest/check_rviz.py
     test/rostest/check_sample_run.py test/rostest/check_sample_run_slam.py
-    test/rostest/check_sweep.py test/rostest/check_team_run.py)
+    test/rostest/check_slow_slam.py test/rostest/check_sweep.py test/rostest/check_team_run.py
+    test/rostest/cpu_hog.py test/rostest/slow_slam.py)
 
   add_rostest(test/rostest/sample_run_odom_only.test DEPENDENCIES frame_aligner sample_run)
   add_rostest(test/rostest/sample_run_faults.test DEPENDENCIES frame_aligner sample_run)
@@ -229,6 +230,8 @@ if(CATKIN_ENABLE_TESTING)
     DEPENDENCIES frame_aligner sample_run_sr_lidar)
   # (sample_run_genz_icp.test and sample_run_kiss_slam.test, the same checks with GenZ-ICP
   # and KISS-SLAM, are `make test-slam`'s: they would take make test over its budget)
+  # a user's SLAM slower than the playback, beside two CPU hogs: held by the lockstep
+  add_rostest(test/rostest/slow_slam.test DEPENDENCIES frame_aligner sample_run_sr_lidar)
   add_rostest(test/rostest/team_run.test DEPENDENCIES frame_aligner sample_run_sr_team)
   add_rostest(test/rostest/map_scoring.test DEPENDENCIES frame_aligner sample_run_map)
   # subt_score sweep on a small manifest, with a local pool and on a local Ray instance

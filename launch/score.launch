@@ -105,8 +105,17 @@
   <arg name="record_bag" value="$(eval '' if not record else (record if record.startswith('/') else env('PWD') + '/' + record) + ('' if record.endswith('.bag') else '.bag'))"/>
   <!-- each LiDAR odometry adapter's node is <slam>_node, its Path <slam>_node/path -->
   <arg name="lidar_slams" value="kiss_icp genz_icp kiss_slam"/>
-  <!-- what the single-robot adapter listens to (playback waits for it) and its Path -->
-  <arg name="slam_input" value="$(eval '' if len(robots.split()) > 1 else '/sim_slam/map_odom' if slam == 'replay' else '/' + robot + '/ouster/points' if slam in lidar_slams.split() else '')"/>
+  <!-- the SLAM's input topic in the bag (a bundled adapter's by default): playback waits
+       for its subscriber and, in lockstep, for the SLAM to process each of its scans; set
+       it for your own SLAM, e.g. slam_input:=/velodyne_points (doc/slam.md) -->
+  <arg name="slam_input" default="$(eval '' if len(robots.split()) > 1 else '/sim_slam/map_odom' if slam == 'replay' else '/' + robot + '/ouster/points' if slam in lidar_slams.split() else '')"/>
+  <!-- what tells the scoring node the SLAM has processed a scan: slam_processed, a
+       std_msgs/UInt32 count of the scans processed (the adapters' ~processed), or else
+       slam_output, what it publishes for each scan stamped as the scan: tf (its TF, e.g.
+       map -> odom; the default with slam_input and no count) or a topic of messages that
+       start with a Header (nav_msgs/Odometry, a pose) -->
+  <arg name="slam_processed" default="$(eval '/' + slam + '_node/processed' if slam in lidar_slams.split() and len(robots.split()) &lt; 2 else '')"/>
+  <arg name="slam_output" default="$(eval 'tf' if slam == 'none' and slam_input and not slam_processed else '')"/>
   <arg name="slam_path" value="$(eval '' if len(robots.split()) > 1 else '/sim_slam/path' if slam == 'replay' else '/' + slam + '_node/path' if slam in lidar_slams.split() else '')"/>
 
   <param name="use_sim_time" value="true"/>
@@ -217,9 +226,12 @@
     <param name="record" value="$(arg record_bag)"/>
     <param name="record_topics" value="$(eval ' '.join(([slam_path] if slam_path and record else []) + record_topics.split()))"/>
     <param name="map_service" value="$(eval '/map_scoring/finish' if map_scoring else '')"/>
-    <!-- the LiDAR adapters' input and processed count: the results' "slam_input" -->
-    <param name="slam_scans_topic" value="$(eval slam_input if slam in lidar_slams.split() else '')"/>
-    <param name="slam_processed_topic" value="$(eval '/' + slam + '_node/processed' if slam in lidar_slams.split() and slam_input else '')"/>
+    <!-- the SLAM's input and what says it processed a scan: the lockstep waits for it,
+         and the results' "slam_input" counts it (the replay adapter relays TF: not in it) -->
+    <param name="slam_scans_topic" value="$(eval slam_input if slam != 'replay' and (slam_processed or slam_output) else '')"/>
+    <param name="slam_processed_topic" value="$(eval slam_processed if slam_input and slam != 'replay' else '')"/>
+    <param name="slam_output" value="$(eval slam_output if slam_input and slam != 'replay' and not slam_processed else '')"/>
+    <param name="play_args" value="$(arg play_args)"/>
   </node>
 
   <node if="$(arg map_scoring)" pkg="subt_scoring" type="map_scoring" name="map_scoring"

@@ -13,8 +13,8 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from .alignment import Alignment, AlignmentStep
 from .geometry import matrix_to_quaternion, transform_matrix
-from .tf_rules import (FIRST_INVALID, FIRST_REPEAT, VALID, TfInvalid, TfRepeats, edge_stamp,
-                       tf2_stamp_ns)
+from .tf_rules import (FIRST_INVALID, FIRST_REPEAT, TIME_JUMP_NS, VALID, PassEnd, TfInvalid,
+                       TfRepeats, edge_stamp, tf2_stamp_ns)
 
 _KINDS = {'sphere': Marker.SPHERE, 'cube': Marker.CUBE, 'text': Marker.TEXT_VIEW_FACING,
           'lines': Marker.LINE_LIST}
@@ -36,6 +36,100 @@ def progress_message(stamp_ns, clock_ns):
     out.header.stamp = ns_to_time(stamp_ns)
     out.clock = ns_to_time(clock_ns)
     return out
+
+
+def header_stamp_ns(msg):
+    """The Header stamp (ns) of a `rospy.AnyMsg` whose type starts with a Header (as
+    rosbag play's --rate-control-topic reads it), or None when its definition does not
+    start with one."""
+    import struct
+    definition = msg._connection_header.get('message_definition', '')
+    first = next((line.strip() for line in definition.splitlines()
+                  if line.strip() and not line.strip().startswith('#')), '')
+    if not first.startswith('Header ') or len(msg._buff) < 12:
+        return None
+    secs, nsecs = struct.unpack_from('<II', msg._buff, 4)
+    return secs * 1000000000 + nsecs
+
+
+def run_status_message(state, clock_ns):
+    """scoring_node's ~status (run_watch.RunWatch reads it): a subt_scoring/RunStatus from
+    the dict `state` (phase, reports_decided, reports_total, tf_samples, slam_processed,
+    slam_scans, detail; a missing count is -1)."""
+    from subt_scoring.msg import RunStatus
+    out = RunStatus()
+    out.header.stamp = ns_to_time(max(0, clock_ns))
+    out.phase = state.get('phase', '')
+    out.reports_decided = int(state.get('reports_decided', 0))
+    out.reports_total = int(state.get('reports_total', 0))
+    out.tf_samples = int(state.get('tf_samples', 0))
+    for key in ('slam_processed', 'slam_scans'):
+        value = state.get(key)
+        setattr(out, key, -1 if value is None else int(value))
+    out.detail = state.get('detail', '')
+    return out
+
+
+def run_status_state(msg):
+    """The dict a RunWatch observes from a subt_scoring/RunStatus."""
+    return {'phase': msg.phase, 'stamp_ns': time_to_ns(msg.header.stamp),
+            'reports_decided': msg.reports_decided, 'reports_total': msg.reports_total,
+            'tf_samples': msg.tf_samples, 'slam_processed': msg.slam_processed,
+            'slam_scans': msg.slam_scans, 'detail': msg.detail}
+
+
+class RunStatusListener:
+    """Follows a scoring node's `~status` and `~done` (latched both) to wait for the end
+    of its run for as long as the run advances (run_watch.RunWatch): what the rostest
+    checkers and score_gate wait with, instead of a fixed timeout.
+
+    `wait_done()` returns True once the node said it is done, or None when the run made
+    no progress for `stall_s` wall seconds (`why()` then says where it stood);
+    `wait_for(predicate, what, progress)` waits the same way for anything else, with
+    `progress()` a dict of the waiter's own counters (e.g. {'path_poses': 1180})."""
+
+    def __init__(self, node='/scoring_node', stall_s=None):
+        from std_msgs.msg import Bool
+        from subt_scoring.msg import RunStatus
+        from .run_watch import DEFAULT_STALL_S, RunWatch
+        node = node.rstrip('/')
+        self.done = None
+        self._lock = threading.Lock()
+        self.watch = RunWatch(DEFAULT_STALL_S if stall_s is None else stall_s,
+                              start_wall=time.time(), source=node + '/status')
+        self._status_sub = rospy.Subscriber(node + '/status', RunStatus, self._on_status)
+        self._done_sub = rospy.Subscriber(node + '/done', Bool, self._on_done)
+
+    def _on_status(self, msg):
+        with self._lock:
+            self.watch.observe(run_status_state(msg), time.time())
+
+    def _on_done(self, msg):
+        self.done = msg.data
+
+    def why(self):
+        with self._lock:
+            return self.watch.describe(time.time())
+
+    def wait_for(self, predicate, progress=None, period=0.1):
+        """True once `predicate()` holds; False when neither the run nor `progress()`
+        moved for `stall_s` (or at shutdown)."""
+        while not rospy.is_shutdown():
+            if predicate():
+                return True
+            with self._lock:
+                if progress is not None:
+                    self.watch.observe(progress(), time.time())
+                if self.watch.stalled(time.time()):
+                    return False
+            time.sleep(period)
+        return bool(predicate())
+
+    def wait_done(self):
+        """True once the node said it is done; None when its run stopped advancing."""
+        if self.wait_for(lambda: self.done is not None):
+            return self.done
+        return None
 
 
 def transform_to_matrix(t: Transform):
@@ -156,8 +250,7 @@ def path_message(samples, frame_id):
 
 # a dynamic TF sample stamped further than this past ROS time is not "TF still coming"
 AHEAD_OF_CLOCK_NS = 10 * 1000000000
-# ROS time going back further than this is a jump (a looped bag): the run ends there
-TIME_JUMP_NS = 1000000000
+# (ROS time going back further than tf_rules.TIME_JUMP_NS is a jump: the run ends there)
 # how long a repeat stamped more than TIME_JUMP_NS behind the clock waits to be counted
 LATE_REPEAT_WALL_S = 1.0
 
@@ -181,12 +274,17 @@ class TfListener:
     that was not a repeat and not stamped more than `AHEAD_OF_CLOCK_NS` past the clock.
 
     A jump back of ROS time by more than `TIME_JUMP_NS` (a looped bag, `rosbag play -l`)
-    ends the run: `jump` becomes (the clock before, the clock after) and no more TF is
-    read; the buffer keeps the pass that ended (tf2_ros's listener would clear it, and
-    the reports still waiting would lose their TF). /clock and /tf come on separate
-    connections, so the next pass's first TF can come before its clock: a repeat stamped
-    more than `TIME_JUMP_NS` behind the clock is counted only once `LATE_REPEAT_WALL_S`
-    have passed without a jump (or at the end), never if the clock then jumps.
+    ends the run: `jump` becomes (the clock before, the clock after); the buffer keeps
+    the pass that ended (tf2_ros's listener would clear it, and the reports still
+    waiting would lose their TF). /clock and /tf come on separate connections, so the
+    next pass's first TF can come before its clock: a repeat stamped more than
+    `TIME_JUMP_NS` behind the clock is counted only once `LATE_REPEAT_WALL_S` have
+    passed without a jump (or at the end), never if the clock then jumps. And the pass
+    that ended can still be on its way after the jump: the player publishes /clock
+    directly and TF through tf_filter, so its last samples (52 of them at 20x on a slow
+    machine) came after the clock had jumped. After the jump a transform's samples are
+    still taken as long as they continue its pass (not repeats, not stamped more than
+    `TIME_JUMP_NS` before its newest); its first sample from the next pass closes it.
     """
 
     def __init__(self, buffer, gaps=None, on_first_repeat=None, on_first_invalid=None,
@@ -208,6 +306,8 @@ class TfListener:
         self.latest_ns = 0
         self.last_new_wall = None
         self.jump = None                  # (from_ns, to_ns) once ROS time jumped back
+        self.taken = 0                    # dynamic samples put into the buffer
+        self._pass = PassEnd()            # after a jump: the samples of the pass that ended
         self._peak_clock_ns = 0
         self._held = []                   # late repeats: (wall, parent, child, stamp_text)
         self._lock = threading.Lock()
@@ -269,12 +369,14 @@ class TfListener:
         samples = []
         with self._lock:
             clock_ns = self._clock_ns()
-            if self.jump is not None:
-                return samples  # the run ended at the jump: the next pass is not read
+            jumped = self.jump is not None
+            if jumped and static:
+                return samples  # the next pass's statics: the pass that ended had them
             wall = time.time()
             if self._held:
                 self._release_held(wall - LATE_REPEAT_WALL_S)
-            horizon_ns = clock_ns + AHEAD_OF_CLOCK_NS
+            # (after a jump, the pass that ended is judged by its own clock)
+            horizon_ns = (self.jump[0] if jumped else clock_ns) + AHEAD_OF_CLOCK_NS
             taken = []
             for t in data.transforms:
                 parent, child = t.header.frame_id.lstrip('/'), t.child_frame_id.lstrip('/')
@@ -289,7 +391,11 @@ class TfListener:
                     continue
                 if not static:
                     stamp_ns = time_to_ns(stamp)
+                    if jumped and not self._pass.continues(child, stamp_ns):
+                        continue    # the next pass (the run ended at the jump)
                     if self.repeats.seen(child, tf2_stamp_ns(stamp.secs, stamp.nsecs)):
+                        if jumped:
+                            continue    # (a repeat after the jump is the next pass's)
                         stamp_text = '%d.%09d' % (stamp.secs, stamp.nsecs)
                         if stamp_ns + TIME_JUMP_NS < clock_ns:
                             self._held.append((wall, parent, child, stamp_text))
@@ -297,6 +403,8 @@ class TfListener:
                             self._count_repeat(parent, child, stamp_text)
                         continue
                     self.latest_ns = max(self.latest_ns, stamp_ns)
+                    self._pass.taken(child, stamp_ns)
+                    self.taken += 1
                     if stamp_ns <= horizon_ns:
                         # TF still coming keeps the run from ending, but not TF stamped
                         # with the wall clock instead of sim time (decades ahead of it)

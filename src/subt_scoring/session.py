@@ -73,6 +73,7 @@ class ScoringSession:
         ordered = sorted(reports, key=lambda r: (r.stamp_ns, r.line_number))
         self._fiducial_stamps = [r.stamp_ns for r in ordered if r.is_fiducial]
         self._queue: List[_Pending] = [_Pending(r) for r in ordered]
+        self.lines = len(ordered)       # coded lines (fiducials and artifacts) in all
         self.steps: List[AlignmentStep] = []
         self.steps_total: Optional[int] = None
         self.fiducials_map: Dict[str, np.ndarray] = {}
@@ -82,6 +83,11 @@ class ScoringSession:
     @property
     def done(self):
         return not self._queue
+
+    @property
+    def lines_decided(self):
+        """Coded lines (fiducials and artifacts) decided so far."""
+        return self.lines - len(self._queue)
 
     @property
     def pending(self):

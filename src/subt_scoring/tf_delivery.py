@@ -38,9 +38,21 @@ from .formats import format_stamp
 from .tf_gaps import TfGaps
 
 
+def expected_samples(schedule) -> Dict[str, tuple]:
+    """{child: (parent, sorted unique stamps)} of a lockstep schedule ({child: (parent,
+    stamps_ns, record_ns)}, `lockstep.in_window` of what the player plays)."""
+    return {child: (parent, np.unique(np.asarray(stamps, dtype=np.int64)).tolist())
+            for child, (parent, stamps, _records) in schedule.items() if len(stamps)}
+
+
 class TfDelivery:
-    def __init__(self, expected: Optional[TfGaps], rate=None, quiet_s=2.0, max_backlog_s=60.0):
-        self.expected = expected.samples() if expected is not None else None
+    """`expected`: the samples the node should receive, a TfGaps of the bag's TF or the
+    {child: (parent, stamps)} of `expected_samples`; None when the bag is not known."""
+
+    def __init__(self, expected, rate=None, quiet_s=2.0, max_backlog_s=60.0):
+        if isinstance(expected, TfGaps):
+            expected = expected.samples()
+        self.expected = expected
         self.rate = rate
         self.quiet_s = float(quiet_s)
         self.max_backlog_s = float(max_backlog_s)

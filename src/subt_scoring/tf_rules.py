@@ -29,6 +29,12 @@ stamps have nanoseconds: a report at the last TF sample of a run, written
 sample; anything further out stays refused with tf2's reason. Online it is the last
 resort, tried once a report's TF is given up (samples still to come decide it first),
 so online and offline give the same numbers.
+
+The end of a pass. A looped playback (`rosbag play -l`) jumps ROS time back at the end of
+the bag, and the run ends there; but /clock comes from the player directly and TF
+through tf_filter, so the pass's last samples can still be on their way when the clock
+has jumped (52 of them at 20x on a slow machine). `PassEnd` tells, per transform, the
+samples that still continue the pass that ended from the next pass's.
 """
 
 import math
@@ -187,3 +193,34 @@ def _boundary(can, inside, outside):
         else:
             outside = mid
     return inside
+
+
+#: ROS time going back by more than this is a jump (a looped bag), not jitter
+TIME_JUMP_NS = 1000000000
+
+
+class PassEnd:
+    """After ROS time jumped back: which of a transform's samples still belong to the
+    pass that ended. `taken(child, stamp_ns)` notes each dynamic sample taken (before the
+    jump and after); once the jump is seen, `continues(child, stamp_ns)` is True while
+    the child's samples continue its pass (not stamped more than `TIME_JUMP_NS` before
+    the newest taken: a connection keeps its order), and False from its first sample of
+    the next pass on (the child is then closed)."""
+
+    def __init__(self):
+        self._newest: Dict[str, int] = {}
+        self._closed = set()
+
+    def taken(self, child, stamp_ns):
+        newest = self._newest.get(child)
+        if newest is None or stamp_ns > newest:
+            self._newest[child] = stamp_ns
+
+    def continues(self, child, stamp_ns):
+        if child in self._closed:
+            return False
+        newest = self._newest.get(child)
+        if newest is not None and stamp_ns + TIME_JUMP_NS < newest:
+            self._closed.add(child)
+            return False
+        return True

@@ -27,7 +27,7 @@ from rosgraph_msgs.msg import Log
 
 sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
 from check_sample_run import SampleRunCheck, kabsch, read_points  # noqa: E402
-from checking import wait_for_scoring_done  # noqa: E402
+from checking import ScoringDone, not_done, wait_for_scoring_done  # noqa: E402
 
 PKG = 'subt_scoring'
 
@@ -130,12 +130,12 @@ class CollinearCheck(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
         rospy.init_node('check_sample_run', anonymous=True)
-        cls.done = wait_for_scoring_done(200.0)
+        cls.done = wait_for_scoring_done()
         with open(rospy.get_param('~results')) as f:
             cls.res = json.load(f)
 
     def test_every_report_unaligned_with_the_collinearity_reason(self):
-        self.assertTrue(self.done)
+        self.assertTrue(self.done, not_done())
         detail = self.res['reports_detail']
         self.assertEqual(len(detail), 7)
         for d in detail:
@@ -164,9 +164,10 @@ class LoopCheck(SampleRunCheck):
         rospy.Subscriber('/frame_aligner/alignment_history', AlignmentHistory,
                          lambda m: cls.history_sizes.append(len(m.steps)))
         super().setUpClass()
-        deadline = time.time() + 30.0  # the aligner's second pass: its history starts over
-        while time.time() < deadline and not cls.restarted():
-            time.sleep(0.1)
+        # the aligner's second pass: its history starts over, while the bag plays on (the
+        # node's ~status keeps its clock)
+        ScoringDone().wait_for(cls.restarted,
+                               progress=lambda: {'histories': len(cls.history_sizes)})
 
     @classmethod
     def restarted(cls):

@@ -21,6 +21,7 @@ import rostest
 
 sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
 from check_sample_run import expected_reports, read_points  # noqa: E402
+from checking import ScoringDone  # noqa: E402
 
 
 class KillCheck(unittest.TestCase):
@@ -29,17 +30,17 @@ class KillCheck(unittest.TestCase):
         rospy.init_node('check_kill', anonymous=True)
         cls.results_path = rospy.get_param('~results')
         kill_after = int(rospy.get_param('~kill_after_reports', 3))
-        deadline = time.time() + 120.0
         cls.before = None
-        while time.time() < deadline:
+
+        def decided():
             try:
                 with open(cls.results_path) as f:
                     data = json.load(f)  # every read must succeed: the file is never torn
-                if len(data['reports_detail']) >= kill_after:
-                    break
             except FileNotFoundError:
-                pass
-            time.sleep(0.02)
+                return False
+            return len(data['reports_detail']) >= kill_after
+        # while the run advances (checking.ScoringDone: its ~status), however slowly
+        cls.reached = ScoringDone().wait_for(decided, period=0.02)
         uri = rosgraph.Master('/check_kill').lookupNode('/scoring_node')
         cls.pid = xmlrpc.client.ServerProxy(uri).getPid('/check_kill')[2]
         os.kill(cls.pid, signal.SIGKILL)

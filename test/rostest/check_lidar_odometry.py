@@ -40,7 +40,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.realpath(__file__))))
 from reference import kabsch, read_points  # noqa: E402  (the tests' own computations)
 sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
 from agreement import RecordingChecks  # noqa: E402
-from checking import wait_for_scoring_done  # noqa: E402
+from checking import ScoringDone, not_done  # noqa: E402
 THRESHOLD = 5.0
 #: --loop: the final Path's RMS error against the true path (rigidly fitted) is at most
 #: this share of the causal estimate's
@@ -79,7 +79,8 @@ class LidarOdometryRunCheck(RecordingChecks, unittest.TestCase):
         def on_path(msg):
             cls.path = msg
         rospy.Subscriber(cls.node + '/path', Path, on_path)
-        cls.done = wait_for_scoring_done(rospy.get_param('~timeout', 120.0))
+        cls.scoring = ScoringDone()
+        cls.done = cls.scoring.wait()
         cls.truth = json.load(open(rospy.get_param('~truth')))
         cls.lines = cls.truth['reports'][os.path.basename(rospy.get_param('~artifacts'))]
         cls.odometry = odometry_row(cls.lines, read_points(rospy.get_param('~ground_truth')),
@@ -89,7 +90,7 @@ class LidarOdometryRunCheck(RecordingChecks, unittest.TestCase):
         cls.rescore_recording(os.path.dirname(cls.results_path))
 
     def results(self):
-        self.assertTrue(self.done, 'scoring_node never said it was done')
+        self.assertTrue(self.done, not_done())
         with open(self.results_path) as f:
             return json.load(f)
 
@@ -107,6 +108,11 @@ class LidarOdometryRunCheck(RecordingChecks, unittest.TestCase):
     def test_at_least_as_good_as_odometry(self):
         res = self.results()
         odo_score, odo_reports, odo_rmse = self.odometry
+        # (a run that placed no report has no RMSE: a failure that says so, not a TypeError)
+        self.assertIsNotNone(res['rmse'], '%s row: %s/%s with no RMSE: no report was placed (%s)'
+                             % (self.system, res['score'], res['reports'], ', '.join(
+                                 '%s %s' % (d['label'], d['status'])
+                                 for d in res['reports_detail'])))
         rospy.loginfo('%s row: %d/%d, RMSE %.3f', self.system, res['score'], res['reports'],
                       res['rmse'])
         self.assertLess(odo_score, odo_reports, 'the run is built so that odometry misses')
@@ -116,9 +122,11 @@ class LidarOdometryRunCheck(RecordingChecks, unittest.TestCase):
     def test_path_has_every_cloud(self):
         self.results()
         clouds = self.truth['bag']['clouds']
-        deadline = time.time() + 10.0     # the node flushes its path a second after the last cloud
-        while time.time() < deadline and (self.path is None or len(self.path.poses) < clouds):
-            time.sleep(0.2)
+        # the node flushes its path a second after the last cloud: wait while it grows
+        self.scoring.wait_for(lambda: self.path is not None and len(self.path.poses) >= clouds,
+                              progress=lambda: {'path_poses': len(self.path.poses)
+                                                if self.path is not None else 0},
+                              period=0.2)
         self.assertIsNotNone(self.path, 'no path from %s' % self.node)
         self.assertEqual(self.path.header.frame_id, 'map')
         self.assertGreaterEqual(len(self.path.poses), 0.98 * clouds)

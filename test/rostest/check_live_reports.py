@@ -30,7 +30,7 @@ PKG = 'subt_scoring'
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.realpath(__file__))))
 sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
 from reference import kabsch, read_points  # noqa: E402  (the tests' own computations)
-from checking import ScoringDone  # noqa: E402
+from checking import ScoringDone, not_done, service_up  # noqa: E402
 LIMIT = 4
 TOL = 0.01
 
@@ -59,7 +59,7 @@ class LiveReportsCheck(unittest.TestCase):
         cls.markers = None
         rospy.Subscriber('/scoring_node/markers', MarkerArray,
                          lambda m: setattr(cls, 'markers', m))
-        rospy.wait_for_service('/scoring_node/report_artifact', timeout=60.0)
+        scoring.wait_for(lambda: service_up('/scoring_node/report_artifact'))
         call = rospy.ServiceProxy('/scoring_node/report_artifact', ReportArtifact)
         pub = rospy.Publisher('/scoring_node/reports', ArtifactReport, queue_size=10)
         cls.sent, cls.answers = [], []
@@ -67,14 +67,13 @@ class LiveReportsCheck(unittest.TestCase):
 
         # A, while the bag plays: the first artifact line's point in chinook/base, once
         # ROS time has passed its stamp
-        t0 = time.time()
-        while rospy.Time.now().to_nsec() < first['stamp_ns'] + 200000000 and time.time() < t0 + 120:
-            time.sleep(0.02)
+        scoring.wait_for(lambda: rospy.Time.now().to_nsec() >= first['stamp_ns'] + 200000000,
+                         period=0.02)
         cls.during_playback = not scoring.done
         cls.ask(call, 'A', first['label'], point('chinook/base', first['stamp_ns'],
                                                   first['point_report']), 'chinook',
                 cls.p_map(first), first['stamp_ns'])
-        cls.done = scoring.wait(200.0)
+        cls.done = scoring.wait()
         # B: stamped between the second and the third fiducial sighting: unaligned
         third = sorted(s for s, _, _ in cls.fids)[2]
         cls.ask(call, 'B', first['label'], point('chinook/base', third - 300000000,
@@ -157,7 +156,7 @@ class LiveReportsCheck(unittest.TestCase):
         return out
 
     def test_answers(self):
-        self.assertTrue(self.done, 'scoring_node never said it was done')
+        self.assertTrue(self.done, not_done())
         exp = self.expected()
         score = 0
         for answer, (name, status, gi, err, p, spent), sent in zip(self.answers, exp, self.sent):

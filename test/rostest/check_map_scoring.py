@@ -27,7 +27,7 @@ PKG = 'subt_scoring'
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.realpath(__file__))))
 sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
 from reference import map_expectations, nearest_distances, voxel_centroids  # noqa: E402
-from checking import ScoringDone  # noqa: E402
+from checking import ScoringDone, not_done  # noqa: E402
 
 
 def cloud_xyz(msg):
@@ -67,7 +67,7 @@ class MapScoringCheck(unittest.TestCase):
         for name in ('ground_truth', 'inliers', 'outliers'):
             rospy.Subscriber('/map_scoring/' + name, PointCloud2,
                              lambda msg, n=name: cls.clouds.__setitem__(n, msg))
-        done = ScoringDone().wait(float(rospy.get_param('~timeout', 400.0)))
+        done = ScoringDone().wait()
         time.sleep(1.0)  # the last latched clouds
         cls.done = done
         with open(rospy.get_param('~truth')) as f:
@@ -88,7 +88,7 @@ class MapScoringCheck(unittest.TestCase):
         cls.expected = map_expectations(cls.map_darpa, cls.gt, 1.0, 0.05)
 
     def test_1_done_with_a_map_block(self):
-        self.assertTrue(self.done, 'scoring_node never said it was done')
+        self.assertTrue(self.done, not_done())
         self.assertIn('map', self.results, 'the results have no "map" block')
 
     def test_2_numbers_match_the_reference(self):

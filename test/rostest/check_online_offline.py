@@ -18,7 +18,7 @@ import rostest
 sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
 from agreement import (assert_reports_agree, assert_table_agrees, load,  # noqa: E402
                        subt_score)
-from checking import wait_for_scoring_done  # noqa: E402
+from checking import not_done, wait_for_scoring_done  # noqa: E402
 
 PKG = 'subt_scoring'
 
@@ -27,7 +27,7 @@ class OnlineOfflineCheck(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
         rospy.init_node('check_online_offline', anonymous=True)
-        cls.done = wait_for_scoring_done(rospy.get_param('~timeout', 200.0))
+        cls.done = wait_for_scoring_done()
         p = lambda name: rospy.get_param('~' + name)
         cls.pos_tol = float(rospy.get_param('~position_tolerance', 1e-6))
         cls.tol = float(rospy.get_param('~summary_tolerance', 1e-9))
@@ -42,7 +42,7 @@ class OnlineOfflineCheck(unittest.TestCase):
         cls.online_path = p('results')
 
     def results(self):
-        self.assertTrue(self.done, 'scoring_node never said it was done')
+        self.assertTrue(self.done, not_done())
         self.assertEqual(self.offline_run.returncode, 0, self.offline_run.stderr)
         return load(self.online_path), load(self.offline_path)
 

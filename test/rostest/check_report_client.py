@@ -14,7 +14,7 @@ import rospy
 import rostest
 
 sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
-from checking import wait_for_scoring_done  # noqa: E402
+from checking import ScoringDone, not_done  # noqa: E402
 
 PKG = 'subt_scoring'
 
@@ -23,15 +23,18 @@ class ReportClientCheck(unittest.TestCase):
     def test_live_twins_of_the_coded_reports(self):
         rospy.init_node('check_report_client', anonymous=True)
         path = rospy.get_param('~results')
-        self.assertTrue(wait_for_scoring_done(200.0), 'scoring_node never said it was done')
+        scoring = ScoringDone()
+        self.assertTrue(scoring.wait(), not_done())
         res = {}
-        deadline = time.time() + 30
-        while time.time() < deadline:
+
+        def every_twin():
+            res.clear()
             with open(path) as f:
-                res = json.load(f)
-            if len(res.get('live_reports', [])) >= len(res['reports_detail']):
-                break
-            time.sleep(0.2)
+                res.update(json.load(f))
+            return len(res.get('live_reports', [])) >= len(res['reports_detail'])
+        # the client's calls still coming are progress (their count in the results)
+        scoring.wait_for(every_twin, progress=lambda: {'live': len(res.get('live_reports', []))},
+                         period=0.2)
         coded, live = res['reports_detail'], res['live_reports']
         self.assertEqual(len(coded), 7)
         self.assertEqual(len(live), len(coded))

@@ -22,7 +22,7 @@ import rospy
 import rostest
 
 sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
-from checking import wait_for_scoring_done  # noqa: E402
+from checking import not_done, wait_for_scoring_done  # noqa: E402
 
 
 def free_display():
@@ -68,7 +68,7 @@ class RvizCheck(unittest.TestCase):
         cls.procs.append(subprocess.Popen(['rviz', '-d', rospy.get_param('~rviz_config')],
                                           env=env, stdout=subprocess.DEVNULL,
                                           stderr=subprocess.DEVNULL))
-        cls.done = wait_for_scoring_done(200.0)
+        cls.done = wait_for_scoring_done()
         time.sleep(4.0)  # let rviz draw the last markers (llvmpipe is slow)
         cls.screenshot = rospy.get_param('~screenshot')
         os.makedirs(os.path.dirname(cls.screenshot), exist_ok=True)
@@ -90,7 +90,7 @@ class RvizCheck(unittest.TestCase):
         self.assertIsNone(self.procs[1].poll(), 'rviz exited')
 
     def test_screenshot_shows_surveyed_scored_and_missed(self):
-        self.assertTrue(self.done, 'scoring_node never finished')
+        self.assertTrue(self.done, not_done())
         self.assertEqual(self.shot.returncode, 0, self.shot.stderr)
         blue, green, red = classify(read_png(self.screenshot))
         counts = (int(blue.sum()), int(green.sum()), int(red.sum()))

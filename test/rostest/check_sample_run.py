@@ -23,7 +23,7 @@ PKG = 'subt_scoring'
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.realpath(__file__))))
 sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
 from reference import expected_reports as _expected, kabsch, odom_point, read_points, stats  # noqa: E402,F401
-from checking import wait_for_scoring_done  # noqa: E402
+from checking import not_done, wait_for_scoring_done  # noqa: E402
 
 
 def expected_reports(truth_lines, gt, surveyed, map_is_odom):
@@ -61,7 +61,7 @@ class SampleRunCheck(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
         rospy.init_node('check_sample_run', anonymous=True)
-        cls.done = wait_for_scoring_done(rospy.get_param('~timeout', 200.0))
+        cls.done = wait_for_scoring_done()
         cls.truth = json.load(open(rospy.get_param('~truth')))
         artifacts = rospy.get_param('~artifacts')
         cls.lines = cls.truth['reports'][os.path.basename(artifacts)]
@@ -73,7 +73,7 @@ class SampleRunCheck(unittest.TestCase):
         cls.expected = expected_reports(cls.lines, cls.gt, cls.surveyed, cls.map_is_odom)
 
     def results(self):
-        self.assertTrue(self.done, 'scoring_node never said it was done')
+        self.assertTrue(self.done, not_done())
         with open(self.results_path) as f:
             return json.load(f)
 

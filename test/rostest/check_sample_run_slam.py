@@ -31,7 +31,7 @@ from reference import (THRESHOLD, expected_reports as _expected, kabsch, odom_po
                        read_points, slam_point)
 sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
 from agreement import RecordingChecks  # noqa: E402
-from checking import wait_for_scoring_done  # noqa: E402
+from checking import not_done, wait_for_scoring_done  # noqa: E402
 
 
 def map_point(e, slam):
@@ -52,7 +52,7 @@ class SlamRunCheck(RecordingChecks, unittest.TestCase):
     @classmethod
     def setUpClass(cls):
         rospy.init_node('check_sample_run_slam', anonymous=True)
-        cls.done = wait_for_scoring_done(rospy.get_param('~timeout', 200.0))
+        cls.done = wait_for_scoring_done()
         cls.truth = json.load(open(rospy.get_param('~truth')))
         cls.artifacts = rospy.get_param('~artifacts')
         cls.lines = cls.truth['reports'][os.path.basename(cls.artifacts)]
@@ -68,7 +68,7 @@ class SlamRunCheck(RecordingChecks, unittest.TestCase):
                       'Odometry row %d/%d RMSE %.3f (min %.3f, max %.3f)', *(s + odo))
 
     def results(self):
-        self.assertTrue(self.done, 'scoring_node never said it was done')
+        self.assertTrue(self.done, not_done())
         with open(self.results_path) as f:
             return json.load(f)
 

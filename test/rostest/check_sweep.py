@@ -39,10 +39,10 @@ class SweepCheck(unittest.TestCase):
         for name, backend in (('local', ['--jobs', '2']), ('ray', ['--ray', 'local', '--jobs', '2'])):
             out = os.path.join(cls.out, name)
             cls.runs[name] = subt_score(['sweep', cls.manifest, '--out', out] + backend,
-                                        timeout=240) + (out,)
+                                        watch=out) + (out,)
         cls.resumed = subt_score(['sweep', cls.manifest, '--out', cls.runs['local'][2],
-                                  '--resume', '--jobs', '2'], timeout=60)
-        cls.done = done.wait(60.0)
+                                  '--resume', '--jobs', '2'], watch=cls.runs['local'][2])
+        cls.done = done.wait()
         cls.alone = p('alone')
         cell = os.path.join(cls.runs['local'][2], 'cells', 'sample_sr', 'Identity-yaw')
         cls.yaw_rescored = os.path.join(cls.out, 'identity_yaw_rescored.json')

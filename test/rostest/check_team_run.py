@@ -28,7 +28,8 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.realpath(__file__))))
 from reference import (expected_reports, kabsch, odom_point, read_points, stats,  # noqa: E402
                        team_expected)
 sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
-from checking import ScoringDone  # noqa: E402
+from agreement import subt_score  # noqa: E402
+from checking import ScoringDone, not_done  # noqa: E402
 
 PKG = 'subt_scoring'
 
@@ -40,7 +41,7 @@ class TeamRunCheck(unittest.TestCase):
         cls.markers = None
         rospy.Subscriber('/scoring_node/markers', MarkerArray,
                          lambda m: setattr(cls, 'markers', m))
-        cls.done = ScoringDone().wait(rospy.get_param('~timeout', 200.0))
+        cls.done = ScoringDone().wait()
         p = lambda name: rospy.get_param('~' + name)
         cls.robots = p('robots').split()
         cls.truth = json.load(open(p('truth')))
@@ -62,7 +63,7 @@ class TeamRunCheck(unittest.TestCase):
         time.sleep(1.0)  # the latched markers after the last report
 
     def results(self):
-        self.assertTrue(self.done, 'scoring_node never said it was done')
+        self.assertTrue(self.done, not_done())
         with open(self.results_path) as f:
             return json.load(f)
 
@@ -161,9 +162,7 @@ class TeamRunCheck(unittest.TestCase):
 
     def test_table_has_a_row_per_robot_and_a_team_row(self):
         self.results()
-        script = os.path.join(rospkg.RosPack().get_path(PKG), 'scripts', 'subt_score')
-        out = subprocess.run([sys.executable, script, 'table', self.results_path + '=Odometry'],
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, timeout=60)
+        out, _ = subt_score(['table', self.results_path + '=Odometry'])
         self.assertEqual(out.returncode, 0, out.stderr)
         rows = [l for l in out.stdout.splitlines() if l.startswith('| sr_team')]
         self.assertEqual([l.split('|')[2].strip() for l in rows],
@@ -175,15 +174,13 @@ class TeamRunCheck(unittest.TestCase):
 
     def test_online_and_offline_agree(self):
         res = self.results()
-        script = os.path.join(rospkg.RosPack().get_path(PKG), 'scripts', 'subt_score')
         offline_path = self.results_path[:-5] + '.offline.json'
-        cmd = [sys.executable, script, 'score', '--bag', rospy.get_param('~bag'), '--odom-only',
+        cmd = ['score', '--bag', rospy.get_param('~bag'), '--odom-only',
                '--ground-truth', rospy.get_param('~ground_truth'),
                '--fiducials', rospy.get_param('~fiducials'), '--json', offline_path]
         for robot in self.robots:
             cmd += ['--robot', '%s:%s' % (robot, rospy.get_param('~artifacts_' + robot))]
-        run = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                             timeout=120)
+        run, _ = subt_score(cmd)
         self.assertEqual(run.returncode, 0, run.stderr)
         off = json.load(open(offline_path))
         for on_block, off_block in [(res, off)] + [(res['robots'][r], off['robots'][r])

@@ -1,39 +1,67 @@
 """What every rostest checker does first: wait until scoring_node says it is done.
 
-scoring_node publishes a latched `True` on `/scoring_node/done` after its Table I, so
-a checker that subscribes at any time hears it. `ScoringDone()` subscribes at once
-(a checker that acts during the playback creates it first and waits later);
-`wait_for_scoring_done(timeout)` subscribes and waits in one call.
+scoring_node publishes a latched `True` on `/scoring_node/done` after its Table I, so a
+checker that subscribes at any time hears it; and `/scoring_node/status` (latched, at
+least once a second) says where the run is. A checker waits for as long as the run
+advances (bag clock, reports decided, TF taken, the SLAM's scans, the phase: the package's
+`ros_conversions.RunStatusListener` over `run_watch.RunWatch`) and fails only after
+`STALL_S` wall seconds with no progress at all, naming the last state it saw. A slow
+machine makes a rostest slower, never red; a run that has stopped is red in a minute, not
+at the rostest's time-limit.
+
+`ScoringDone()` subscribes at once (a checker that acts during the playback creates it
+first and waits later); `wait_for_scoring_done()` subscribes and waits in one call. Both
+leave the line that says why in `checking.WHY` (and log it) when the run stalled, for the
+assertion messages (`not_done()`).
 """
 
-import time
-
 import rospy
-from std_msgs.msg import Bool
 
-DONE_TOPIC = '/scoring_node/done'
+from subt_scoring.ros_conversions import RunStatusListener
 
-
-class ScoringDone:
-    """The `done` flag of scoring_node: None until it is published, then its value."""
-
-    def __init__(self, topic=DONE_TOPIC):
-        self.done = None
-        self._sub = rospy.Subscriber(topic, Bool, self._on_done)
-
-    def _on_done(self, msg):
-        self.done = msg.data
-
-    def wait(self, timeout):
-        """Poll until the flag arrives or `timeout` wall seconds pass; returns it (None:
-        never published)."""
-        deadline = time.time() + float(timeout)
-        while self.done is None and time.time() < deadline and not rospy.is_shutdown():
-            time.sleep(0.1)
-        return self.done
+NODE = '/scoring_node'
+#: wall seconds without any progress before a checker gives up (subt_scoring.run_watch)
+STALL_S = 60.0
+#: why the last wait ended without `done` (None: it did not)
+WHY = None
 
 
-def wait_for_scoring_done(timeout, topic=DONE_TOPIC):
-    """Subscribe to scoring_node's `done` and wait up to `timeout` wall seconds; returns
-    True once it said so, None when it never did (the checker's tests then fail)."""
-    return ScoringDone(topic).wait(timeout)
+class ScoringDone(RunStatusListener):
+    """The `done` flag of scoring_node (None until it is published, then its value), and
+    its run's progress."""
+
+    def __init__(self, node=NODE, stall_s=STALL_S):
+        super().__init__(node, stall_s)
+
+    def wait(self, timeout=None):
+        """Wait while the run advances (`timeout` is not a deadline and is ignored: kept
+        for the callers' signature); returns the flag, None when the run stalled."""
+        global WHY
+        done = self.wait_done()
+        if done is None:
+            WHY = '%s never said it was done: no progress for %.0f s, %s' % (
+                NODE, self.watch.stall_s, self.why())
+            rospy.logerr(WHY)
+        return done
+
+
+def wait_for_scoring_done(timeout=None, node=NODE):
+    """Subscribe to scoring_node's `done` and wait while its run advances; returns True
+    once it said so, None when the run stopped advancing (the checker's tests then fail
+    with `not_done()`)."""
+    return ScoringDone(node).wait()
+
+
+def not_done():
+    """The assertion message of a checker whose wait ended without `done`."""
+    return WHY or 'scoring_node never said it was done'
+
+
+def service_up(name):
+    """True once the master knows the service `name`."""
+    import rosgraph
+    try:
+        rosgraph.Master(rospy.get_name()).lookupService(name)
+        return True
+    except (rosgraph.MasterError, OSError):
+        return False

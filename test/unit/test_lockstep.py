@@ -96,37 +96,61 @@ def test_samples_of_one_message_share_a_record_time():
     assert ls.progress_ns() == records[30] - 100 * S
 
 
-def test_a_player_held_by_samples_that_do_not_come_is_let_go():
+def test_a_player_held_by_a_sample_in_transit_waits_however_long_it_takes():
+    # a held player waits for what it has published: on a slow machine tf_filter can take
+    # seconds to relay it, and letting the player go would only pile more into the queues
     stamps = ten_hz(100)
-    ls = Lockstep({'base': link(stamps)}, lead_s=1.0, lead_messages=1000, give_up_s=2.0,
-                  quiet_s=0.2)
+    ls = Lockstep({'base': link(stamps)}, lead_s=1.0, lead_messages=1000, give_up_s=10.0)
     ls.received([('base', s) for s in stamps[:10]], 100.0)
     clock = stamps[9] + 2 * S               # 1.1 s past the progress + lead: held
     assert not ls.check_held(stamps[10], 100.0)        # not held
-    assert not ls.check_held(clock, 100.1)             # held: noted
-    assert not ls.check_held(clock, 100.25)            # samples 0.25 s ago... quiet 0.15 s
-    assert ls.check_held(clock, 100.31)                # quiet 0.21 s: let go
+    for wall in (100.1, 101.0, 105.0, 109.9):          # held, nothing comes: it waits
+        assert not ls.check_held(clock, wall)
+    assert ls.progress_ns() == stamps[10] - 1
+    ls.received([('base', s) for s in stamps[10:12]], 110.0)   # it came
+    assert ls.progress_ns() == stamps[12] - 1
+    assert ls.summary()['released'] == 0
+
+
+def test_a_player_held_by_a_lost_sample_is_let_past_it_at_once():
+    # a later sample of the same transform came: the one before it cannot come any more
+    stamps = ten_hz(100)
+    ls = Lockstep({'base': link(stamps)}, lead_s=1.0, lead_messages=1000)
+    ls.received([('base', s) for s in stamps[:10]], 100.0)
+    ls.received([('base', s) for s in stamps[11:13]], 100.0)   # stamps[10] lost
+    assert ls.progress_ns() == stamps[10] - 1
+    clock = stamps[10] + 2 * S
+    assert ls.check_held(clock, 100.0)                 # let past it, no wait
+    assert ls.progress_ns() == stamps[13] - 1
+    assert ls.summary()['released'] == 1
+    ls.received([('base', stamps[10])], 100.1)         # one let past that still comes
+    assert ls.progress_ns() == stamps[13] - 1
+
+
+def test_a_player_started_past_the_first_samples_is_let_past_them():
+    # rosbag play -s: the first sample received is far into the bag
+    stamps = ten_hz(300)
+    ls = Lockstep({'base': link(stamps)}, lead_s=1.0, lead_messages=1000)
+    ls.received([('base', stamps[200])], 50.0)
+    assert ls.check_held(stamps[200] + S // 10, 50.0)
+    assert ls.progress_ns() == stamps[201] - 1
+
+
+def test_a_player_held_by_samples_that_never_come_is_let_go_after_a_silence():
+    stamps = ten_hz(100)
+    other = ten_hz(100, T0 + S // 20)
+    ls = Lockstep({'base': link(stamps), 'arm': link(other, parent='base')}, lead_s=1.0,
+                  lead_messages=1000, give_up_s=10.0)
+    ls.received([('base', s) for s in stamps[:10]], 100.0)
+    ls.received([('arm', s) for s in other[:50]], 100.0)
+    clock = stamps[9] + 2 * S
+    assert not ls.check_held(clock, 100.0)             # held from now
+    assert not ls.check_held(clock, 109.9)             # silent 9.9 s: still waits
+    ls.received([('arm', other[50])], 109.95)          # something came: not silent
+    assert not ls.check_held(clock, 115.0)
+    assert ls.check_held(clock, 120.0)                 # silent 10.05 s: let go
     assert ls.progress_ns() == stamps[30] - 1          # every sample recorded up to the clock
     assert ls.summary()['released'] == 1
-    # one let past that still comes is taken as usual
-    ls.received([('base', s) for s in stamps[10:31]], 101.0)
-    assert ls.progress_ns() == stamps[31] - 1
-
-
-def test_a_player_held_while_samples_still_come_waits_until_the_give_up():
-    stamps = ten_hz(1000)
-    ls = Lockstep({'base': link(stamps)}, lead_s=1.0, lead_messages=1000, give_up_s=2.0,
-                  quiet_s=0.2)
-    clock = stamps[500]
-    ls.received([('base', stamps[0])], 10.0)
-    assert not ls.check_held(clock, 10.0)
-    wall = 10.0
-    for i in range(1, 19):                  # a sample every 0.1 s: never quiet
-        wall = 10.0 + 0.1 * i
-        ls.received([('base', stamps[i])], wall)
-        assert not ls.check_held(clock, wall)
-    ls.received([('base', stamps[19])], 12.0)
-    assert ls.check_held(clock, 12.01)      # held 2 s in all
 
 
 def test_the_rate_played_is_bag_time_over_wall_time_while_the_clock_moves():
@@ -147,6 +171,9 @@ def test_nothing_to_wait_for_never_holds():
     assert not ls.check_held(T0, 0.0)
     assert ls.summary() == {'lead_s': 1.0, 'lead_messages': 1000, 'played_rate': None,
                             'released': 0}
+    with_slam = Lockstep({}, lead_s=1.0, scan_times=[])
+    assert with_slam.summary()['slam_silent'] == 0
+    assert with_slam.summary()['max_slam_lead_s'] is None
 
 
 def test_the_bag_readers_schedule_is_rosbags():
@@ -185,22 +212,65 @@ def test_a_slam_that_says_what_it_processed_holds_the_player_too():
     assert ls.progress_ns() == NEVER_HOLD_NS
 
 
-def test_a_slam_still_processing_is_waited_for_an_idle_one_let_past():
+def test_a_slow_slam_is_waited_for_a_silent_one_let_past():
+    # the failure on a slow machine: a SLAM taking longer than 0.2 s a scan was let past
+    # (the old rule), and ended a minute behind the bag
     stamps = ten_hz(100)
     scans = ten_hz(50)
-    ls = Lockstep({'base': link(stamps)}, lead_s=1.0, lead_messages=1000, give_up_s=2.0,
-                  quiet_s=0.2, scan_times=scans)
+    ls = Lockstep({'base': link(stamps)}, lead_s=1.0, lead_messages=1000, give_up_s=10.0,
+                  scan_times=scans)
     ls.received([('base', s) for s in stamps], 10.0)        # all TF in: only the SLAM holds
     clock = scans[30]
     assert not ls.check_held(clock, 10.0)                   # held from now
-    for i in range(1, 10):                                  # a scan every 0.1 s
-        ls.processed(i, 10.0 + 0.1 * i)
-        assert not ls.check_held(clock, 10.0 + 0.1 * i)
+    for i in range(1, 10):                                  # a scan every 2 s: slow
+        ls.processed(i, 10.0 + 2.0 * i)
+        assert not ls.check_held(clock, 10.0 + 2.0 * i + 1.9)
     assert ls.progress_ns() == scans[9] - 1
-    assert ls.check_held(clock, 11.15)                      # idle for 0.25 s: let go
+    assert ls.summary()['slam_silent'] == 0
+    assert ls.summary()['max_slam_lead_s'] == pytest.approx(3.0)   # 30 - 0 scans, 10 Hz
+    assert ls.check_held(clock, 28.0 + 10.01)               # silent 10 s: stopped
     assert ls.progress_ns() == scans[31] - 1
-    ls.processed(12, 11.2)                                  # its count still behind: no matter
+    assert ls.summary()['slam_silent'] == 1
+    ls.processed(12, 40.0)                                  # its count still behind: no matter
     assert ls.progress_ns() == scans[31] - 1
+
+
+def test_a_slam_without_a_count_says_what_it_processed_by_its_output_stamps():
+    stamps = ten_hz(100)
+    scans = ten_hz(20, T0 + S // 20)
+    ls = Lockstep({'base': link(stamps)}, lead_s=1.0, lead_messages=1000, scan_times=scans,
+                  slam_tf=True)
+    ls.received([('base', s) for s in stamps[:50]], 0.0)
+    assert ls.progress_ns() == scans[0] - 1
+    ls.received([('odom', scans[6])], 0.0)                  # its TF at the 7th scan's stamp
+    assert ls.processed_count == 7
+    assert ls.progress_ns() == scans[7] - 1
+    ls.processed_stamp(scans[9] + 1, 0.0)                   # its odometry, a little later
+    assert ls.progress_ns() == scans[10] - 1
+    ls.processed_stamp(scans[3], 0.0)                       # an older one: no step back
+    assert ls.processed_count == 10
+
+
+def test_played_window_reads_rosbag_plays_start_and_duration():
+    from subt_scoring.lockstep import played_window
+    assert played_window('', T0) == (T0, None, False)
+    assert played_window('-u 130', T0) == (T0, T0 + 130 * S, False)
+    assert played_window(['-s', '10', '--duration=2.5', '-l'], T0) == (
+        T0 + 10 * S, T0 + 12 * S + S // 2, True)
+    assert played_window('--start 1.5 -u5', T0) == (T0 + 3 * S // 2, T0 + 13 * S // 2, False)
+    with pytest.raises(ValueError, match='not a number'):
+        played_window('-u ten', T0)
+    with pytest.raises(ValueError, match='needs a number'):
+        played_window('-s', T0)
+
+
+def test_in_window_keeps_what_the_player_plays():
+    from subt_scoring.lockstep import in_window
+    stamps = ten_hz(100)
+    out = in_window({'base': link(stamps)}, stamps[10], stamps[20])
+    parent, kept, records = out['base']
+    assert parent == 'odom' and kept.tolist() == stamps[10:21] == records.tolist()
+    assert in_window({'base': link(stamps)})['base'][1].tolist() == stamps
 
 
 def test_a_bags_record_times_of_a_topic_are_rosbags():

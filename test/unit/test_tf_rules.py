@@ -454,3 +454,25 @@ def test_node_listener_counts_a_late_repeat_without_a_jump():
     assert got['repeated'] == {'odom -> base': 1}
     assert got['first'] == [['odom -> base', '50.000000000']]
     assert got['latest_ns'] == genpy.Time.from_sec(100.1).to_nsec()
+
+
+def test_the_end_of_a_pass_is_told_from_the_next_pass_per_transform():
+    """A looped playback: after the clock jumped back, the pass's last samples still on
+    their way through tf_filter are taken; a transform's first sample of the next pass
+    closes it (tf_rules.PassEnd)."""
+    from subt_scoring.tf_rules import PassEnd
+    S = 1000000000
+    t0 = 1566248111 * S
+    p = PassEnd()
+    for i in range(100):                                # the first pass, 10 Hz
+        p.taken('base', t0 + i * S // 10)
+        p.taken('arm', t0 + i * S // 10 + 5)
+    # the clock has jumped; base's last samples still come, then its second pass
+    assert p.continues('base', t0 + 100 * S // 10)
+    p.taken('base', t0 + 100 * S // 10)
+    assert p.continues('base', t0 + 101 * S // 10)
+    assert p.continues('base', t0 + 9 * S)              # within 1 s of its newest: jitter
+    assert not p.continues('base', t0)                  # its second pass
+    assert not p.continues('base', t0 + 102 * S // 10)  # closed from then on
+    assert p.continues('arm', t0 + 100 * S // 10 + 5)   # arm's pass still goes on
+    assert p.continues('new', t0)                       # never seen: nothing to tell
