@@ -34,7 +34,7 @@ CATKIN := env -u CMAKE_PREFIX_PATH -u ROS_PACKAGE_PATH -u PYTHONPATH -u LD_LIBRA
 .PHONY: setup system venv link build bags demo test unit workspace fuzz clean help sweep test-slam
 
 help:
-	@echo "make demo | make test | make build | make bags | make clean | make test-slam | make sweep | make bench | make fuzz"
+	@echo "make demo | make test | make build | make bags | make clean | make test-slam | make test-repeat TEST=... | make sweep | make bench | make fuzz"
 
 # Set-up steps print one line each; apt's, pip's and catkin's output goes to a log in
 # $(LOGS), whose tail and path are printed only when the step fails.
@@ -272,6 +272,18 @@ test-slam: build slam-venv $(LOOP_BAG)
 	else rc=1; tail -n 30 $(WS)/test_slam_reproducible.log; \
 	  echo "test/slam: FAILED (see $(WS)/test_slam_reproducible.log)"; fi; \
 	echo "make test-slam: $$([ $$rc = 0 ] && echo passed || echo failed)"; exit $$rc
+
+# One rostest again and again, as flaky tests are judged (doc/testing.md):
+#   make test-repeat TEST=faults_loop N=10 [HOGS=2] [ONE_CORE=1]
+# runs TEST.test N times in a row beside HOGS CPU hogs (default 0), or with ONE_CORE=1 on
+# core 0 only beside one hog, a line a run, stopping at the first failure.
+N ?= 10
+HOGS ?= 0
+ONE_CORE ?= 0
+.PHONY: test-repeat
+test-repeat: bags
+	@[ -n "$(TEST)" ] || { echo "usage: make test-repeat TEST=<rostest name, e.g. faults_loop> [N=10] [HOGS=2] [ONE_CORE=1]"; exit 2; }
+	@$(ROSENV) bash test/repeat_rostest.sh $(TEST) $(N) $(HOGS) $(ONE_CORE) $(WS)/test_repeat
 
 # Benchmarks: every plain script under bench/, run with the workspace sourced; each
 # prints its measurements side by side. Non-zero when one of them fails.

@@ -264,6 +264,16 @@ class Lockstep:
             self._processed = count
             self._last_sample_wall = self._last_slam_wall = wall_now
 
+    def slam_pending(self, stamp_ns):
+        """True while the SLAM has still to process the first scan recorded after
+        `stamp_ns` (its output there, which a report at that stamp needs, is still to
+        come), unless the player was let past it (a SLAM that stopped)."""
+        if self._scans is None:
+            return False
+        k = bisect.bisect_right(self._scans, int(stamp_ns))
+        with self._lock:
+            return k < len(self._scans) and self._processed <= k and self._scan_floor <= k
+
     def received(self, samples, wall_now):
         """Note samples the node took at wall time `wall_now`: (child, stamp_ns) of
         dynamic transforms."""

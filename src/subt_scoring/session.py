@@ -111,14 +111,18 @@ class ScoringSession:
 
     def advance(self, now_ns, wall_now, lookup: Lookup, final=False,
                 tf_now_ns: Optional[int] = None, edge_lookup: Optional[Lookup] = None,
-                chain_time: Optional[Callable[[str], Optional[int]]] = None) -> List[Decision]:
+                chain_time: Optional[Callable[[str], Optional[int]]] = None,
+                tf_coming: Optional[Callable[[int], bool]] = None) -> List[Decision]:
         """Decide every report whose turn has come; returns them in stamp order.
 
         `final` (the run has ended) decides everything left with what is known.
         `tf_now_ns`: the latest stamp TF has delivered (None: the clock's `now_ns`);
         `edge_lookup`: the lookup with the edge rule, tried when a report is given up;
         `chain_time(frame)`: the latest stamp (ns, or None) TF can place `frame` at in
-        the map frame, so a report waits while its chain still advances.
+        the map frame, so a report waits while its chain still advances;
+        `tf_coming(stamp_ns)`: True while TF for that stamp is known to be still on its
+        way (a SLAM in the lockstep that has not yet processed the scan after it): such a
+        report waits however long it takes, not `wall_timeout`.
         """
         horizon = now_ns if tf_now_ns is None else min(now_ns, tf_now_ns)
         decided = []
@@ -142,7 +146,8 @@ class ScoringSession:
                         item.waited_wall = wall_now  # newer TF for its chain: still coming
                     item.chain_ns = chain_ns
             expired = final or (horizon > r.stamp_ns + self.tf_timeout_ns
-                                and wall_now - item.waited_wall >= self.wall_timeout)
+                                and wall_now - item.waited_wall >= self.wall_timeout
+                                and not (tf_coming is not None and tf_coming(r.stamp_ns)))
             decision = self._decide(r, lookup, expired, edge_lookup)
             if decision is None:
                 break

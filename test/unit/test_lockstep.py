@@ -284,3 +284,15 @@ def test_a_bags_record_times_of_a_topic_are_rosbags():
     assert bag_scan_times([path], '/tf') == expected
     assert bag_scan_times([path, path], '/tf') == sorted(expected + expected)
     assert bag_scan_times([path], '/no/such/topic') == []
+
+
+def test_a_report_waits_for_the_slam_scan_after_it():
+    scans = ten_hz(50)
+    ls = Lockstep({}, lead_s=1.0, scan_times=scans)
+    assert ls.slam_pending(scans[10] + 5)          # the scan after it (11) not processed
+    ls.processed(11, 0.0)
+    assert ls.slam_pending(scans[10] + 5)          # scans 0..10 processed: 11 still to come
+    ls.processed(12, 0.0)
+    assert not ls.slam_pending(scans[10] + 5)
+    assert not ls.slam_pending(scans[49] + 5)      # after the last scan: nothing to come
+    assert not Lockstep({}, lead_s=1.0).slam_pending(scans[0])   # no SLAM in it

@@ -203,3 +203,28 @@ def test_tf_that_lags_the_clock_or_still_comes_for_the_chain_is_waited_for():
     out = go(103.95, 16 * S, edge_lookup=lambda frame, stamp_ns: (shift(9.9), ''))
     assert [d.result.status for d in out] == ['unaligned']   # placed (by the edge), no fit
     assert out[0].position_map == pytest.approx((10.9, 0, 0))
+
+
+def test_a_report_waits_for_a_slam_in_the_lockstep_however_slow_it_is():
+    """`tf_coming` (a SLAM in the lockstep that has not processed the scan after the
+    report): no wall-time give-up while it holds, however long; given up as usual after."""
+    s = session([rep('backpack', 10)])
+    s.set_alignment_steps([])
+    tf = Tf()
+    tf.until = 9 * S
+    coming = {'yes': True}
+    go = lambda wall: s.advance(30 * S, wall, tf, tf_now_ns=20 * S,
+                                chain_time=lambda frame: 9 * S,
+                                tf_coming=lambda stamp_ns: coming['yes'])
+    for wall in (0.0, 10.0, 1000.0):         # the SLAM took a quarter of an hour for a scan
+        assert go(wall) == []
+    tf.until = 11 * S                        # then its TF came
+    out = go(1000.1)
+    assert [d.result.status for d in out] == ['unaligned']
+    s2 = session([rep('backpack', 10)])
+    s2.set_alignment_steps([])
+    coming['yes'] = False                    # a SLAM past it (or let past): the usual rule
+    go2 = lambda wall: s2.advance(30 * S, wall, Tf(), tf_now_ns=20 * S,
+                                  tf_coming=lambda stamp_ns: coming['yes'])
+    assert go2(0.0) == []
+    assert [d.result.status for d in go2(2.1)] == ['no_transform']
