@@ -105,7 +105,7 @@ class Browser:
                         self._answers[msg['id']] = msg
                         self._cond.notify_all()
 
-    def call(self, method, session=None, timeout=20.0, **params):
+    def call(self, method, session=None, timeout=60.0, **params):
         with self._cond:
             self._next_id += 1
             mid = self._next_id
@@ -191,14 +191,40 @@ class Page:
             f.write(base64.b64decode(data))
 
 
-def wait_for(predicate, timeout, what, period=0.05):
-    deadline = time.time() + timeout
-    while time.time() < deadline and not rospy.is_shutdown():
+#: the shortest stretch without progress a wait gives up after: a page's answer to a
+#: click on a machine that is slow or busy takes longer, never a different course
+MIN_STALL_S = 30.0
+
+
+def wait_for(predicate, stall_s, what, period=0.05, progress=None):
+    """`predicate()`'s first true value, waiting while anything moves: the ROS clock, the
+    page's logs, or `progress()` (e.g. the stamp a page shows); gives up only after
+    max(`stall_s`, MIN_STALL_S) wall seconds in which none did, naming the last state."""
+    stall_s = max(float(stall_s), MIN_STALL_S)
+
+    def state():
+        return (rospy.Time.now().to_nsec(), progress() if progress is not None else None)
+    last, moved = state(), time.time()
+    while not rospy.is_shutdown():
         value = predicate()
         if value:
             return value
+        now = state()
+        if now != last:
+            last, moved = now, time.time()
+        elif time.time() - moved > stall_s:
+            break
         time.sleep(period)
-    raise AssertionError('timed out after %.0f s waiting for %s' % (timeout, what))
+    raise AssertionError('no progress for %.0f s waiting for %s (last state: ROS time %.3f, '
+                         'progress %r)' % (stall_s, what, last[0] / 1e9, last[1]))
+
+
+def url_of(node):
+    """The page URL `node` publishes (latched), or None while it has not."""
+    try:
+        return rospy.wait_for_message('/%s/url' % node, String, timeout=1.0).data
+    except rospy.ROSException:
+        return None
 
 
 def answered(message):
@@ -241,7 +267,7 @@ class CodingBrowserCheck(unittest.TestCase):
 
         cls.urls = {}
         for node in [p['node'] for p in cls.pages.values()] + list(cls.refusing):
-            cls.urls[node] = rospy.wait_for_message('/%s/url' % node, String, timeout=60.0).data
+            cls.urls[node] = wait_for(lambda: url_of(node), 60.0, 'the page URL of %s' % node)
         cls.main_url = cls.urls['coding_node']
         cls.browser = Browser()
         cls.tabs = {}
@@ -276,7 +302,7 @@ class CodingBrowserCheck(unittest.TestCase):
         target_ns = report['stamp_ns']
         # Pause once the main page shows a frame a little past the report's stamp.
         wait_for(lambda: parse_stamp_ns(main.stamp() or '0') > target_ns + 300000000, 60.0,
-                 'a frame past %s' % report['time'])
+                 'a frame past %s' % report['time'], progress=main.stamp)
         main.click_element('pause')
         wait_for(lambda: main.text('playback') == 'paused', 5.0, 'the page to say paused')
         cls.shown, cls.messages = {}, {}
@@ -284,7 +310,7 @@ class CodingBrowserCheck(unittest.TestCase):
             tab = cls.tabs[node]
             # the other streams carry frames at 1 Hz only: the report's may be the newest
             wait_for(lambda: parse_stamp_ns(tab.stamp() or '0') >= target_ns, 15.0,
-                     'the frame at %s on %s' % (report['time'], node))
+                     'the frame at %s on %s' % (report['time'], node), progress=tab.stamp)
             for _ in range(60):  # step back to the frame at the report's stamp
                 shown = tab.stamp()
                 if parse_stamp_ns(shown) <= target_ns:
