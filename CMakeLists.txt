@@ -232,6 +232,9 @@ if(CATKIN_ENABLE_TESTING)
   # and KISS-SLAM, are `make test-slam`'s: they would take make test over its budget)
   # a user's SLAM slower than the playback, beside two CPU hogs: held by the lockstep
   add_rostest(test/rostest/slow_slam.test DEPENDENCIES frame_aligner sample_run_sr_lidar)
+  # the same SLAM telling what it processed by its odometry topic (slam_output:=TOPIC)
+  add_rostest(test/rostest/slow_slam.test ARGS output:=odometry duration:=15
+    DEPENDENCIES frame_aligner sample_run_sr_lidar)
   add_rostest(test/rostest/team_run.test DEPENDENCIES frame_aligner sample_run_sr_team)
   add_rostest(test/rostest/map_scoring.test DEPENDENCIES frame_aligner sample_run_map)
   # subt_score sweep on a small manifest, with a local pool and on a local Ray instance

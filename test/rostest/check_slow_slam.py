@@ -48,7 +48,7 @@ class SlowSlamCheck(unittest.TestCase):
 
     def test_every_played_scan_reached_the_slam(self):
         self.assertTrue(self.done, not_done())
-        self.assertGreater(len(self.scans), 250)
+        self.assertGreater(len(self.scans), 10 * float(rospy.get_param('~duration')) - 5)
         self.assertEqual(self.report['stamps_ns'], self.scans)
 
     def test_the_player_never_ran_more_than_the_lead_ahead_of_the_slam(self):

@@ -12,8 +12,13 @@ rewritten after every scan): the scans it processed (their header stamps), and t
 largest lead of the player's clock over the stamp of the scan it was working on (taken
 as it starts each scan and as it ends it): the lockstep bound is that lead.
 
+With ~odometry true it also publishes ~odometry (nav_msgs/Odometry of the base in map,
+stamped as the scan), as a SLAM whose TF the scoring node is not told to read
+(`slam_output:=/my_slam/odometry`).
+
 Parameters: ~input (/chinook/ouster/points), ~delay (0.05 s), ~slow_every (10),
-~slow_delay (0.5 s), ~map_frame (map), ~odom_frame (chinook/odom), ~report (a path).
+~slow_delay (0.5 s), ~map_frame (map), ~odom_frame (chinook/odom), ~odometry (false),
+~report (a path).
 """
 
 import json
@@ -26,6 +31,7 @@ import time
 import rospy
 import tf2_ros
 from geometry_msgs.msg import TransformStamped
+from nav_msgs.msg import Odometry
 
 
 def stamp_of(msg):
@@ -45,6 +51,8 @@ class SlowSlam:
         self.stamps = []
         self.max_lead_ns = 0
         self.broadcaster = tf2_ros.TransformBroadcaster()
+        self.odometry = (rospy.Publisher('~odometry', Odometry, queue_size=100)
+                         if rospy.get_param('~odometry', False) else None)
         self.inbox = queue.Queue()
         threading.Thread(target=self.work, daemon=True).start()
         # (raw bytes: only the header's stamp is read; nothing is dropped)
@@ -71,6 +79,12 @@ class SlowSlam:
             t.child_frame_id = self.odom_frame
             t.transform.rotation.w = 1.0
             self.broadcaster.sendTransform(t)
+            if self.odometry is not None:
+                odom = Odometry()
+                odom.header = t.header
+                odom.child_frame_id = 'chinook/base'
+                odom.pose.pose.orientation.w = 1.0
+                self.odometry.publish(odom)
             self.stamps.append(stamp_ns)
             tmp = self.report + '.tmp'
             with open(tmp, 'w') as f:
