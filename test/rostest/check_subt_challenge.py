@@ -26,7 +26,7 @@ PKG = 'subt_scoring'
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.realpath(__file__))))
 sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
 from reference import challenge_expected, map_expectations  # noqa: E402
-from checking import ScoringDone  # noqa: E402
+from checking import ScoringDone, not_done  # noqa: E402
 from check_map_scoring import cloud_xyz, read_cloud_xyz  # noqa: E402
 
 SCRIPT = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.realpath(
@@ -37,7 +37,7 @@ class SubtChallengeCheck(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
         rospy.init_node('check_subt_challenge', anonymous=True)
-        cls.done = ScoringDone().wait(float(rospy.get_param('~timeout', 240.0)))
+        cls.done = ScoringDone().wait()   # while the run advances
         time.sleep(0.5)
         results = rospy.get_param('~results')
         cls.results = json.load(open(results)) if os.path.exists(results) else {}
@@ -59,7 +59,7 @@ class SubtChallengeCheck(unittest.TestCase):
         cls.offline = json.load(open(out)) if os.path.exists(out) else {}
 
     def test_1_done(self):
-        self.assertTrue(self.done, 'scoring_node never said it was done')
+        self.assertTrue(self.done, not_done())
         self.assertIn('darpa_verdicts', self.results)
 
     def test_2_every_report_as_the_reference(self):
