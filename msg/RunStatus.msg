@@ -9,4 +9,5 @@ uint32 reports_total
 uint64 tf_samples        # dynamic TF samples the node has taken
 int64 slam_processed     # scans the SLAM says it has processed (-1: no count)
 int64 slam_scans         # scans on the SLAM's input in the played bags (-1: unknown)
+int64 map_placed         # map messages map_scoring has placed (-1: no map scored)
 string detail            # what the node is waiting for, in words

@@ -55,7 +55,7 @@ def header_stamp_ns(msg):
 def run_status_message(state, clock_ns):
     """scoring_node's ~status (run_watch.RunWatch reads it): a subt_scoring/RunStatus from
     the dict `state` (phase, reports_decided, reports_total, tf_samples, slam_processed,
-    slam_scans, detail; a missing count is -1)."""
+    slam_scans, map_placed, detail; a missing count is -1)."""
     from subt_scoring.msg import RunStatus
     out = RunStatus()
     out.header.stamp = ns_to_time(max(0, clock_ns))
@@ -63,7 +63,7 @@ def run_status_message(state, clock_ns):
     out.reports_decided = int(state.get('reports_decided', 0))
     out.reports_total = int(state.get('reports_total', 0))
     out.tf_samples = int(state.get('tf_samples', 0))
-    for key in ('slam_processed', 'slam_scans'):
+    for key in ('slam_processed', 'slam_scans', 'map_placed'):
         value = state.get(key)
         setattr(out, key, -1 if value is None else int(value))
     out.detail = state.get('detail', '')
@@ -75,7 +75,7 @@ def run_status_state(msg):
     return {'phase': msg.phase, 'stamp_ns': time_to_ns(msg.header.stamp),
             'reports_decided': msg.reports_decided, 'reports_total': msg.reports_total,
             'tf_samples': msg.tf_samples, 'slam_processed': msg.slam_processed,
-            'slam_scans': msg.slam_scans, 'detail': msg.detail}
+            'slam_scans': msg.slam_scans, 'map_placed': msg.map_placed, 'detail': msg.detail}
 
 
 class RunStatusListener:
@@ -107,10 +107,6 @@ class RunStatusListener:
     def _on_done(self, msg):
         self.done = msg.data
 
-    def why(self):
-        with self._lock:
-            return self.watch.describe(time.time())
-
     def wait_for(self, predicate, progress=None, period=0.1):
         """True once `predicate()` holds; False when neither the run nor `progress()`
         moved for `stall_s` (or at shutdown)."""
@@ -126,10 +122,22 @@ class RunStatusListener:
         return bool(predicate())
 
     def wait_done(self):
-        """True once the node said it is done; None when its run stopped advancing."""
+        """True once the node said it is done; None when its run stopped advancing (or
+        this process is shutting down: `why()` says which)."""
         if self.wait_for(lambda: self.done is not None):
             return self.done
         return None
+
+    def why(self):
+        """Why a wait ended without its answer: the run's last state, and whether it had
+        stalled or this process was stopped first (a rostest's time-limit)."""
+        with self._lock:
+            now = time.time()
+            line = self.watch.describe(now)
+            if self.watch.stalled(now):
+                return 'no progress for %.0f s, %s' % (self.watch.stall_s, line)
+            return ('stopped while the run still advanced (a time-limit?) after %.0f s, %s'
+                    % (now - self.watch.started_wall, line))
 
 
 def transform_to_matrix(t: Transform):

@@ -24,7 +24,8 @@ Plain Python, no ROS: `ros_conversions.RunStatusListener` feeds it from the topi
 from typing import Dict, Optional
 
 #: keys whose change is progress
-PROGRESS = ('phase', 'stamp_ns', 'reports_decided', 'tf_samples', 'slam_processed')
+PROGRESS = ('phase', 'stamp_ns', 'reports_decided', 'tf_samples', 'slam_processed',
+            'map_placed')
 #: keys shown with the state, not compared
 CONTEXT = ('reports_total', 'slam_scans', 'detail')
 #: the default stretch without progress before a waiter gives up (wall s): longer than
@@ -92,6 +93,8 @@ class RunWatch:
             scans = s.get('slam_scans')
             parts.append('the SLAM processed %s%s scans' % (
                 processed, ' of %s' % scans if scans is not None and scans >= 0 else ''))
+        if s.get('map_placed') is not None and s['map_placed'] >= 0:
+            parts.append('%s map messages placed' % s['map_placed'])
         for key in sorted(s):
             if key not in PROGRESS and key not in CONTEXT:
                 parts.append('%s %s' % (key.replace('_', ' '), s[key]))

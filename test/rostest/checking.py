@@ -39,8 +39,7 @@ class ScoringDone(RunStatusListener):
         global WHY
         done = self.wait_done()
         if done is None:
-            WHY = '%s never said it was done: no progress for %.0f s, %s' % (
-                NODE, self.watch.stall_s, self.why())
+            WHY = '%s never said it was done: %s' % (NODE, self.why())
             rospy.logerr(WHY)
         return done
 
