@@ -10,8 +10,11 @@ import os
 import signal
 import socket
 import subprocess
-import time
+import sys
 from contextlib import contextmanager
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import progress  # noqa: E402  (waiting without a deadline)
 
 
 def free_port():
@@ -26,18 +29,24 @@ def ros_env(port):
     return dict(os.environ, ROS_MASTER_URI='http://localhost:%d' % port)
 
 
-def master_up(env, timeout=30.0):
-    """Wait until the master of `env` answers; True when it did."""
+def master_up(env, core=None, stall_s=progress.STALL_S):
+    """Wait until the master of `env` answers, for as long as `core` (the roscore
+    process, when given) is alive and uses CPU; True when it did."""
     import rosgraph
-    deadline = time.time() + timeout
     uri = env['ROS_MASTER_URI']
-    while time.time() < deadline:
+
+    def answers():
         try:
             rosgraph.Master('/test_ros_processes', master_uri=uri).getPid()
             return True
         except Exception:  # not up yet: connection refused
-            time.sleep(0.1)
-    return False
+            return core is not None and core.poll() is not None   # (or it died)
+    try:
+        progress.wait_until(answers, 'roscore at ' + uri, stall_s=stall_s,
+                            progress=(lambda: progress.cpu_seconds(core.pid)) if core else None)
+    except AssertionError:
+        return False
+    return core is None or core.poll() is None
 
 
 def stop(process, sig=signal.SIGINT, timeout=20.0):
@@ -60,7 +69,7 @@ def ros_master():
     core = subprocess.Popen(['roscore', '-p', str(port)], env=env, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL, start_new_session=True)
     try:
-        if not master_up(env):
+        if not master_up(env, core):
             raise RuntimeError('roscore on port %d did not come up' % port)
         yield env
     finally:
@@ -75,10 +84,7 @@ def subscribers(env, topic):
     return set(dict(state[1]).get(topic, []))
 
 
-def wait_until(predicate, timeout, what):
-    deadline = time.time() + timeout
-    while time.time() < deadline:
-        if predicate():
-            return
-        time.sleep(0.1)
-    raise AssertionError('%s: not within %.0f s' % (what, timeout))
+def wait_until(predicate, what, progress_of=None):
+    """Once `predicate()` holds, waiting while `progress_of()` changes (test/progress.py:
+    no deadline, a stall)."""
+    progress.wait_until(predicate, what, progress=progress_of)

@@ -6,6 +6,7 @@ import sys
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.abspath(os.path.join(HERE, '..', '..'))
 sys.path.insert(0, os.path.join(REPO, 'test'))  # reference.py: the tests' own computations
+import progress  # noqa: E402  (test/progress.py: no deadline, a stall)
 try:
     import subt_scoring  # noqa: F401
 except ImportError:
@@ -20,9 +21,8 @@ def run_damage_script(script, source, work, seed, timeout=3600):
     count = max(30, int(os.environ.get('SUBT_FUZZ_EXAMPLES', '300')))
     # the script may import the tests' own helpers (damage.damaged_copies)
     script = 'import sys; sys.path.insert(0, %r)\n' % os.path.join(REPO, 'test') + script
-    proc = subprocess.run([sys.executable, '-c', script, source, work, str(seed), str(count)],
-                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                          timeout=timeout)
+    proc = progress.run([sys.executable, '-c', script, source, work, str(seed), str(count)],
+                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     assert proc.returncode == 0, proc.stderr[-3000:]
     read, refused = (int(v) for v in proc.stdout.split())
     assert read + refused == count and refused > count // 3

@@ -4,6 +4,7 @@ Bad input must end with exactly one line, `subt_score: <file>: <problem>`, and e
 code 1, never a traceback.
 """
 
+import progress  # (test/progress.py: no deadline, a stall)
 import json
 import os
 import subprocess
@@ -23,8 +24,8 @@ pytestmark = pytest.mark.skipif(not os.path.exists(BAG), reason='the sample bag 
 
 
 def cli(*args, cwd=None):
-    return subprocess.run([sys.executable, SCRIPT] + [str(a) for a in args], cwd=cwd,
-                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, timeout=120)
+    return progress.run([sys.executable, SCRIPT] + [str(a) for a in args], cwd=cwd,
+                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
 def inputs(artifacts=MAIN):

@@ -7,6 +7,7 @@ open3d's ASCII PLY keeps); the writers by those tools reading our files. Damaged
 of each kind must be read or refused with a FormatError, never crash.
 """
 
+import progress  # (test/progress.py: no deadline, a stall)
 import os
 import shutil
 import struct
@@ -46,8 +47,8 @@ def open3d():
 
 def pcl(*args):
     """Run a PCL tool; its output, or the test fails with it."""
-    run = subprocess.run([str(a) for a in args], stdout=subprocess.PIPE,
-                         stderr=subprocess.STDOUT, text=True, timeout=120)
+    run = progress.run([str(a) for a in args], stdout=subprocess.PIPE,
+                         stderr=subprocess.STDOUT, text=True)
     assert run.returncode == 0, run.stdout
     return run.stdout
 

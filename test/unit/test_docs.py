@@ -16,6 +16,7 @@ Each check is a function of texts, so the tests at the end can show it bites: on
 undocumented argument, option, parameter, key or a broken link added, and it fails.
 """
 
+import progress  # (test/progress.py: no deadline, a stall)
 import argparse
 import ast
 import importlib.machinery
@@ -362,10 +363,10 @@ def bag(name):
 
 def offline_results(tmp_path, name, *args):
     out = tmp_path / (name + '.json')
-    p = subprocess.run([sys.executable, os.path.join(ROOT, 'scripts', 'subt_score'), 'score',
+    p = progress.run([sys.executable, os.path.join(ROOT, 'scripts', 'subt_score'), 'score',
                         '--ground-truth', GT, '--fiducials', FIDUCIALS, '--json', str(out)]
                        + list(args), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                       text=True, timeout=300)
+                       text=True)
     assert p.returncode == 0, p.stderr
     return json.loads(out.read_text())
 

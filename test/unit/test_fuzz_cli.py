@@ -7,7 +7,7 @@ limits, unknown options...) are given to the CLI's own `main(argv)`, in process.
 invocation must either succeed (exit 0, its outputs written and valid) or exit 1 with
 one line `subt_score: ...` naming a file or an option it was given and the problem:
 never a traceback, never another exit code, never a hang (an alarm stops one after
-HANG_S seconds). Log lines (`WARNING: ...`) may come before that line, as in a real
+HANG_S seconds of CPU time, not of wall time: a busy machine is not a hang). Log lines (`WARNING: ...`) may come before that line, as in a real
 run. When every input and option is a good one the run must succeed, with the errors
 the generator's exact geometry implies.
 
@@ -22,6 +22,7 @@ interpreter and rospy starting); `make fuzz` sets it to 10,000. Two in three com
 lines have no fault and must succeed; the others carry one to three.
 """
 
+import progress  # (test/progress.py: no deadline, a stall)
 import contextlib
 import importlib.machinery
 import importlib.util
@@ -198,7 +199,7 @@ class Hang(Exception):
 
 
 def _alarm(signum, frame):
-    raise Hang('subt_score did not finish within %d s' % HANG_S)
+    raise Hang('subt_score used %d s of CPU time and did not finish' % HANG_S)
 
 
 def run_cli(argv, cwd):
@@ -210,9 +211,11 @@ def run_cli(argv, cwd):
     root = logging.getLogger()
     root.addHandler(handler)
     old_cwd = os.getcwd()
-    old_alarm = signal.signal(signal.SIGALRM, _alarm)
+    # a hang is a loop that does not end: counted in this process's CPU time
+    # (ITIMER_PROF), not in wall time, so a busy machine cannot make a run "hang"
+    old_alarm = signal.signal(signal.SIGPROF, _alarm)
     os.chdir(cwd)
-    signal.alarm(HANG_S)
+    signal.setitimer(signal.ITIMER_PROF, HANG_S)
     try:
         with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
             try:
@@ -220,8 +223,8 @@ def run_cli(argv, cwd):
             except SystemExit as e:  # argparse (--help, usage errors)
                 rc = e.code
     finally:
-        signal.alarm(0)
-        signal.signal(signal.SIGALRM, old_alarm)
+        signal.setitimer(signal.ITIMER_PROF, 0)
+        signal.signal(signal.SIGPROF, old_alarm)
         os.chdir(old_cwd)
         root.removeHandler(handler)
     return rc, out.getvalue(), err.getvalue()
@@ -851,11 +854,12 @@ def test_as_subprocess(run_files, data):
                     'table': table_command}[kind]
         argv, good = data.draw(strategy(run_files, directory))
         try:
-            p = subprocess.run([sys.executable, SCRIPT] + argv, cwd=directory, timeout=HANG_S * 2,
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                               stdin=subprocess.DEVNULL)
-        except subprocess.TimeoutExpired:
-            pytest.fail('subt_score %r did not finish within %d s' % (argv, HANG_S * 2))
+            # (a hang is a stall: no CPU time used, nothing printed, for HANG_S * 2)
+            p = progress.run([sys.executable, SCRIPT] + argv, cwd=directory,
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                             stdin=subprocess.DEVNULL, stall_s=HANG_S * 2)
+        except AssertionError as e:
+            pytest.fail('subt_score %r hung: %s' % (argv, e))
         err = p.stderr.decode('utf-8', 'replace')
         if p.returncode != 0:
             error_line(p.returncode, err, argv)

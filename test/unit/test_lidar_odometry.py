@@ -1,6 +1,7 @@
 """The LiDAR odometry adapters' ROS-free core: the frame algebra every adapter shares,
 the parameter checks, and the third-party estimators on a scene with a known motion."""
 
+import progress  # (test/progress.py: no deadline, a stall)
 import os
 import subprocess
 import sys
@@ -125,6 +126,5 @@ def test_runs_are_the_same_bit_for_bit():
     # GenZ-ICP 0.3.2 is reproducible only for the first instance made in a process (it
     # keeps state across instances): one process each
     code = GENZ_IN_A_PROCESS % ([os.path.dirname(os.path.abspath(__file__))] + sys.path,)
-    runs = [subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
-                           timeout=120, check=True).stdout for _ in range(2)]
+    runs = [progress.run([sys.executable, '-c', code], capture_output=True, text=True, check=True).stdout for _ in range(2)]
     assert runs[0] == runs[1] and len(runs[0]) == 41, runs

@@ -6,6 +6,7 @@ T_darpa_map, the true poses) by test/reference.py's own voxel filter and another
 tree; none of the package's map code computes an expectation.
 """
 
+import progress  # (test/progress.py: no deadline, a stall)
 import json
 import os
 import subprocess
@@ -32,8 +33,8 @@ pytestmark = pytest.mark.skipif(not (os.path.exists(MAP_BAG) and os.path.exists(
 
 
 def cli(*args, cwd=None):
-    return subprocess.run([sys.executable, SCRIPT] + [str(a) for a in args], cwd=cwd,
-                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, timeout=300)
+    return progress.run([sys.executable, SCRIPT] + [str(a) for a in args], cwd=cwd,
+                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
 def one_line_error(p, *fragments):

@@ -9,6 +9,7 @@ node with a TF listener. Odometry only (`odom_only:=true`, the identity
 generator's truth, the offline score of the same bag, and the true travelled distance.
 """
 
+import progress  # (test/progress.py: no deadline, a stall)
 import json
 import math
 import os
@@ -28,12 +29,12 @@ def launch(paths, out, *args, timeout=240):
     """Run score.launch to its end; (results or None, everything printed)."""
     port = free_port()
     results = str(out / 'online.json')
-    p = subprocess.run(['roslaunch', '-p', str(port), 'subt_scoring', 'score.launch',
+    p = progress.run(['roslaunch', '-p', str(port), 'subt_scoring', 'score.launch',
                         'bag:=' + paths['bag'], 'artifacts:=' + paths['artifacts'],
                         'results:=' + results, 'rate:=%d' % RATE, 'odom_frame:=odom',
                         'base_frame:=base_link'] + list(args),
                        env=ros_env(port), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                       text=True, timeout=timeout)
+                       text=True)
     if not os.path.exists(results):
         return None, p.stdout
     with open(results) as f:

@@ -8,6 +8,7 @@ apriltag, kiss_icp: loaded where they are used) counts as much as one at the top
 bench/ is not scanned: it is tooling (evo runs in its own venv, .venv-evo).
 """
 
+import progress  # (test/progress.py: no deadline, a stall)
 import ast
 import os
 import re
@@ -168,6 +169,6 @@ def test_catkin_lint_finds_nothing(tmp_path):
                     'make system installs it)')
     link = tmp_path / PACKAGE
     link.symlink_to(ROOT)
-    run = subprocess.run([exe, '-W2', '--strict', str(link)], stdout=subprocess.PIPE,
-                         stderr=subprocess.STDOUT, text=True, timeout=120)
+    run = progress.run([exe, '-W2', '--strict', str(link)], stdout=subprocess.PIPE,
+                         stderr=subprocess.STDOUT, text=True)
     assert run.returncode == 0, run.stdout

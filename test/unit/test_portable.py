@@ -10,6 +10,7 @@ AVX-512 machine (the route by libm and BLAS, the LiDAR ranges by numpy's float32
 by BLAS); OPENBLAS_CORETYPE is set here only because BLAS is shown to matter.
 """
 
+import progress  # (test/progress.py: no deadline, a stall)
 import json
 import math
 import os
@@ -120,7 +121,7 @@ def _run(code_or_path, env_extra, args=()):
     env.pop('NPY_DISABLE_CPU_FEATURES', None)
     env.update(env_extra)
     cmd = [sys.executable] + (['-c', code_or_path] if '\n' in code_or_path else [code_or_path])
-    p = subprocess.run(cmd + list(args), env=env, capture_output=True, text=True, timeout=900)
+    p = progress.run(cmd + list(args), env=env, capture_output=True, text=True)
     assert p.returncode == 0, p.stderr[-3000:]
     return json.loads(p.stdout.strip().splitlines()[-1])
 

@@ -10,6 +10,7 @@ SIGKILLed: its `.bag.active` is refused in one line naming `rosbag reindex`, and
 `rosbag reindex` it scores too.
 """
 
+import progress  # (test/progress.py: no deadline, a stall)
 import math
 import os
 import signal
@@ -89,11 +90,15 @@ def recorded(tmp_path_factory):
                          for name, options in RECORDERS.items()}
             for topic in ('/tf', '/tf_static'):
                 wait_until(lambda: {'/rec_' + n for n in RECORDERS} <= subscribers(env, topic),
-                           60, 'the recorders subscribing to ' + topic)
+                           'the recorders subscribing to ' + topic,
+                           lambda: (sorted(subscribers(env, topic)),
+                                    sum(progress.cpu_seconds(p.pid) for p in procs)))
             time.sleep(2.0)   # registered is not yet connected: let the connections form
-            subprocess.run(['rosservice', 'call', '/player/pause_playback', 'data: false'],
-                           env=env, check=True, stdout=subprocess.DEVNULL, timeout=30)
-            player.wait(240 / RATE + 60)
+            progress.run(['rosservice', 'call', '/player/pause_playback', 'data: false'],
+                           env=env, check=True, stdout=subprocess.DEVNULL)
+            # (as long as it plays: its CPU time grows)
+            progress.wait_until(lambda: player.poll() is not None, 'the player',
+                                progress=lambda: progress.cpu_seconds(player.pid))
             time.sleep(1.0)   # the recorders write what they have received
             stop(recorders['killed'], signal.SIGKILL)
             for name, p in recorders.items():
@@ -125,7 +130,37 @@ def test_recorded_bag_scores_as_its_source(recorded, name):
     if name == 'chunk16':
         with rosbag.Bag(path) as bag:
             assert len(bag._chunks) > 100
-    assert_same(score(path), score(BAG))
+    assert_same(score(path), score(reference_bag(path, recorded / (name + '.reference.bag'))))
+
+
+def reference_bag(recorded_path, out_path):
+    """The source bag as far as `recorded_path` holds it: every /tf transform of the
+    player's that the recording has (by child and stamp), with the source's record times,
+    and /tf_static. rosbag record drops what its 100-message queue cannot hold when the
+    machine is busy (measured: 0.32 m on a report beside other builds): a recording then
+    scores as the messages it holds, which is what this compares it with, whatever the
+    machine's speed."""
+    kept = set()
+    with rosbag.Bag(str(recorded_path)) as bag:
+        for topic, msg, _, header in bag.read_messages(topics=['/tf'], return_connection_header=True):
+            callerid = header.get('callerid', b'')
+            if (callerid.decode() if isinstance(callerid, bytes) else callerid) != '/player':
+                continue
+            for t in msg.transforms:
+                kept.add((t.child_frame_id, t.header.stamp.to_nsec()))
+    total = 0
+    with rosbag.Bag(BAG) as source, rosbag.Bag(str(out_path), 'w') as out:
+        for topic, msg, t in source.read_messages():
+            if topic == '/tf':
+                total += len(msg.transforms)
+                msg.transforms = [x for x in msg.transforms
+                                  if (x.child_frame_id, x.header.stamp.to_nsec()) in kept]
+                if not msg.transforms:
+                    continue
+            out.write(topic, msg, t)
+    assert kept, '%s holds none of the player\'s TF' % recorded_path
+    print('%s holds %d of the source\'s %d TF samples' % (recorded_path, len(kept), total))
+    return str(out_path)
 
 
 def assert_same(got, want):
@@ -144,28 +179,22 @@ def assert_same(got, want):
 def test_killed_recorder_is_refused_then_reindexed(recorded, tmp_path):
     active = recorded / 'killed.bag.active'
     assert active.exists() and not (recorded / 'killed.bag').exists()
-    p = subprocess.run([sys.executable, SCRIPT, 'score', '--bag', str(active), '--odom-only',
+    p = progress.run([sys.executable, SCRIPT, 'score', '--bag', str(active), '--odom-only',
                         '--ground-truth', GT, '--fiducials', FIDUCIALS, '--artifacts', ARTIFACTS,
                         '--json', str(tmp_path / 'r.json')],
-                       capture_output=True, text=True, timeout=120)
+                       capture_output=True, text=True)
     assert p.returncode == 1
     assert len(p.stderr.splitlines()) == 1 and 'rosbag reindex' in p.stderr, p.stderr
     assert str(active) in p.stderr
-    subprocess.run(['rosbag', 'reindex', str(active)], check=True, capture_output=True,
-                   timeout=120)
-    got, want = score(str(active)), score(BAG)
+    progress.run(['rosbag', 'reindex', str(active)], check=True, capture_output=True)
+    got = score(str(active))
+    want = score(reference_bag(active, tmp_path / 'killed.reference.bag'))
     # what a SIGKILLed recorder had not written yet is lost: the end of the run. Every
-    # report before the TF's new end scores as in the source; after it, no_transform
-    # for want of TF ("into the future")
-    assert got['alignment']['fiducials'] == want['alignment']['fiducials']
-    assert len(got['reports_detail']) == len(want['reports_detail'])
-    lost = False
-    for a, b in zip(got['reports_detail'], want['reports_detail']):
-        assert (a['label'], a['time']) == (b['label'], b['time'])
-        if lost or a['status'] == 'no_transform':
-            lost = True
-            assert a['status'] == 'no_transform' and 'into the future' in a['reason']
-            continue
-        assert a['status'] == b['status']
-        if b['position'] is not None:
-            assert math.dist(a['position'], b['position']) < 1e-9
+    # report scores as the source does as far as the recording holds it (the reports
+    # after the TF's new end no_transform, for want of TF: "into the future")
+    assert_same(got, want)
+    statuses = [d['status'] for d in got['reports_detail']]
+    if 'no_transform' in statuses:
+        first = statuses.index('no_transform')
+        assert all(d['status'] == 'no_transform' and 'into the future' in d['reason']
+                   for d in got['reports_detail'][first:]), got['reports_detail']

@@ -10,6 +10,7 @@ own Kabsch alignment (test/reference.py), the run length from its true travelled
 distance.
 """
 
+import progress  # (test/progress.py: no deadline, a stall)
 import json
 import os
 import re
@@ -40,9 +41,9 @@ def run(ros_robot_run):
 
 def score(tmp_path, paths, *args):
     out = str(tmp_path / 'r.json')
-    p = subprocess.run([sys.executable, SCRIPT, 'score', '--ground-truth', GT, '--fiducials',
+    p = progress.run([sys.executable, SCRIPT, 'score', '--ground-truth', GT, '--fiducials',
                         FIDUCIALS, '--artifacts', paths['artifacts'], '--json', out] + list(args),
-                       stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, timeout=120)
+                       stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     assert p.returncode == 0, p.stderr
     return json.load(open(out)), p.stderr
 
@@ -159,10 +160,10 @@ def test_the_edge_rule_stops_at_one_microsecond(run, tmp_path):
 def test_export_tum_takes_the_base_frame(run, tmp_path):
     r, paths, truth = run
     out = tmp_path / 'r.tum'
-    p = subprocess.run([sys.executable, SCRIPT, 'export-tum', '--bag', paths['bag'],
+    p = progress.run([sys.executable, SCRIPT, 'export-tum', '--bag', paths['bag'],
                         '--odom-only', '--fiducials', FIDUCIALS, '--artifacts',
                         paths['artifacts'], '-o', str(out)] + ROS_FRAMES,
-                       capture_output=True, text=True, timeout=120)
+                       capture_output=True, text=True)
     assert p.returncode == 0, p.stderr
     assert 'poses of base_link in darpa' in p.stdout
     assert out.read_text().startswith('# base_link in darpa (aligned on fiducial_4, '

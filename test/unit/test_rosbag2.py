@@ -5,6 +5,7 @@ rosbag2 directories of both storages, plain and zstd-compressed (whole files, ea
 message, MCAP chunks), plus an lz4-chunked MCAP written with the `mcap` package, and
 the bare .db3 and .mcap files. Each must score as the ROS 1 original does (statuses
 and score equal, positions within 1e-9 m) and as this file's own reference computes
+import progress  # (test/progress.py: no deadline, a stall)
 from the generator's truth (test/reference.py). Damaged copies (truncated, bytes
 overwritten, metadata.yaml missing, naming a missing file, an unknown storage) are
 refused with one FormatError line, in a child process that must not crash.
@@ -61,8 +62,8 @@ CONVERSIONS = {
 
 
 def convert(src, dst, options):
-    proc = subprocess.run([CONVERT, '--src', src, '--dst', dst] + options, stdout=subprocess.PIPE,
-                          stderr=subprocess.STDOUT, text=True, timeout=300)
+    proc = progress.run([CONVERT, '--src', src, '--dst', dst] + options, stdout=subprocess.PIPE,
+                          stderr=subprocess.STDOUT, text=True)
     assert proc.returncode == 0, proc.stdout
     return dst
 
@@ -222,8 +223,8 @@ def test_posterior_path_from_an_mcap_copy(tmp_path):
 
 
 def cli(*args):
-    return subprocess.run([sys.executable, CLI] + [str(a) for a in args], stdout=subprocess.PIPE,
-                          stderr=subprocess.PIPE, text=True, timeout=120)
+    return progress.run([sys.executable, CLI] + [str(a) for a in args], stdout=subprocess.PIPE,
+                          stderr=subprocess.PIPE, text=True)
 
 
 def test_cli_score_and_export_tum_take_rosbag2(copies, original, tmp_path):

@@ -8,6 +8,7 @@ to the ones computed here from the generator's truth with the tests' own Kabsch
 (test/reference.py), never from the package's output.
 """
 
+import progress  # (test/progress.py: no deadline, a stall)
 import json
 import math
 import os
@@ -31,8 +32,8 @@ FILES = ('sr_team.chinook.artifacts', 'sr_team.husky.artifacts', 'sr_team.truth.
 @pytest.fixture(scope='module')
 def generated(tmp_path_factory):
     out = tmp_path_factory.mktemp('team_run')
-    subprocess.run([sys.executable, SCRIPT, '--out-dir', str(out)], check=True,
-                   capture_output=True, timeout=120)
+    progress.run([sys.executable, SCRIPT, '--out-dir', str(out)], check=True,
+                   capture_output=True)
     return str(out)
 
 
@@ -147,7 +148,7 @@ def offline(generated, tmp_path_factory):
     for robot in ROBOTS:
         cmd += ['--robot', '%s:%s' % (robot, os.path.join(generated,
                                                           'sr_team.%s.artifacts' % robot))]
-    r = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    r = progress.run(cmd, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     return json.load(open(out)), r.stdout, out
 
@@ -196,7 +197,7 @@ def test_offline_team_budget(generated, truth, tmp_path):
     for robot in ROBOTS:
         cmd += ['--robot', '%s:%s' % (robot, os.path.join(generated,
                                                           'sr_team.%s.artifacts' % robot))]
-    subprocess.run(cmd, check=True, capture_output=True, timeout=120)
+    progress.run(cmd, check=True, capture_output=True)
     res = json.load(open(out))
     _, team = team_expectations(truth, report_limit=2)
     assert [d['scored'] for d in res['reports_detail']] == [e[3] for e in team]
@@ -234,9 +235,9 @@ def test_one_robot_given_as_name_and_file_is_a_single_robots_run(generated, offl
     team, _, _ = offline
     out = str(tmp_path / 'chinook.json')
     a = os.path.join(generated, 'sr_team.chinook.artifacts')
-    subprocess.run([sys.executable, CLI, 'score', '--bag', os.path.join(generated, 'sr_team.bag'),
+    progress.run([sys.executable, CLI, 'score', '--bag', os.path.join(generated, 'sr_team.bag'),
                     '--odom-only', '--ground-truth', GT, '--fiducials', FIDUCIALS, '--json', out,
-                    '--robot', 'chinook:' + a], check=True, capture_output=True, timeout=120)
+                    '--robot', 'chinook:' + a], check=True, capture_output=True)
     single = json.load(open(out))
     assert 'robots' not in single and 'team' not in single
     assert 'robot' not in single['reports_detail'][0]

@@ -2,6 +2,7 @@
 tunnel: the samples lie on the surfaces the simulated LiDAR sees, as densely as asked,
 the same bytes on any CPU, and a map of the LiDAR's scans scores as it should."""
 
+import progress  # (test/progress.py: no deadline, a stall)
 import math
 import os
 import subprocess
@@ -169,8 +170,8 @@ print(hashlib.md5(p.astype('<f4').tobytes()).hexdigest(), len(p))
 def test_the_same_bytes_with_and_without_avx512():
     def run(extra_env):
         env = dict(os.environ, PYTHONPATH=os.path.join(REPO, 'src'), **extra_env)
-        proc = subprocess.run([sys.executable, '-c', PIECE], env=env, stdout=subprocess.PIPE,
-                              stderr=subprocess.PIPE, text=True, timeout=600)
+        proc = progress.run([sys.executable, '-c', PIECE], env=env, stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True)
         assert proc.returncode == 0, proc.stderr[-2000:]
         return proc.stdout.split()
     md5, n = run({})

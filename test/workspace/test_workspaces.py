@@ -29,6 +29,7 @@ import socket
 import subprocess
 import sys
 
+import progress  # (test/progress.py: no deadline, a stall)
 import pytest
 import rospkg
 from catkin_pkg.package import parse_package
@@ -69,8 +70,8 @@ def user_shell(home, script, log, timeout):
     """Run a bash script as a user with nothing sourced; its output goes to LOG."""
     env = {'HOME': home, 'PATH': SYSTEM_PATH, 'LANG': 'C.UTF-8', 'TERM': 'dumb'}
     with open(log, 'w') as out:
-        run = subprocess.run(['bash', '-e', '-c', script], env=env, cwd=home, stdout=out,
-                             stderr=subprocess.STDOUT, timeout=timeout)
+        run = progress.run(['bash', '-e', '-c', script], env=env, cwd=home, stdout=out,
+                             stderr=subprocess.STDOUT)
     if run.returncode != 0:
         with open(log) as f:
             tail = f.read()[-4000:]
@@ -135,10 +136,9 @@ def devel_results(user_ws, tmp_path_factory):
     except rospkg.ResourceNotFound:
         pytest.fail('the private .ws/ is not sourced: run this with make test or make workspace')
     out = str(tmp_path_factory.mktemp('devel') / 'devel.json')
-    run = subprocess.run([sys.executable, os.path.join(ROOT, 'scripts', 'subt_score')]
+    run = progress.run([sys.executable, os.path.join(ROOT, 'scripts', 'subt_score')]
                          + score_args(share, user_ws['bag'], out).split(),
-                         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                         timeout=120)
+                         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     assert run.returncode == 0, run.stdout
     return load(out)
 
@@ -221,9 +221,8 @@ def test_private_ws_install_space_has_real_files_and_no_test_checkers():
     env = {k: v for k, v in os.environ.items() if k not in (
         'CMAKE_PREFIX_PATH', 'ROS_PACKAGE_PATH', 'PYTHONPATH', 'LD_LIBRARY_PATH',
         'PKG_CONFIG_PATH', 'ROSLISP_PACKAGE_DIRECTORIES', 'ROS_ROOT', 'ROS_ETC_DIR')}
-    run = subprocess.run(['make', '-C', os.path.join(ws, 'build'), 'install'], env=env,
-                         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                         timeout=900)
+    run = progress.run(['make', '-C', os.path.join(ws, 'build'), 'install'], env=env,
+                         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     assert run.returncode == 0, run.stdout[-4000:]
     assert_installed(os.path.join(ws, 'install'))
 
