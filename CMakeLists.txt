@@ -101,6 +101,7 @@ endforeach()
 #
 #   subt_generated_bag(TARGET OUTPUT SCRIPT [ARGS arg...] [DEPENDS file-or-bag-target...])
 #
+# NOT_FOR_TESTS: made by its own target only, not by subt_scoring_bags.
 # OUTPUT and SCRIPT are relative to the package; SCRIPT runs with the build's Python from
 # the package directory, with ARGS (give paths in them absolute: CMake deletes a custom
 # command's output when its command line changes, and the bags made before stay valid
@@ -108,7 +109,7 @@ endforeach()
 # is one already) and bag targets it reads the output of.
 add_custom_target(${PROJECT_NAME}_bags)
 function(subt_generated_bag target output script)
-  cmake_parse_arguments(BAG "" "" "ARGS;DEPENDS" ${ARGN})
+  cmake_parse_arguments(BAG "NOT_FOR_TESTS" "" "ARGS;DEPENDS" ${ARGN})
   set(files ${PROJECT_SOURCE_DIR}/${script})
   set(bag_targets ${PROJECT_NAME}_generate_messages_py _cloud_io _bag_tf)
   foreach(dep ${BAG_DEPENDS})
@@ -132,7 +133,9 @@ function(subt_generated_bag target output script)
   add_custom_target(${target} DEPENDS ${PROJECT_SOURCE_DIR}/${output})
   set_target_properties(${target} PROPERTIES SUBT_BAG_OUTPUT ${PROJECT_SOURCE_DIR}/${output})
   add_dependencies(${target} ${bag_targets})
-  add_dependencies(${PROJECT_NAME}_bags ${target})
+  if(NOT BAG_NOT_FOR_TESTS)
+    add_dependencies(${PROJECT_NAME}_bags ${target})
+  endif()
 endfunction()
 
 set(SIM src/${PROJECT_NAME}/sim)
@@ -169,11 +172,13 @@ subt_generated_bag(sample_run_camera_encodings artifacts/sample_sr_camera_encodi
   DEPENDS ${SIM}/camera.py ${SIM}/run.py src/${PROJECT_NAME}/coding/image_codecs.py)
 
 # the surveyed-cloud stand-ins the sample runs' maps are scored against: the SR and EX
-# tunnels' surfaces, 1 M points and 12 MB each, about 10 s each
+# tunnels' surfaces, 1 M points each, about 40 s of CPU each. No test reads the EX one
+# (NOT_FOR_TESTS: make test does not make it; `make clouds` does, for course:=ex maps).
 subt_generated_bag(course_cloud_sr artifacts/sr_course_cloud.pcd scripts/make_course_cloud
   ARGS --course sr --out ${PROJECT_SOURCE_DIR}/artifacts/sr_course_cloud.pcd
   DEPENDS ${SIM}/tunnel_cloud.py ${SIM}/tunnel.py ${SIM}/course.py ${SIM}/portable.py)
 subt_generated_bag(course_cloud_ex artifacts/ex_course_cloud.pcd scripts/make_course_cloud
+  NOT_FOR_TESTS
   ARGS --course ex --out ${PROJECT_SOURCE_DIR}/artifacts/ex_course_cloud.pcd
   DEPENDS ${SIM}/tunnel_cloud.py ${SIM}/tunnel.py ${SIM}/course.py ${SIM}/portable.py)
 # the sample run with a SLAM map topic (partial and whole maps of the SR course's

@@ -34,7 +34,7 @@ CATKIN := env -u CMAKE_PREFIX_PATH -u ROS_PACKAGE_PATH -u PYTHONPATH -u LD_LIBRA
 .PHONY: setup system venv link build bags demo test unit workspace fuzz clean help sweep test-slam
 
 help:
-	@echo "make demo | make test | make build | make bags | make clean | make test-slam | make test-repeat TEST=... | make sweep | make bench | make fuzz"
+	@echo "make demo | make test | make build | make bags | make clouds | make clean | make test-slam | make test-repeat TEST=... | make sweep | make bench | make fuzz"
 
 # Set-up steps print one line each; apt's, pip's and catkin's output goes to a log in
 # $(LOGS), whose tail and path are printed only when the step fails.
@@ -85,6 +85,11 @@ build: setup link
 # makes every one of them (subt_scoring_bags), as make test needs.
 bags: build
 	@$(call make_bags,subt_scoring_bags)
+
+# Both courses' surveyed-cloud stand-ins (the EX one is no test's: make bags leaves it out)
+.PHONY: clouds
+clouds: build
+	@$(call make_bags,course_cloud_sr course_cloud_ex)
 
 # $(call make_bags,TARGET...): one step making those bag targets of CMakeLists.txt. The
 # generators are independent single-threaded CPU work, so they run side by side: catkin_make's
