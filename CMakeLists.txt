@@ -8,11 +8,8 @@ set(CMAKE_CXX_STANDARD 14)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 
 find_package(catkin REQUIRED COMPONENTS
-  geometry_msgs message_generation roscpp roslz4 std_msgs tf2 tf2_msgs tf2_ros)
+  geometry_msgs message_generation roscpp std_msgs tf2 tf2_msgs tf2_ros)
 find_package(Eigen3 REQUIRED)
-find_package(pybind11 REQUIRED)
-find_package(BZip2 REQUIRED)
-find_package(Threads REQUIRED)
 
 catkin_python_setup()
 
@@ -21,46 +18,32 @@ add_message_files(FILES AlignmentHistory.msg ArtifactReport.msg FiducialAlignmen
 add_service_files(FILES FinishMap.srv ReportArtifact.srv)
 generate_messages(DEPENDENCIES geometry_msgs std_msgs)
 
-# The exported include path is header-only (umeyama.h, aligner_inputs.h, bag_reader.h's
-# declarations); subt_bag_reader below is a static library internal to _bag_tf, so there
+# The exported include path is header-only (umeyama.h, aligner_inputs.h, the core's
+# declarations); the core's library (cpp/) is a static one internal to _bag_tf, so there
 # is no library to export.
 #catkin_lint: ignore missing_export_lib
 catkin_package(
-  INCLUDE_DIRS include
+  INCLUDE_DIRS cpp/include
   CATKIN_DEPENDS geometry_msgs message_runtime roscpp std_msgs tf2 tf2_ros
   DEPENDS EIGEN3)
 
-include_directories(include ${catkin_INCLUDE_DIRS} ${EIGEN3_INCLUDE_DIR})
+include_directories(cpp/include ${catkin_INCLUDE_DIRS} ${EIGEN3_INCLUDE_DIR})
 
-# The aligner node: fiducial observations + TF -> darpa <- map.
+# The C++ core (cpp/CMakeLists.txt: no ROS, the same sources and flags in every build):
+# the bag reader, the TF buffer, and the Python modules subt_scoring._umeyama, _bag_tf
+# and _cloud_io, written next to the Python package in devel space so `import
+# subt_scoring._bag_tf` works from devel and install alike. (catkin_lint skips a
+# folder with a project() of its own.)
+set(SUBT_SCORING_MODULE_OUTPUT_DIR ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_PYTHON_DESTINATION})
+set(SUBT_SCORING_MODULE_INSTALL_DIR ${CATKIN_PACKAGE_PYTHON_DESTINATION})
+#catkin_lint: ignore subproject
+add_subdirectory(cpp)
+
+# The aligner node: fiducial observations + TF -> darpa <- map, with the core's
+# umeyama.h and its flags (subt_scoring::headers).
 add_executable(frame_aligner src/frame_aligner.cpp)
 add_dependencies(frame_aligner ${PROJECT_NAME}_generate_messages_cpp ${catkin_EXPORTED_TARGETS})
-target_link_libraries(frame_aligner ${catkin_LIBRARIES})
-
-# The same Umeyama code for Python (subt_scoring._umeyama), next to the Python package
-# in devel space so `import subt_scoring._umeyama` works from devel and install alike.
-pybind11_add_module(_umeyama src/umeyama_py.cpp)
-set_target_properties(_umeyama PROPERTIES
-  LIBRARY_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_PYTHON_DESTINATION})
-
-# Offline scoring's TF buffer, read straight from bags in C++ (subt_scoring._bag_tf).
-# bag_reader: a bounds-checked reader of bag files (rosbag's trusts a damaged bag's offsets)
-# tf_message: the TFMessage decoders (ROS 1 serialization and CDR)
-add_library(subt_bag_reader STATIC src/bag_reader.cpp src/tf_message.cpp)
-set_target_properties(subt_bag_reader PROPERTIES POSITION_INDEPENDENT_CODE ON)
-target_link_libraries(subt_bag_reader ${BZIP2_LIBRARIES} ${roslz4_LIBRARIES} Threads::Threads)
-pybind11_add_module(_bag_tf src/bag_tf_py.cpp)
-target_link_libraries(_bag_tf PRIVATE subt_bag_reader ${catkin_LIBRARIES})
-set_target_properties(_bag_tf PROPERTIES
-  LIBRARY_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_PYTHON_DESTINATION})
-
-# LZF for PCD's DATA binary_compressed (subt_scoring._cloud_io), for maps.cloud_io, and
-# maps.metrics's voxel filter. Its centroid sums must be the same bits on any processor:
-# no contraction of a multiply and an add into an FMA (gnu++14's default allows it).
-pybind11_add_module(_cloud_io src/cloud_io_py.cpp)
-target_compile_options(_cloud_io PRIVATE -ffp-contract=off)
-set_target_properties(_cloud_io PROPERTIES
-  LIBRARY_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_PYTHON_DESTINATION})
+target_link_libraries(frame_aligner ${PROJECT_NAME}_headers ${catkin_LIBRARIES})
 
 catkin_install_python(PROGRAMS
   scripts/coding_node scripts/genz_icp_node scripts/kiss_icp_node scripts/kiss_slam_node
@@ -73,10 +56,8 @@ catkin_install_python(PROGRAMS
 install(FILES scripts/lidar_odometry.py DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 install(TARGETS frame_aligner RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
-# pybind11_add_module defines these three; catkin_lint 1.6 does not count its targets
-#catkin_lint: ignore_once undefined_target
-install(TARGETS _bag_tf _cloud_io _umeyama LIBRARY DESTINATION ${CATKIN_PACKAGE_PYTHON_DESTINATION})
-install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
+# (the core installs its Python modules to SUBT_SCORING_MODULE_INSTALL_DIR)
+install(DIRECTORY cpp/include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
 # Each directory's contents, from its real path in the private .ws/: there the entries
 # are links into the checkout, and CMake installs a link as a link (one that would point
 # nowhere). The sample bags, the course clouds and the fault variants the tests generate
@@ -197,9 +178,9 @@ endfunction()
 if(CATKIN_ENABLE_TESTING)
   find_package(rostest REQUIRED)
   catkin_add_gtest(test_umeyama test/test_umeyama.cpp)
-  target_link_libraries(test_umeyama ${catkin_LIBRARIES})
+  target_link_libraries(test_umeyama ${PROJECT_NAME}_headers ${catkin_LIBRARIES})
   catkin_add_gtest(test_aligner_formats test/test_aligner_formats.cpp)
-  target_link_libraries(test_aligner_formats ${catkin_LIBRARIES})
+  target_link_libraries(test_aligner_formats ${PROJECT_NAME}_headers ${catkin_LIBRARIES})
 
   subt_test_scripts(
     test/rostest/check_coding_browser.py test/rostest/check_faults.py

@@ -16,7 +16,7 @@ SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 # Debian 12's own ROS Noetic packages and the tools the tests use.
 APT_PACKAGES := ros-core-dev python3-rospy python3-tf2-ros python3-rosbag python3-rostest \
   python3-roslaunch catkin rosbash tf2-tools python3-tf python3-cv-bridge python3-apriltag \
-  libeigen3-dev pybind11-dev libroslz4-dev libbz2-dev libtf2-msgs-dev python3-dev python3-visualization-msgs python3-geometry-msgs python3-sensor-msgs \
+  libeigen3-dev pybind11-dev liblz4-dev libbz2-dev libtf2-msgs-dev python3-dev python3-visualization-msgs python3-geometry-msgs python3-sensor-msgs \
   python3-nav-msgs python3-std-srvs libstd-srvs-dev libtf2-ros-dev python3-nose \
   libgtest-dev libgmock-dev googletest ros-message-generation ros-message-runtime \
   python3-venv python3-matplotlib python3-opencv python3-numpy python3-scipy build-essential \

@@ -19,11 +19,13 @@
        and kiss-slam (the LiDAR SLAM adapters), ray (the Ray back end of subt_score sweep).
        test/unit/test_package.py checks that every module
        the nodes, the core and the tests import is declared here. -->
+  <!-- the C++ core (cpp/): bag chunks compressed bz2 (libbz2) and lz4 (liblz4's frame
+       API), read without ROS -->
   <build_depend>bzip2</build_depend>
+  <build_depend>lz4</build_depend>
   <build_depend>message_generation</build_depend>
   <build_depend>pybind11-dev</build_depend>
   <build_depend>python3-dev</build_depend>
-  <build_depend>roslz4</build_depend>
   <!-- the exported headers (umeyama.h, aligner_inputs.h) include Eigen -->
   <build_depend>eigen</build_depend>
   <build_export_depend>eigen</build_export_depend>
@@ -36,8 +38,8 @@
   <depend>tf2_ros</depend>
 
   <exec_depend>message_runtime</exec_depend>
-  <exec_depend>roslz4</exec_depend>
   <exec_depend>bzip2</exec_depend>
+  <exec_depend>lz4</exec_depend>
   <exec_depend>rospy</exec_depend>
   <exec_depend>rosbag</exec_depend>
   <exec_depend>rosgraph</exec_depend>

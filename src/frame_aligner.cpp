@@ -9,7 +9,7 @@
 // a valid step is also broadcast as the static TF darpa -> map.
 //
 // TF comes in through the node's own listener (onTf) with the package's TF rules
-// (include/subt_scoring/tf_rules.h): a sample whose stamp its child already has is
+// (cpp/include/subt_scoring/tf_rules.h): a sample whose stamp its child already has is
 // counted per link, not given to tf2 (which would print two lines for each), and an
 // observation TF has passed by ~tf_timeout is placed with the edge rule (at most 1 us
 // outside the chain's samples is at their end). "TF has passed" is the newest stamp
@@ -227,7 +227,7 @@ private:
     {
       // tf2 strips a leading slash from the frame ids it stores
       const std::string parent = stripSlash(t.header.frame_id), child = stripSlash(t.child_frame_id);
-      const auto validity = invalid_.check(parent, child, t.transform);
+      const auto validity = invalid_.check(parent, child, values(t.transform));
       if (validity == TfInvalid::kFirstInvalid)
         ROS_WARN("frame_aligner: TF %s -> %s has a frame or value tf2 refuses (first at t=%s: quaternion %g %g "
                  "%g %g, translation %g %g %g; %s): such samples are counted, not read (scoring_node says how "
@@ -240,7 +240,7 @@ private:
         continue;
       if (!is_static)
       {
-        const auto verdict = repeats_.check(parent, child, t.header.stamp);
+        const auto verdict = repeats_.check(parent, child, t.header.stamp.toNSec());
         if (verdict == TfRepeats::kFirstRepeat)
           ROS_WARN("frame_aligner: TF %s -> %s repeats a stamp it already has (first at t=%s): repeats "
                    "are counted, not read again (scoring_node says how many)",
@@ -263,6 +263,20 @@ private:
                           t.child_frame_id.c_str(), e.what());
       }
     }
+  }
+
+  // a transform's values as the TF rules take them
+  static TfTransform values(const geometry_msgs::Transform& t)
+  {
+    TfTransform out;
+    out.translation[0] = t.translation.x;
+    out.translation[1] = t.translation.y;
+    out.translation[2] = t.translation.z;
+    out.rotation[0] = t.rotation.x;
+    out.rotation[1] = t.rotation.y;
+    out.rotation[2] = t.rotation.z;
+    out.rotation[3] = t.rotation.w;
+    return out;
   }
 
   static std::string stripSlash(const std::string& frame)
@@ -320,8 +334,17 @@ private:
     const ros::Time tf_now = std::min(now, latest_tf_);
     const bool passed = tf_now > stamp + ros::Duration(config_.tf_timeout);
     ros::Time at = stamp;
-    if (tf_buffer_.canTransform(config_.map_frame, frame, stamp, &tf_error) ||
-        (passed && edgeStamp(tf_buffer_, config_.map_frame, frame, stamp, kEdgeToleranceNs, &at)))
+    bool found = tf_buffer_.canTransform(config_.map_frame, frame, stamp, &tf_error);
+    const auto can = [&](std::uint64_t ns) {
+      return tf_buffer_.canTransform(config_.map_frame, frame, ros::Time().fromNSec(ns));
+    };
+    std::uint64_t edge_ns = 0;
+    if (!found && passed && edgeStamp(can, stamp.toNSec(), kEdgeToleranceNs, &edge_ns))
+    {
+      found = true;
+      at = ros::Time().fromNSec(edge_ns);
+    }
+    if (found)
     {
       try
       {

@@ -1,4 +1,4 @@
-// Tests of include/subt_scoring/aligner_inputs.h: the fiducial ground truth and
+// Tests of cpp/include/subt_scoring/aligner_inputs.h: the fiducial ground truth and
 // coded-artifacts readers. Input files are written into a fresh temp dir.
 #include <gtest/gtest.h>
 

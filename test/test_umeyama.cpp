@@ -1,4 +1,4 @@
-// Tests of include/subt_scoring/umeyama.h.
+// Tests of cpp/include/subt_scoring/umeyama.h.
 #include <gtest/gtest.h>
 
 #include <subt_scoring/umeyama.h>

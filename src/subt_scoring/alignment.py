@@ -1,7 +1,7 @@
 """Fiducial alignment of the SLAM map frame to the surveyed darpa frame.
 
 The Umeyama fit itself is the C++/Eigen implementation in
-include/subt_scoring/umeyama.h (the one the frame_aligner node runs), reached here
+cpp/include/subt_scoring/umeyama.h (the one the frame_aligner node runs), reached here
 through the pybind11 module `subt_scoring._umeyama`.
 """
 

@@ -1,6 +1,6 @@
 """The rules every TF source of the package applies on top of tf2 (plain Python, no ROS).
 
-The same rules in C++ (`include/subt_scoring/tf_rules.h`) serve the offline bag reader
+The same rules in C++ (`cpp/include/subt_scoring/tf_rules.h`) serve the offline bag reader
 and frame_aligner; this module serves the scoring node's rospy listener and lookups.
 
 Repeated stamps. tf2 ignores a transform whose child already has a sample at that

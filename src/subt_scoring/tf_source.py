@@ -1,12 +1,13 @@
-"""TF for offline scoring: a tf2 buffer filled from bags, or a TUM trajectory file.
+"""TF for offline scoring: a TF buffer filled from bags, or a TUM trajectory file.
 
 Bags (ROS 1, rosbag2 sqlite3 or MCAP: `bags.open_bag` tells them apart) are read
-`/tf` and `/tf_static` only, straight into a tf2 buffer (no playback, no master):
+`/tf` and `/tf_static` only, straight into a TF buffer (no playback, no master):
 each container's reader decodes its transforms into a `_bag_tf.TfLoad`, and
-`BagTf.add_bag` puts every load into the C++ `tf2::BufferCore` the same way. Its
-lookups are tf2's own, with the stamps passed through double seconds as tf2_py passes
-them, so a lookup here gives the numbers and the wording of the node's `TfLookup`
-during playback.
+`BagTf.add_bag` puts every load into the C++ buffer the same way. That buffer is
+tf2's `BufferCore` rule for rule, without ROS (cpp/include/subt_scoring/tf_buffer.h;
+test/test_tf_parity.cpp holds it to tf2), with the stamps passed through double
+seconds as tf2_py passes them, so a lookup here gives the numbers and the wording of
+the node's `TfLookup` during playback.
 
 From a recorded run's bags (`strip=True`) every transform whose parent or child is
 in the strip list is dropped, exactly as the `tf_filter` node does it
@@ -45,11 +46,11 @@ log = logging.getLogger(__name__)
 
 
 class BagTf:
-    """A tf2 buffer holding the TF of one or more bags, and the run's time span.
+    """A TF buffer holding the TF of one or more bags, and the run's time span.
 
-    The buffer is the C++ `subt_scoring._bag_tf.BagTf`: a `tf2::BufferCore` the bags'
-    transforms are put into in record-time order, looked up with tf2's own
-    canTransform/lookupTransform and the stamp conversions of tf2_py, so that a lookup
+    The buffer is the C++ `subt_scoring._bag_tf.BagTf`: a buffer with tf2's semantics
+    the bags' transforms are put into in record-time order, looked up with tf2's
+    canTransform/lookupTransform rules and the stamp conversions of tf2_py, so that a lookup
     here gives the scoring node's numbers and wording.
 
     `first_ns`/`last_ns`: the record times (ROS time, ns) of the first and last

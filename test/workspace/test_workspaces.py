@@ -40,6 +40,7 @@ SYSTEM_PATH = '/usr/sbin:/usr/bin:/sbin:/bin'
 KEY_FILES = {
     'bzip2': '/usr/include/bzlib.h',
     'eigen': '/usr/include/eigen3/Eigen/Core',
+    'lz4': '/usr/include/lz4frame.h',
     'pybind11-dev': '/usr/include/pybind11/pybind11.h',
 }
 KEY_MODULES = {'apriltag': 'apriltag', 'python3-matplotlib': 'matplotlib',

@@ -1,4 +1,4 @@
-"""ROS 1 bags (format 2.0): read by the package's C++ reader (`src/bag_reader.cpp`).
+"""ROS 1 bags (format 2.0): read by the package's C++ reader (`cpp/src/bag_reader.cpp`).
 
 It checks every offset and length, so a damaged bag is a FormatError naming the byte
 where it is damaged, never a crash. An uncompressed chunk is read through its index

@@ -1,8 +1,8 @@
-// The bounds-checked ROS bag 2.0 reader of include/subt_scoring/bag_reader.h.
+// The bounds-checked ROS bag 2.0 reader of bag_reader.h.
 #include <subt_scoring/bag_reader.h>
 
 #include <bzlib.h>
-#include <roslz4/lz4s.h>
+#include <lz4frame.h>
 
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -570,6 +570,7 @@ std::vector<std::uint8_t> BagFile::decompressPrefix(const std::string& compressi
   std::vector<std::uint8_t> plain(size), piece;
   std::uint64_t fed = 0, out = 0;
   bool ended = false, failed = false;
+  std::string lz4_error;  // liblz4's name for what it found wrong
   // Feeds the stored bytes to `step(piece, n) -> bytes out so far, or -1 on damage` until
   // `need` bytes are out or the stored bytes end; `ended` is set by the step at the
   // stream's end.
@@ -621,34 +622,43 @@ std::vector<std::uint8_t> BagFile::decompressPrefix(const std::string& compressi
   }
   else
   {
-    roslz4_stream z{};
-    if (roslz4_decompressStart(&z) != ROSLZ4_OK)
+    // rosbag's lz4 chunks are LZ4 frames (roslz4 writes the standard frame format)
+    LZ4F_dctx* z = nullptr;
+    if (LZ4F_isError(LZ4F_createDecompressionContext(&z, LZ4F_VERSION)))
       throw std::runtime_error("lz4 cannot start decompressing");
-    z.output_next = reinterpret_cast<char*>(plain.data());
-    z.output_left = static_cast<int>(size);
     try
     {
       pump([&](std::uint8_t* p, std::uint32_t n) -> long long {
-        z.input_next = reinterpret_cast<char*>(p);
-        z.input_left = static_cast<int>(n);
-        const int rc = roslz4_decompress(&z);
-        ended = rc == ROSLZ4_STREAM_END;
-        if (rc != ROSLZ4_OK && !ended)
-          return -1;
-        return size - static_cast<std::uint32_t>(z.output_left);
+        std::size_t used = 0;
+        while (used < n && !ended)
+        {
+          std::size_t in = n - used, room = size - out;
+          const std::size_t rc = LZ4F_decompress(z, plain.data() + out, &room, p + used, &in, nullptr);
+          if (LZ4F_isError(rc))
+          {
+            lz4_error = LZ4F_getErrorName(rc);
+            return -1;
+          }
+          used += in;
+          out += room;
+          ended = rc == 0;  // the frame's end (and its checksum) read
+          if (in == 0 && room == 0)
+            return -1;  // no progress: more output than the chunk's size
+        }
+        return static_cast<long long>(out);
       });
     }
     catch (...)
     {
-      roslz4_decompressEnd(&z);
+      LZ4F_freeDecompressionContext(z);
       throw;
     }
-    roslz4_decompressEnd(&z);
+    LZ4F_freeDecompressionContext(z);
   }
   // read to the end, the stream must have ended exactly there
   if (failed || out < need || (fed == stored_size && (!ended || out != size)))
     damaged("a " + compression + " chunk that does not decompress to its " + std::to_string(size) + " bytes" +
-            at(chunk_at));
+            (lz4_error.empty() ? std::string() : " (lz4: " + lz4_error + ")") + at(chunk_at));
   return plain;
 }
 

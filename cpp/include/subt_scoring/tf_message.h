@@ -15,6 +15,10 @@
 namespace subt_scoring
 {
 
+// tf2_msgs/TFMessage's MD5 sum, as a ROS 1 bag's connection records name its type
+// (test/test_tf_parity.cpp checks it against the message package's).
+const char* const kTfMessageMd5 = "94810edda583a504dfda3829e70d7eec";
+
 // One transform of a tf2_msgs/TFMessage, as serialized.
 struct SerializedTransform
 {

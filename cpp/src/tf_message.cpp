@@ -1,4 +1,4 @@
-// The TFMessage decoders of include/subt_scoring/tf_message.h.
+// The TFMessage decoders of tf_message.h.
 #include <subt_scoring/tf_message.h>
 
 #include <cstdio>

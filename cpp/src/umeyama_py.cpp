@@ -1,4 +1,4 @@
-// subt_scoring._umeyama: the frame aligner's Umeyama code (include/subt_scoring/umeyama.h)
+// subt_scoring._umeyama: the frame aligner's Umeyama code (cpp/include/subt_scoring/umeyama.h)
 // for Python, so the Python scorer and the C++ node align with the very same code.
 //
 //   align(src, dst, with_scale=False, flat=False, yaw_only=False) -> numpy (4, 4) float64
@@ -127,7 +127,8 @@ py::dict fitFiducials(const FloatArray& src, const FloatArray& dst, const std::s
 PYBIND11_MODULE(_umeyama, m)
 {
   m.doc() = "Umeyama (1991) least-squares alignment of corresponding point sets, shared with the "
-            "frame_aligner node (include/subt_scoring/umeyama.h).";
+            "frame_aligner node (cpp/include/subt_scoring/umeyama.h).";
+  m.attr("__version__") = SUBT_SCORING_VERSION;
 
   py::register_exception<subt_scoring::AlignmentError>(m, "AlignmentError", PyExc_ValueError);
 
@@ -148,7 +149,7 @@ collinear points. Raises ValueError for arrays not shaped (N, 3).)doc");
 
   m.def("fit_fiducials", &fitFiducials, py::arg("src"), py::arg("dst"), py::arg("model") = "full",
         py::arg("reject_threshold") = 0.0,
-        R"doc(Fiducial alignment with diagnostics (include/subt_scoring/umeyama.h fitFiducials).
+        R"doc(Fiducial alignment with diagnostics (cpp/include/subt_scoring/umeyama.h fitFiducials).
 
 model: 'full' (6-DoF), 'flat' (6-DoF with roll and pitch zeroed) or 'yaw' (4-DoF).
 reject_threshold > 0: drop, one at a time while more than 3 remain, the pair whose

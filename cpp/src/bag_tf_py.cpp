@@ -1,6 +1,7 @@
-// subt_scoring._bag_tf: a tf2 buffer filled straight from bags, in C++, for offline scoring.
+// subt_scoring._bag_tf: a TF buffer filled straight from bags, in C++, for offline scoring.
 //
-// `subt_score score` reads a run's /tf and /tf_static into a tf2::BufferCore and
+// `subt_score score` reads a run's /tf and /tf_static into a TF buffer with tf2's
+// semantics (tf_buffer.h: tf2::BufferCore's rules and arithmetic, without ROS) and
 // looks transforms up at the report stamps. Doing the bag read (bag_reader.h, which
 // checks every offset, so a damaged bag is an error, not a crash), the decoding
 // (tf_message.h) and the tf2 insertion here, rather than record by record in Python, is
@@ -8,7 +9,7 @@
 // - TfLoad, the container layer's output: one bag's transforms decoded, with their
 //   record times, the strip rule applied; a ROS 1 bag is read into it here, rosbag2's
 //   CDR messages are handed to it by the Python reader (subt_scoring.bags);
-// - BagTf.add, the one insertion path: every load goes into tf2 the same way, in
+// - BagTf.add, the one insertion path: every load goes into the buffer the same way, in
 //   record-time order, as rosbag plays them (a stable sort: ties keep the file's order).
 //
 //   bag_info(path) -> dict: topics, tf_messages, static_messages, start_ns, end_ns (ROS 1)
@@ -33,7 +34,7 @@
 //     .repeated_stamps() -> [("parent -> child", n)]: samples not inserted, their stamp repeated
 //     .invalid_transforms() -> [("parent -> child", n)]: samples not inserted, tf2 refuses them
 //     .lookup(target, source, stamp_ns, at_edge=False) -> ((x, y, z, qx, qy, qz, qw), "") or
-//         (None, reason); at_edge: the edge rule (tf_rules.h) when tf2 alone cannot
+//         (None, reason); at_edge: the edge rule (tf_rules.h) when the buffer alone cannot
 //     .matrix(target, source, stamp_ns) -> (numpy (4, 4), "") or (None, reason)
 //   BagTfError (subclass of ValueError): a record that is not a TFMessage, a bag that
 //     cannot be read; its message is "what was expected\nwhat was found", naming the
@@ -41,21 +42,16 @@
 //
 // The scoring node uses tf2 through tf2_py, which converts every stamp (of a transform
 // set and of a lookup) to double seconds (rospy's to_sec) and back with
-// ros::Time::fromSec. The same round trip is made here, so the buffer holds the
-// node's very stamps and a lookup returns the node's very numbers.
+// ros::Time::fromSec. The same round trip is made here (tf2StampNs), so the buffer
+// holds the node's very stamps and a lookup returns the node's very numbers.
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
-#include <geometry_msgs/TransformStamped.h>
-#include <ros/message_traits.h>
-#include <ros/time.h>
 #include <subt_scoring/bag_reader.h>
+#include <subt_scoring/tf_buffer.h>
 #include <subt_scoring/tf_message.h>
 #include <subt_scoring/tf_rules.h>
-#include <tf2/buffer_core.h>
-#include <tf2/exceptions.h>
-#include <tf2_msgs/TFMessage.h>
 
 #include <algorithm>
 #include <cstdint>
@@ -93,19 +89,13 @@ struct BagTfError : std::runtime_error
   }
 };
 
-// rospy.Time.to_sec() followed by ros::Time::fromSec, as tf2_py does it.
-ros::Time viaSeconds(std::uint32_t sec, std::uint32_t nsec)
-{
-  const double s = static_cast<double>(sec) + static_cast<double>(nsec) / 1e9;
-  return ros::Time().fromSec(s);
-}
-
-ros::Time viaSeconds(std::int64_t stamp_ns)
+// A lookup's stamp as tf2_py passes it: rospy.Time.to_sec(), then ros::Time::fromSec.
+std::uint64_t viaSeconds(std::int64_t stamp_ns)
 {
   if (stamp_ns < 0)
     throw py::value_error("a negative stamp");
-  return viaSeconds(static_cast<std::uint32_t>(stamp_ns / 1000000000),
-                    static_cast<std::uint32_t>(stamp_ns % 1000000000));
+  return subt_scoring::tf2StampNs(static_cast<std::uint32_t>(stamp_ns / 1000000000),
+                                  static_cast<std::uint32_t>(stamp_ns % 1000000000));
 }
 
 std::string lstripSlash(const std::string& frame)
@@ -116,13 +106,15 @@ std::string lstripSlash(const std::string& frame)
   return frame.substr(i);
 }
 
-std::string stampText(const ros::Time& t)
+// A record time as sec.nsec (as ros::Time's fromNSec makes it: uint32 seconds)
+std::string stampText(std::int64_t record_ns)
 {
+  const std::uint64_t t = static_cast<std::uint64_t>(record_ns < 0 ? 0 : record_ns);
   std::ostringstream out;
-  out << t.sec << '.';
+  out << static_cast<std::uint32_t>(t / 1000000000) << '.';
   out.width(9);
   out.fill('0');
-  out << t.nsec;
+  out << t % 1000000000;
   return out.str();
 }
 
@@ -190,7 +182,7 @@ public:
   void readRos1(const std::string& path, py::object progress, long long progress_offset,
                 long long progress_total)
   {
-    const std::string md5 = ros::message_traits::MD5Sum<tf2_msgs::TFMessage>::value();
+    const std::string md5 = subt_scoring::kTfMessageMd5;
     try
     {
       subt_scoring::BagFile bag(path);
@@ -206,7 +198,7 @@ public:
         catch (const std::runtime_error& e)
         {
           throw BagTfError("a serialized tf2_msgs/TFMessage\nthe " + c.topic + " message at t=" +
-                           stampText(ros::Time().fromNSec(t)) + " is not one (" + e.what() + ")");
+                           stampText(t) + " is not one (" + e.what() + ")");
         }
         add(t, c.topic == kTfStatic);
         if (!progress.is_none() && messages_ % 4096 == 0)
@@ -268,7 +260,7 @@ public:
       catch (const std::runtime_error& e)
       {
         throw BagTfError("a CDR-serialized tf2_msgs/msg/TFMessage\nthe " + *topic + " message at t=" +
-                         stampText(ros::Time().fromNSec(record_ns < 0 ? 0 : record_ns)) +
+                         stampText(record_ns) +
                          " is not one (" + e.what() + ")");
       }
       add(record_ns, *topic == kTfStatic);
@@ -339,18 +331,20 @@ private:
 class BagTf
 {
 public:
-  explicit BagTf(double cache_time_s) : core_(ros::Duration(cache_time_s))
+  explicit BagTf(double cache_time_s) : core_(cache_time_s)
   {
   }
 
-  // Puts a bag's decoded TF into tf2, in record-time order as rosbag plays it (a stable
-  // sort: ties keep the order of the file), every stamp through double seconds as
-  // tf2_py passes it; with keep_earlier, not the transforms of a child frame an earlier
-  // bag gave a parent; never a sample whose stamp its child already has (counted per
-  // link, tf_rules.h: tf2 would print two lines for it), nor one tf2 refuses for its
-  // values (counted per link, tf_rules.h: tf2 would print a line for it). The load is
-  // emptied. Returns its stats(), `repeated`, `repeated_stamps` and `invalid`.
-  py::dict add(TfLoad& load, const std::string& authority, bool keep_earlier)
+  // Puts a bag's decoded TF into the buffer, in record-time order as rosbag plays it (a
+  // stable sort: ties keep the order of the file), every stamp through double seconds
+  // as tf2_py passes it; with keep_earlier, not the transforms of a child frame an
+  // earlier bag gave a parent; never a sample whose stamp its child already has
+  // (counted per link, tf_rules.h: tf2 would print two lines for it), nor one tf2
+  // refuses for its values (counted per link, tf_rules.h: tf2 would print a line for
+  // it). The load is emptied. Returns its stats(), `repeated`, `repeated_stamps` and
+  // `invalid`.
+  // (`authority`: tf2 keeps it per frame for its frame listings only; this buffer has none)
+  py::dict add(TfLoad& load, const std::string& /*authority*/, bool keep_earlier)
   {
     const std::set<std::uint32_t> earlier_children = children_;
     std::vector<TfLoad::Entry>& entries = load.entries();
@@ -361,7 +355,7 @@ public:
     py::dict out = load.stats();
     std::stable_sort(entries.begin(), entries.end(),
                      [](const TfLoad::Entry& a, const TfLoad::Entry& b) { return a.record_ns < b.record_ns; });
-    geometry_msgs::TransformStamped ts;
+    subt_scoring::TfTransform tr;
     long long repeated = 0, repeated_stamps = 0, invalid = 0;
     for (const TfLoad::Entry& e : entries)
     {
@@ -371,29 +365,21 @@ public:
         ++repeated;
         continue;
       }
-      ts.header.stamp = viaSeconds(e.sec, e.nsec);
-      ts.header.frame_id = names_[parent];
-      ts.child_frame_id = names_[child];
-      ts.transform.translation.x = e.v[0];
-      ts.transform.translation.y = e.v[1];
-      ts.transform.translation.z = e.v[2];
-      ts.transform.rotation.x = e.v[3];
-      ts.transform.rotation.y = e.v[4];
-      ts.transform.rotation.z = e.v[5];
-      ts.transform.rotation.w = e.v[6];
+      const std::uint64_t stamp = subt_scoring::tf2StampNs(e.sec, e.nsec);
+      std::copy(e.v, e.v + 3, tr.translation);
+      std::copy(e.v + 3, e.v + 7, tr.rotation);
       // first: tf2 refuses such a sample before it looks at its stamp
-      if (invalid_.check(names_[parent], names_[child], ts.transform) != subt_scoring::TfInvalid::kValid)
+      if (invalid_.check(names_[parent], names_[child], tr) != subt_scoring::TfInvalid::kValid)
       {
         ++invalid;
         continue;
       }
-      if (!e.is_static &&
-          repeats_.check(names_[parent], names_[child], ts.header.stamp) != subt_scoring::TfRepeats::kNew)
+      if (!e.is_static && repeats_.check(names_[parent], names_[child], stamp) != subt_scoring::TfRepeats::kNew)
       {
         ++repeated_stamps;
         continue;
       }
-      core_.setTransform(ts, authority, e.is_static);
+      core_.setTransform(names_[parent], names_[child], stamp, tr, e.is_static);
       children_.insert(child);
       auto& edge = edges_[{parent, child}];
       edge.is_static = edge.is_static || e.is_static;
@@ -449,20 +435,15 @@ public:
     return out;
   }
 
-  void addStaticIdentity(const std::string& parent, const std::string& child,
-                         const std::string& authority)
+  void addStaticIdentity(const std::string& parent, const std::string& child, const std::string& /*authority*/)
   {
-    geometry_msgs::TransformStamped t;
-    t.header.frame_id = parent;
-    t.child_frame_id = child;
-    t.transform.rotation.w = 1.0;
-    core_.setTransform(t, authority, true);
+    core_.setTransform(parent, child, 0, subt_scoring::TfTransform(), true);
     edges_[{intern(parent), intern(child)}].is_static = true;
   }
 
   bool hasFrame(const std::string& frame) const
   {
-    return core_._frameExists(frame);
+    return core_.frameExists(frame);
   }
 
   // [("parent -> child", samples not inserted because their stamp repeated)]
@@ -483,19 +464,20 @@ public:
   py::tuple lookup(const std::string& target, const std::string& source, std::int64_t stamp_ns,
                    bool at_edge) const
   {
-    ros::Time t = viaSeconds(stamp_ns);
+    std::uint64_t t = viaSeconds(stamp_ns);
     std::string error;
+    const auto can = [&](std::uint64_t ns) { return core_.canTransform(target, source, ns); };
     if (!core_.canTransform(target, source, t, &error) &&
-        !(at_edge && subt_scoring::edgeStamp(core_, target, source, t, subt_scoring::kEdgeToleranceNs, &t)))
+        !(at_edge && subt_scoring::edgeStamp(can, t, subt_scoring::kEdgeToleranceNs, &t)))
       return py::make_tuple(py::none(), printable(strip(error)));
     try
     {
-      const auto tr = core_.lookupTransform(target, source, t).transform;
-      return py::make_tuple(py::make_tuple(tr.translation.x, tr.translation.y, tr.translation.z,
-                                           tr.rotation.x, tr.rotation.y, tr.rotation.z, tr.rotation.w),
-                            std::string());
+      const subt_scoring::TfTransform tr = core_.lookupTransform(target, source, t);
+      const double* v = tr.translation;
+      const double* q = tr.rotation;
+      return py::make_tuple(py::make_tuple(v[0], v[1], v[2], q[0], q[1], q[2], q[3]), std::string());
     }
-    catch (const tf2::TransformException& e)
+    catch (const subt_scoring::TfError& e)
     {
       return py::make_tuple(py::none(), printable(e.what()));
     }
@@ -505,26 +487,27 @@ public:
   // canTransform: the cheap lookup for the many samples of a run's length or export.
   py::tuple matrix(const std::string& target, const std::string& source, std::int64_t stamp_ns) const
   {
-    geometry_msgs::Transform tr;
+    subt_scoring::TfTransform tr;
     try
     {
-      tr = core_.lookupTransform(target, source, viaSeconds(stamp_ns)).transform;
+      tr = core_.lookupTransform(target, source, viaSeconds(stamp_ns));
     }
-    catch (const tf2::TransformException& e)
+    catch (const subt_scoring::TfError& e)
     {
       return py::make_tuple(py::none(), printable(e.what()));
     }
-    const auto& q = tr.rotation;
-    const double n = q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w;
+    const double* v = tr.translation;
+    const double x = tr.rotation[0], y = tr.rotation[1], z = tr.rotation[2], w = tr.rotation[3];
+    const double n = x * x + y * y + z * z + w * w;
     const double s = n > 0.0 ? 2.0 / n : 0.0;
-    const double xx = q.x * q.x * s, yy = q.y * q.y * s, zz = q.z * q.z * s;
-    const double xy = q.x * q.y * s, xz = q.x * q.z * s, yz = q.y * q.z * s;
-    const double wx = q.w * q.x * s, wy = q.w * q.y * s, wz = q.w * q.z * s;
+    const double xx = x * x * s, yy = y * y * s, zz = z * z * s;
+    const double xy = x * y * s, xz = x * z * s, yz = y * z * s;
+    const double wx = w * x * s, wy = w * y * s, wz = w * z * s;
     py::array_t<double> out({4, 4});
     auto T = out.mutable_unchecked<2>();
-    const double rows[4][4] = {{1.0 - yy - zz, xy - wz, xz + wy, tr.translation.x},
-                               {xy + wz, 1.0 - xx - zz, yz - wx, tr.translation.y},
-                               {xz - wy, yz + wx, 1.0 - xx - yy, tr.translation.z},
+    const double rows[4][4] = {{1.0 - yy - zz, xy - wz, xz + wy, v[0]},
+                               {xy + wz, 1.0 - xx - zz, yz - wx, v[1]},
+                               {xz - wy, yz + wx, 1.0 - xx - yy, v[2]},
                                {0.0, 0.0, 0.0, 1.0}};
     for (int i = 0; i < 4; ++i)
       for (int j = 0; j < 4; ++j)
@@ -556,7 +539,7 @@ private:
     return ids_[frame] = static_cast<std::uint32_t>(names_.size() - 1);
   }
 
-  tf2::BufferCore core_;
+  subt_scoring::TfBuffer core_;
   subt_scoring::TfRepeats repeats_;
   subt_scoring::TfInvalid invalid_;
   std::vector<std::string> names_;  // every frame name read, by id
@@ -569,7 +552,8 @@ private:
 
 PYBIND11_MODULE(_bag_tf, m)
 {
-  m.doc() = "A tf2 buffer filled from ROS bags' /tf and /tf_static, for offline scoring.";
+  m.doc() = "A TF buffer with tf2's semantics filled from bags' /tf and /tf_static, for offline scoring.";
+  m.attr("__version__") = SUBT_SCORING_VERSION;
   py::register_exception<BagTfError>(m, "BagTfError", PyExc_ValueError);
   m.def("bag_info", &bagInfo, py::arg("path"),
         "dict(topics, tf_messages, static_messages, start_ns, end_ns) of a bag, from its index.");

@@ -555,6 +555,7 @@ PYBIND11_MODULE(_cloud_io, m)
 {
   m.doc() = "LZF for PCD's DATA binary_compressed (subt_scoring.maps.cloud_io) and the voxel "
             "filter of subt_scoring.maps.metrics";
+  m.attr("__version__") = SUBT_SCORING_VERSION;
   py::register_exception<LzfError>(m, "LzfError", PyExc_ValueError);
   m.def("lzf_decompress", &lzfDecompress, py::arg("data"), py::arg("size"),
         "The LZF stream `data` decompressed: a numpy uint8 array of exactly `size` bytes, or "

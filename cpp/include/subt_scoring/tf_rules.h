@@ -1,6 +1,8 @@
-// The rules every TF buffer of the package applies on top of tf2, in C++: the offline
-// reader (src/bag_tf_py.cpp, subt_scoring._bag_tf) and frame_aligner's listener. The
-// scoring node's rospy side has the same rules in src/subt_scoring/tf_rules.py.
+// The rules every TF buffer of the package applies on top of tf2's, in C++: the offline
+// reader (cpp/src/bag_tf_py.cpp, subt_scoring._bag_tf, over tf_buffer.h's TfBuffer) and
+// frame_aligner's listener (over tf2_ros). No ROS type here: stamps are nanoseconds as
+// tf2 stores them, a buffer is asked through a callable. The scoring node's rospy side
+// has the same rules in src/subt_scoring/tf_rules.py.
 //
 // - TfRepeats: a transform whose child already has a sample at that stamp is counted
 //   per link and not handed to tf2. tf2 ignores it anyway, but prints two lines
@@ -23,14 +25,11 @@
 #ifndef SUBT_SCORING_TF_RULES_H
 #define SUBT_SCORING_TF_RULES_H
 
-#include <geometry_msgs/Transform.h>
-#include <ros/time.h>
-#include <tf2/buffer_core.h>
+#include <subt_scoring/tf_buffer.h>
 
-#include <cmath>
+#include <algorithm>
 #include <cstdint>
 #include <cstdlib>
-#include <algorithm>
 #include <deque>
 #include <string>
 #include <unordered_map>
@@ -77,38 +76,6 @@ private:
   std::unordered_map<std::string, std::size_t> index_;  // link -> its entry in counts_
 };
 
-// tf2's tolerance on a quaternion's squared norm (buffer_core.cpp,
-// QUATERNION_NORMALIZATION_TOLERANCE, tf2 0.7: 10e-3).
-const double kQuaternionTolerance = 10e-3;
-
-// True when tf2's BufferCore::setTransform refuses `t` for its values: a NaN anywhere
-// (TF_NAN_INPUT), or |w^2 + x^2 + y^2 + z^2 - 1| not below the tolerance, summed in
-// tf2's order (TF_DENORMALIZED_QUATERNION; an infinite component fails it too).
-inline bool tf2RefusesValues(const geometry_msgs::Transform& t)
-{
-  const auto& v = t.translation;
-  const auto& q = t.rotation;
-  if (std::isnan(v.x) || std::isnan(v.y) || std::isnan(v.z) || std::isnan(q.x) || std::isnan(q.y) ||
-      std::isnan(q.z) || std::isnan(q.w))
-    return true;
-  return !(std::abs((q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z) - 1.0) < kQuaternionTolerance);
-}
-
-// A frame id as tf2 stores it (one leading slash dropped).
-inline std::string tf2FrameName(const std::string& frame)
-{
-  return !frame.empty() && frame[0] == '/' ? frame.substr(1) : frame;
-}
-
-// True when tf2's BufferCore::setTransform refuses a transform for its frame ids: a
-// child that is its own parent (TF_SELF_TRANSFORM) or an empty frame id
-// (TF_NO_FRAME_ID, TF_NO_CHILD_FRAME_ID), compared as tf2 compares them.
-inline bool tf2RefusesFrames(const std::string& parent, const std::string& child)
-{
-  const std::string p = tf2FrameName(parent), c = tf2FrameName(child);
-  return p.empty() || c.empty() || p == c;
-}
-
 // What tf2 refuses, as a TF source's first line says it.
 const char* const kRefusedWhat =
     "a parent that is its own child, an empty frame id, a NaN, or a quaternion not normalized";
@@ -123,9 +90,10 @@ public:
     kFirstInvalid,   // the same, the first time for its link (say so once)
   };
 
-  Verdict check(const std::string& parent, const std::string& child, const geometry_msgs::Transform& t)
+  // (tf_buffer.h has tf2's rules)
+  Verdict check(const std::string& parent, const std::string& child, const TfTransform& t)
   {
-    if (!tf2RefusesFrames(parent, child) && !tf2RefusesValues(t))
+    if (!tfRefusesFrames(parent, child) && !tfRefusesValues(t))
       return kValid;
     const std::string shown = (parent.empty() ? "\"\"" : parent) + " -> " + (child.empty() ? "\"\"" : child);
     return counts_.add(shown) ? kFirstInvalid : kInvalid;
@@ -163,11 +131,11 @@ public:
   {
   }
 
-  // `stamp` as tf2 stores it (after the conversion the caller's tf2 binding makes).
-  Verdict check(const std::string& parent, const std::string& child, const ros::Time& stamp)
+  // `stamp_ns` as tf2 stores it (after the conversion the caller's tf2 binding makes).
+  Verdict check(const std::string& parent, const std::string& child, std::uint64_t stamp_ns)
   {
     std::deque<std::uint64_t>& stamps = stamps_[child];  // sorted; mostly appended to
-    const std::uint64_t ns = stamp.toNSec();
+    const std::uint64_t ns = stamp_ns;
     if (window_ns_ > 0 && !stamps.empty() && ns + static_cast<std::uint64_t>(window_ns_) < stamps.back())
       return kOld;
     if (stamps.empty() || ns > stamps.back())
@@ -203,32 +171,32 @@ private:
   LinkCounts counts_;
 };
 
-// The stamp to look `source` up in `target` at: `stamp` itself when tf2 can, else the
-// end of the chain's samples when it lies within `tolerance_ns` of `stamp` (after the
-// last sample, or before the first), found by bisection to the nanosecond. False when
-// neither: tf2's own error then says why.
-inline bool edgeStamp(const tf2::BufferCore& core, const std::string& target, const std::string& source,
-                      const ros::Time& stamp, std::int64_t tolerance_ns, ros::Time* at)
+// The stamp to look a chain up at: `stamp_ns` itself when the buffer can (`can(ns)`:
+// its canTransform at that stamp), else the end of the chain's samples when it lies
+// within `tolerance_ns` of `stamp_ns` (after the last sample, or before the first),
+// found by bisection to the nanosecond. False when neither: the buffer's own error
+// then says why.
+template <typename CanTransform>
+bool edgeStamp(const CanTransform& can, std::uint64_t stamp_ns, std::int64_t tolerance_ns, std::uint64_t* at)
 {
-  auto can = [&](std::int64_t ns) { return core.canTransform(target, source, ros::Time().fromNSec(ns)); };
-  const std::int64_t t = static_cast<std::int64_t>(stamp.toNSec());
-  if (can(t))
+  const std::int64_t t = static_cast<std::int64_t>(stamp_ns);
+  if (can(stamp_ns))
   {
-    *at = stamp;
+    *at = stamp_ns;
     return true;
   }
   for (const std::int64_t start : { t - tolerance_ns, t + tolerance_ns })  // the last, the first
   {
-    if (start < 0 || !can(start))
+    if (start < 0 || !can(static_cast<std::uint64_t>(start)))
       continue;
     // the samples are an interval: bisect between the covered `inside` and `t`
     std::int64_t inside = start, outside = t;
     while (std::abs(outside - inside) > 1)
     {
       const std::int64_t mid = inside + (outside - inside) / 2;
-      (can(mid) ? inside : outside) = mid;
+      (can(static_cast<std::uint64_t>(mid)) ? inside : outside) = mid;
     }
-    *at = ros::Time().fromNSec(static_cast<std::uint64_t>(inside));
+    *at = static_cast<std::uint64_t>(inside);
     return true;
   }
   return false;

@@ -1,0 +1,61 @@
+"""The C++ core (cpp/) configured on its own, as a build without ROS configures it.
+
+No ROS in its configure step: only the system's compiler, Eigen, libbz2, liblz4,
+Python's headers and pybind11, with an environment of nothing but PATH. Each of them
+missing stops the step with one line that says what to install. The version it reports
+and the one the built modules carry are package.xml's.
+"""
+
+import os
+import re
+import subprocess
+
+import pytest
+from catkin_pkg.package import parse_package
+
+REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+CORE = os.path.join(REPO, 'cpp')
+VERSION = parse_package(os.path.join(REPO, 'package.xml')).version
+
+
+def configure(tmp_path, *args, env=None):
+    """cmake on cpp/ alone, with the system Python: (exit code, output)."""
+    base = {'PATH': '/usr/bin:/bin', 'HOME': str(tmp_path), 'LANG': 'C.UTF-8'}
+    base.update(env or {})
+    run = subprocess.run(['cmake', '-S', CORE, '-B', str(tmp_path / 'build'),
+                          '-DPython_EXECUTABLE=/usr/bin/python3'] + list(args),
+                         env=base, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                         timeout=600)
+    return run.returncode, run.stdout
+
+
+def test_the_core_configures_with_no_ros(tmp_path):
+    code, out = configure(tmp_path)
+    assert code == 0, out
+    assert '-- subt_scoring %s: the C++ core' % VERSION in out
+    with open(tmp_path / 'build' / 'CMakeCache.txt') as f:
+        cache = f.read()
+    for ros in ('catkin', 'rostime', 'roslz4', 'tf2', 'console_bridge', 'roscpp'):
+        assert ros not in cache, ros
+
+
+@pytest.mark.parametrize('args, env, install', [
+    (['-DCMAKE_DISABLE_FIND_PACKAGE_Eigen3=TRUE'], {}, 'libeigen3-dev'),
+    (['-DCMAKE_DISABLE_FIND_PACKAGE_BZip2=TRUE'], {}, 'libbz2-dev'),
+    (['-DSUBT_SCORING_LZ4_INCLUDE_DIR=/nonexistent'], {}, 'liblz4-dev'),
+    (['-DCMAKE_DISABLE_FIND_PACKAGE_Python=TRUE'], {}, 'python3-dev'),
+    (['-DCMAKE_DISABLE_FIND_PACKAGE_pybind11=TRUE'], {}, 'pybind11-dev'),
+    ([], {'CXX': '/nonexistent/g++'}, 'g++'),
+])
+def test_what_is_missing_is_one_line_naming_its_package(tmp_path, args, env, install):
+    code, out = configure(tmp_path, *args, env=env)
+    assert code != 0, out
+    said = [line.strip() for line in out.splitlines() if 'subt_scoring:' in line]
+    assert len(said) == 1, out
+    assert said[0].startswith('subt_scoring: ') and re.search(r'install %s(?![\w-])' % re.escape(install),
+                                                             said[0]), said[0]
+
+
+def test_the_modules_carry_the_package_version():
+    from subt_scoring import _bag_tf, _cloud_io, _umeyama
+    assert _bag_tf.__version__ == _cloud_io.__version__ == _umeyama.__version__ == VERSION
