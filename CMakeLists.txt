@@ -60,8 +60,9 @@ install(TARGETS frame_aligner RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATI
 install(DIRECTORY cpp/include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
 # Each directory's contents, from its real path in the private .ws/: there the entries
 # are links into the checkout, and CMake installs a link as a link (one that would point
-# nowhere). The sample bags, the course clouds and the fault variants the tests generate
-# (artifacts/faults/) are not installed: generate bags with make_sample_run.
+# nowhere). The sample bags, the course clouds and the fault variants and TF cases the
+# tests generate (artifacts/faults/, artifacts/tf_parity/) are not installed: generate
+# bags with make_sample_run.
 foreach(dir artifacts config ground_truth launch)
   set(dir_path ${dir})
   if(IS_SYMLINK "${PROJECT_SOURCE_DIR}/${dir}")
@@ -69,7 +70,7 @@ foreach(dir artifacts config ground_truth launch)
   endif()
   install(DIRECTORY ${dir_path}/ DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}/${dir}
     PATTERN "*.bag" EXCLUDE PATTERN "*.bag.active" EXCLUDE PATTERN "*.pcd" EXCLUDE
-    PATTERN "*.pcd.active" EXCLUDE PATTERN "faults" EXCLUDE)
+    PATTERN "*.pcd.active" EXCLUDE PATTERN "faults" EXCLUDE PATTERN "tf_parity" EXCLUDE)
 endforeach()
 
 # ---------------------------------------------------------------------------- sample bags
@@ -157,6 +158,10 @@ subt_generated_bag(course_cloud_sr artifacts/sr_course_cloud.pcd scripts/make_co
 subt_generated_bag(course_cloud_ex artifacts/ex_course_cloud.pcd scripts/make_course_cloud
   ARGS --course ex --out ${PROJECT_SOURCE_DIR}/artifacts/ex_course_cloud.pcd
   DEPENDS ${SIM}/tunnel_cloud.py ${SIM}/tunnel.py ${SIM}/course.py ${SIM}/portable.py)
+# TF made to be hard, for the TF buffer's parity test with tf2 (artifacts/tf_parity/,
+# under a second)
+subt_generated_bag(tf_parity_bags artifacts/tf_parity/trees.bag test/make_tf_parity_bags.py
+  ARGS --out-dir ${PROJECT_SOURCE_DIR}/artifacts/tf_parity)
 # the sample run with a SLAM map topic (partial and whole maps of the SR course's
 # surveyed-cloud stand-in), for the map scoring tests
 subt_generated_bag(sample_run_map artifacts/sample_sr_map.bag test/make_map_bag.py
@@ -181,6 +186,12 @@ if(CATKIN_ENABLE_TESTING)
   target_link_libraries(test_umeyama ${PROJECT_NAME}_headers ${catkin_LIBRARIES})
   catkin_add_gtest(test_aligner_formats test/test_aligner_formats.cpp)
   target_link_libraries(test_aligner_formats ${PROJECT_NAME}_headers ${catkin_LIBRARIES})
+  # The core's TF buffer against tf2::BufferCore itself, on every test bag's TF (the
+  # sample bags and the hard cases of test/make_tf_parity_bags.py: the bags first)
+  catkin_add_gtest(test_tf_parity test/test_tf_parity.cpp TIMEOUT 900)
+  target_link_libraries(test_tf_parity ${PROJECT_NAME}_core ${catkin_LIBRARIES})
+  target_compile_definitions(test_tf_parity PRIVATE SUBT_ARTIFACTS="${PROJECT_SOURCE_DIR}/artifacts")
+  add_dependencies(test_tf_parity ${PROJECT_NAME}_bags)
 
   subt_test_scripts(
     test/rostest/check_coding_browser.py test/rostest/check_faults.py
