@@ -203,23 +203,15 @@ std::string oneSampleError(std::uint64_t t0, std::uint64_t t1)
   return str;
 }
 
-std::string futureError(std::uint64_t t0, std::uint64_t t1)
+// `time` after the latest sample (`future`) or before the earliest, `end`
+std::string outsideError(bool future, std::uint64_t time, std::uint64_t end)
 {
   char str[163];
   std::snprintf(str, sizeof(str),
-                "Lookup would require extrapolation %.09fs into the future.  Requested time %.09f but the latest data "
-                "is at time %.09f",
-                durationToSec(difference(t0, t1)), stampToSec(t0), stampToSec(t1));
-  return str;
-}
-
-std::string pastError(std::uint64_t t0, std::uint64_t t1)
-{
-  char str[163];
-  std::snprintf(str, sizeof(str),
-                "Lookup would require extrapolation %.09fs into the past.  Requested time %.09f but the earliest data "
-                "is at time %.09f",
-                durationToSec(difference(t1, t0)), stampToSec(t0), stampToSec(t1));
+                "Lookup would require extrapolation %.09fs into the %s.  Requested time %.09f but the %s data is at "
+                "time %.09f",
+                durationToSec(future ? difference(time, end) : difference(end, time)), future ? "future" : "past",
+                stampToSec(time), future ? "latest" : "earliest", stampToSec(end));
   return str;
 }
 
@@ -295,13 +287,13 @@ public:
     if (time > latest)
     {
       if (error)
-        *error = futureError(time, latest);
+        *error = outsideError(true, time, latest);
       return 0;
     }
     if (time < earliest)
     {
       if (error)
-        *error = pastError(time, earliest);
+        *error = outsideError(false, time, earliest);
       return 0;
     }
     // earliest < time < latest: the newest sample at or before it, and the next
