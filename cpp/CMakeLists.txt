@@ -35,8 +35,10 @@ project(subt_scoring_core LANGUAGES NONE)
 
 # One version number: package.xml's, which catkin reads too; a pyproject.toml reads it
 # with scikit-build-core's regex metadata provider.
-set(SUBT_SCORING_PACKAGE_XML "${CMAKE_CURRENT_LIST_DIR}/../package.xml"
-    CACHE FILEPATH "The package.xml whose <version> is subt_scoring's version")
+if(NOT DEFINED SUBT_SCORING_PACKAGE_XML)
+  set(SUBT_SCORING_PACKAGE_XML "${CMAKE_CURRENT_LIST_DIR}/../package.xml"
+      CACHE FILEPATH "The package.xml whose <version> is subt_scoring's version")
+endif()
 if(NOT EXISTS "${SUBT_SCORING_PACKAGE_XML}")
   message(FATAL_ERROR " subt_scoring: ${SUBT_SCORING_PACKAGE_XML} not found: the version is read"
                       " from package.xml (set SUBT_SCORING_PACKAGE_XML to it)")
@@ -61,10 +63,16 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release)
 endif()
 
+# (each only where the including project has not set it: with CMake before 3.21 a
+# set(CACHE) would hide the including project's value the first time, CMP0126)
 option(SUBT_SCORING_PYTHON_MODULES "Build the Python modules _umeyama, _bag_tf, _cloud_io" ON)
-set(SUBT_SCORING_MODULE_OUTPUT_DIR "" CACHE PATH "Where the build writes the Python modules")
-set(SUBT_SCORING_MODULE_INSTALL_DIR "" CACHE STRING
-    "Where install puts the Python modules, under the install prefix (empty: not installed)")
+if(NOT DEFINED SUBT_SCORING_MODULE_OUTPUT_DIR)
+  set(SUBT_SCORING_MODULE_OUTPUT_DIR "" CACHE PATH "Where the build writes the Python modules")
+endif()
+if(NOT DEFINED SUBT_SCORING_MODULE_INSTALL_DIR)
+  set(SUBT_SCORING_MODULE_INSTALL_DIR "" CACHE STRING
+      "Where install puts the Python modules, under the install prefix (empty: not installed)")
+endif()
 
 # ------------------------------------------------------------------ what it needs
 find_package(Eigen3 3.3 QUIET NO_MODULE)
