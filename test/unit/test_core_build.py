@@ -3,7 +3,7 @@
 No ROS in its configure step: only the system's compiler, Eigen, libbz2, liblz4,
 Python's headers and pybind11, with an environment of nothing but PATH. Each of them
 missing stops the step with one line that says what to install. The version it reports
-and the one the built modules carry are package.xml's.
+and the one the built modules carry are package.xml's; the modules link no ROS library.
 """
 
 import os
@@ -59,3 +59,16 @@ def test_what_is_missing_is_one_line_naming_its_package(tmp_path, args, env, ins
 def test_the_modules_carry_the_package_version():
     from subt_scoring import _bag_tf, _cloud_io, _umeyama
     assert _bag_tf.__version__ == _cloud_io.__version__ == _umeyama.__version__ == VERSION
+
+
+def test_the_modules_link_no_ros_library():
+    """What the catkin build's modules load (ldd): libbz2, liblz4, the C/C++ runtime."""
+    from subt_scoring import _bag_tf, _cloud_io, _umeyama
+    for module in (_bag_tf, _cloud_io, _umeyama):
+        run = subprocess.run(['ldd', module.__file__], stdout=subprocess.PIPE, text=True, check=True)
+        libraries = [line.split()[0] for line in run.stdout.splitlines() if line.strip()]
+        assert libraries, run.stdout
+        for library in libraries:
+            assert not re.search(r'ros|tf2|console_bridge|boost', library), (module.__name__, library)
+    run = subprocess.run(['ldd', _bag_tf.__file__], stdout=subprocess.PIPE, text=True, check=True)
+    assert 'liblz4' in run.stdout and 'libbz2' in run.stdout
