@@ -34,6 +34,7 @@ from typing import Dict, List, Optional, Sequence
 
 import numpy as np
 
+from . import provenance
 from .alignment import AlignmentStep, align_fiducials
 from .atomic import write_text_atomic
 from .config import ScoringConfig, default_strip_frames, frame_problem
@@ -505,7 +506,9 @@ def _writing(path, write, *args):
 
 
 def write_outputs(run: OfflineRun, csv_path=None):
-    """The results JSON, the time series (the node's files) and optionally the CSV."""
+    """The results JSON (with its `provenance`), the time series (the node's files) and
+    optionally the CSV."""
+    run.results['provenance'] = provenance.of_run(run.cfg, run.results)
     _writing(run.cfg.results, write_json_atomic, run.cfg.results, run.results)
     rmse_file = run.cfg.derived_rmse_file()
 
