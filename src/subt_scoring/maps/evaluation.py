@@ -20,6 +20,7 @@ from . import sources
 from .cloud_io import read_point_cloud
 from .metrics import (CURVE_TOLERANCES, DEFAULT_TOLERANCE, DEFAULT_VOXEL, GroundTruthIndex,
                       MapComparison)
+from .top_view import top_view
 
 log = logging.getLogger(__name__)
 
@@ -103,7 +104,8 @@ class MapRun:
         return map_block(self.comparison.metrics, self.ground_truth_cloud, self.built.messages,
                          self.built.used, self.built.skipped_lines(),
                          raw_points=self.built.raw_points, nonfinite_points=self.built.dropped,
-                         aligned_on=list(self.alignment_fiducials))
+                         aligned_on=list(self.alignment_fiducials),
+                         top_view=comparison_top_view(self.comparison, self.ground_truth_points))
 
     def summary(self):
         """Two lines for a terminal: the numbers at the tolerance and the curve."""
@@ -127,6 +129,14 @@ def map_block(metrics, ground_truth_cloud, messages, used, skipped_lines, **more
                   'messages_used': used, 'messages_skipped': list(skipped_lines)})
     block.update(more)
     return block
+
+
+def comparison_top_view(comparison: MapComparison, ground_truth_points):
+    """The results' `map.top_view` of a comparison (`maps.top_view`)."""
+    if ground_truth_points is None:
+        return None
+    return top_view(ground_truth_points, comparison.map_points, comparison.map_distances,
+                    comparison.metrics.tolerance_m)
 
 
 def _percent(v):
