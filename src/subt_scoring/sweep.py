@@ -14,6 +14,7 @@ recording.bag (what the scoring depended on: rescore it offline with `subt_score
 --bag RUN --slam-bag recording.bag`), plot.png, cell.launch and launch.log.
 """
 
+import csv
 import json
 import logging
 import os
@@ -29,6 +30,7 @@ import xmlrpc.client
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
 from typing import Callable, Dict, List, Optional
+import xml.etree.ElementTree as ElementTree
 from xml.sax.saxutils import quoteattr
 
 from .atomic import write_text_atomic
@@ -418,6 +420,57 @@ def finished_results(out_dir, spec: CellSpec):
     if cell_problem(directory, spec):
         return None
     return read_results(os.path.join(directory, RESULTS))
+
+
+@dataclass
+class SweepCell:
+    """One cell of a sweep's output as `read_output` finds it: `system` is Table I's
+    Algorithm (the cell.launch's `algorithm`), `directory` its folder's name under
+    cells/<run>/; `results` None for a cell that failed, with the `problem`."""
+    run: str
+    system: str
+    directory: str
+    results: Optional[dict]
+    problem: str = ''
+
+
+def _cell_algorithm(directory):
+    try:
+        root = ElementTree.parse(os.path.join(directory, 'cell.launch')).getroot()
+    except (OSError, ElementTree.ParseError):
+        return None
+    return next((a.get('value') for a in root.iter('arg') if a.get('name') == 'algorithm'), None)
+
+
+def read_output(out_dir) -> List[SweepCell]:
+    """The cells of a sweep's output folder (`cells/<run>/<system>/`), in Table I's order
+    (table.csv's rows; cells it does not list after them, by name). [] when `out_dir`
+    has no cells."""
+    cells_dir = os.path.join(out_dir, 'cells')
+    found = []
+    for run in sorted(os.listdir(cells_dir)) if os.path.isdir(cells_dir) else []:
+        run_dir = os.path.join(cells_dir, run)
+        for name in sorted(os.listdir(run_dir)) if os.path.isdir(run_dir) else []:
+            directory = os.path.join(run_dir, name)
+            if not os.path.isdir(directory):
+                continue
+            results, problem = None, ''
+            try:
+                results = read_results(os.path.join(directory, RESULTS))
+            except SubtScoringError as e:
+                problem = '%s (see %s)' % (e, os.path.join('cells', run, name, LAUNCH_LOG))
+            found.append(SweepCell(run, _cell_algorithm(directory) or name, name, results,
+                                   problem))
+    order = {}
+    try:
+        with open(os.path.join(out_dir, 'table.csv'), encoding='utf-8') as f:
+            for row in csv.reader(f):
+                if len(row) > 2 and row[0] != 'Run':
+                    order.setdefault((row[0], row[2]), len(order))
+    except OSError:
+        pass
+    return sorted(found, key=lambda c: (order.get((c.run, c.system), len(order)), c.run,
+                                        c.system))
 
 
 def plot_cell(directory, run: Run):
