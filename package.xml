@@ -55,6 +55,9 @@
   <exec_depend>python3-rospkg</exec_depend>
   <exec_depend>roslaunch</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <!-- score_gate, the rostest checker a user's .test file runs (doc/ci.md) -->
+  <exec_depend>rostest</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
   <!-- coding_node, the camera bag: images, depth, JPEG/PNG/compressedDepth decoding,
        solvePnP; tag rendering needs cv2.aruco -->
   <exec_depend>python3-opencv</exec_depend>
@@ -67,6 +70,8 @@
   <exec_depend>apriltag</exec_depend>
 
   <test_depend>rostest</test_depend>
+  <!-- the tests read the JUnit files subt_score check writes with catkin_test_results' reader -->
+  <test_depend>catkin</test_depend>
   <test_depend>rosunit</test_depend>
   <test_depend>rosgraph_msgs</test_depend>
   <test_depend>gtest</test_depend>

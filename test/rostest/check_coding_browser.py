@@ -31,15 +31,10 @@ Then it checks:
 Screenshots of the pages are kept (~screenshots).
 """
 
-import base64
 import http.client
 import json
 import os
-import shutil
-import subprocess
 import sys
-import tempfile
-import threading
 import time
 import unittest
 import urllib.parse
@@ -55,140 +50,16 @@ from subt_scoring.formats import parse_stamp_ns, read_coded_artifacts
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.realpath(__file__))))
 from reference import DEPTH_BOUNDS, point_bound  # noqa: E402  (the tests' own computations)
+from cdp_browser import Browser, Page  # noqa: E402  (headless Chromium over DevTools)
 
-CHROMIUM_FLAGS = ['--headless', '--no-sandbox', '--disable-gpu', '--no-first-run',
-                  '--disable-background-networking', '--disable-component-update',
-                  '--disable-sync', '--disable-quic', '--window-size=1500,1000',
-                  # several pages are driven at once: none may be throttled as a background tab
-                  '--disable-background-timer-throttling', '--disable-renderer-backgrounding',
-                  '--disable-backgrounding-occluded-windows', '--remote-debugging-pipe']
 FORMAT_ROUNDING = 2e-6   # m: the file's %.6f on both lines compared
 
 
-class Browser:
-    """A minimal Chrome DevTools protocol client over --remote-debugging-pipe (fds 3, 4)."""
-
-    def __init__(self, binary='/usr/bin/chromium'):
-        self.profile = tempfile.mkdtemp(prefix='coding_browser_profile_')
-        to_chrome_r, self._to_chrome = os.pipe()
-        self._from_chrome, from_chrome_w = os.pipe()
-
-        def wire():
-            os.dup2(to_chrome_r, 3)
-            os.dup2(from_chrome_w, 4)
-
-        self.proc = subprocess.Popen([binary] + CHROMIUM_FLAGS +
-                                     ['--user-data-dir=' + self.profile, 'about:blank'],
-                                     preexec_fn=wire, pass_fds=(3, 4),
-                                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        os.close(to_chrome_r)
-        os.close(from_chrome_w)
-        self._next_id = 0
-        self._answers = {}
-        self._cond = threading.Condition()
-        self._write = threading.Lock()
-        self._reader = threading.Thread(target=self._read, daemon=True)
-        self._reader.start()
-
-    def _read(self):
-        buf = b''
-        while True:
-            chunk = os.read(self._from_chrome, 1 << 16)
-            if not chunk:
-                break
-            buf += chunk
-            while b'\0' in buf:
-                raw, buf = buf.split(b'\0', 1)
-                msg = json.loads(raw.decode('utf-8'))
-                if 'id' in msg:
-                    with self._cond:
-                        self._answers[msg['id']] = msg
-                        self._cond.notify_all()
-
-    def call(self, method, session=None, timeout=20.0, **params):
-        with self._cond:
-            self._next_id += 1
-            mid = self._next_id
-        msg = {'id': mid, 'method': method, 'params': params}
-        if session:
-            msg['sessionId'] = session
-        with self._write:
-            os.write(self._to_chrome, json.dumps(msg).encode('utf-8') + b'\0')
-        deadline = time.time() + timeout
-        with self._cond:
-            while mid not in self._answers:
-                left = deadline - time.time()
-                if left <= 0:
-                    raise TimeoutError('DevTools %s did not answer' % method)
-                self._cond.wait(left)
-            answer = self._answers.pop(mid)
-        if 'error' in answer:
-            raise RuntimeError('DevTools %s: %s' % (method, answer['error']))
-        return answer.get('result', {})
-
-    def open(self, url):
-        target = self.call('Target.createTarget', url='about:blank')['targetId']
-        session = self.call('Target.attachToTarget', targetId=target, flatten=True)['sessionId']
-        page = Page(self, session)
-        page.call('Page.enable')
-        page.call('Emulation.setDeviceMetricsOverride', width=1500, height=1000,
-                  deviceScaleFactor=1, mobile=False)
-        page.call('Page.navigate', url=url)
-        return page
-
-    def close(self):
-        try:
-            self.call('Browser.close', timeout=5.0)
-        except Exception:
-            pass
-        try:
-            self.proc.wait(timeout=5.0)
-        except subprocess.TimeoutExpired:
-            self.proc.kill()
-            self.proc.wait()
-        shutil.rmtree(self.profile, ignore_errors=True)
-
-
-class Page:
-    """One tab of the browser, driven through its own DevTools session."""
-
-    def __init__(self, browser, session):
-        self.browser, self.session = browser, session
-
-    def call(self, method, **params):
-        return self.browser.call(method, session=self.session, **params)
-
-    def js(self, expression):
-        r = self.call('Runtime.evaluate', expression=expression, returnByValue=True,
-                      awaitPromise=True)
-        if 'exceptionDetails' in r:
-            raise RuntimeError('page script failed: %s' % r['exceptionDetails'])
-        return r['result'].get('value')
-
-    def text(self, element_id):
-        return self.js('(document.getElementById(%s) || {}).textContent || ""'
-                       % json.dumps(element_id))
+class CodingPage(Page):
+    """A tab of the coding page: its image's stamp besides a Page's calls."""
 
     def stamp(self):
         return self.js('document.getElementById("image").dataset.stamp || ""')
-
-    def click_at(self, x, y):
-        self.call('Page.bringToFront')
-        for kind in ('mouseMoved', 'mousePressed', 'mouseReleased'):
-            self.call('Input.dispatchMouseEvent', type=kind, x=x, y=y, button='left',
-                      clickCount=1)
-
-    def click_element(self, element_id):
-        box = self.js('(function(){var r=document.getElementById(%s).getBoundingClientRect();'
-                      'return [r.left + r.width / 2, r.top + r.height / 2];})()'
-                      % json.dumps(element_id))
-        self.click_at(box[0], box[1])
-
-    def screenshot(self, path):
-        self.call('Page.bringToFront')
-        data = self.call('Page.captureScreenshot', format='png')['data']
-        with open(path, 'wb') as f:
-            f.write(base64.b64decode(data))
 
 
 def wait_for(predicate, timeout, what, period=0.05):
@@ -262,7 +133,7 @@ class CodingBrowserCheck(unittest.TestCase):
     def code_in_browser(cls):
         report = cls.report
         for node, url in cls.urls.items():
-            cls.tabs[node] = cls.browser.open(url)
+            cls.tabs[node] = cls.browser.open(url, CodingPage)
         good = [p['node'] for p in cls.pages.values()] + ['coding_bad_size']
         for node in good:
             tab = cls.tabs[node]
