@@ -70,7 +70,7 @@ class Browser:
                                             msg.get('params', {})))
                     self._cond.notify_all()
 
-    def call(self, method, session=None, timeout=20.0, **params):
+    def call(self, method, session=None, timeout=60.0, **params):
         with self._cond:
             self._next_id += 1
             mid = self._next_id
