@@ -66,8 +66,8 @@ catkin_install_python(PROGRAMS
   scripts/coding_node scripts/genz_icp_node scripts/kiss_icp_node scripts/kiss_slam_node
   scripts/make_camera_bag scripts/make_course_cloud scripts/make_lidar_run scripts/make_sample_run
   scripts/make_team_run scripts/map_scoring
-  scripts/report_client scripts/scoring_node scripts/slam_replay scripts/subt_score
-  scripts/tf_filter
+  scripts/report_client scripts/score_gate scripts/scoring_node scripts/slam_replay
+  scripts/subt_score scripts/tf_filter
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 # the LiDAR odometry adapters' shared rospy node, imported by each from beside it
 install(FILES scripts/lidar_odometry.py DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
@@ -203,6 +203,7 @@ if(CATKIN_ENABLE_TESTING)
 
   subt_test_scripts(
     test/rostest/check_coding_browser.py test/rostest/check_faults.py
+    test/rostest/drifting_slam.py
     test/rostest/check_kill.py test/rostest/check_lidar_odometry.py
     test/rostest/check_live_reports.py test/rostest/check_map_scoring.py
     test/rostest/check_online_offline.py

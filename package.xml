@@ -57,7 +57,6 @@
   <exec_depend>python3-yaml</exec_depend>
   <!-- score_gate, the rostest checker a user's .test file runs (doc/ci.md) -->
   <exec_depend>rostest</exec_depend>
-  <exec_depend>rosgraph_msgs</exec_depend>
   <!-- coding_node, the camera bag: images, depth, JPEG/PNG/compressedDepth decoding,
        solvePnP; tag rendering needs cv2.aruco -->
   <exec_depend>python3-opencv</exec_depend>

@@ -267,13 +267,12 @@ class Outcome:
 
 
 def _decimals(value, limit):
-    """Decimals enough (2 to 6) to print the limit as it is and a value that differs
-    from it differently."""
-    for d in range(2, 7):
-        if abs(round(limit, d) - limit) < 1e-9 and (value == limit or
-                                                     '%.*f' % (d, value) != '%.*f' % (d, limit)):
-            return d
-    return 6
+    """Decimals (2 to 6): enough to print a value that differs from the limit
+    differently, and a limit given with 3 or 4 decimals (1.919) as it is."""
+    d = next((d for d in range(2, 7) if value == limit or
+              '%.*f' % (d, value) != '%.*f' % (d, limit)), 6)
+    exact = next((e for e in range(2, 5) if abs(round(limit, e) - limit) < 1e-9), d)
+    return max(d, exact)
 
 
 def _shown(values, integral):
@@ -318,9 +317,12 @@ def _missing(req, key, subject: Subject):
         hint = ' (the run scored no map)'
     elif key.startswith('slam_input.') and not any(k.startswith('slam_input.')
                                                    for k in subject.keys):
-        hint = ' (no LiDAR SLAM was started with slam:=, or it is an offline score)'
-    return '%s: no such key in %s%s; nearest: %s' % (key, name, hint,
-                                                   ', '.join(nearest_keys(key, subject.keys)))
+        hint = (' (its slam_input block is written at the end of a live run with a SLAM '
+                'input, score.launch slam_input:=; never offline)')
+    if hint:
+        return '%s: no such key in %s%s' % (key, name, hint)
+    return '%s: no such key in %s; nearest: %s' % (key, name,
+                                                 ', '.join(nearest_keys(key, subject.keys)))
 
 
 def _evaluate_key(req: Requirement, key, value, subject: Subject,
