@@ -224,7 +224,10 @@ def load_subject(path) -> Subject:
     path = os.fspath(path)
     if os.path.isdir(path):
         from .sweep import read_output
-        cells = read_output(path)
+        try:
+            cells = read_output(path)
+        except SubtScoringError as e:
+            raise CheckError(str(e)) from None
         keys, runs, absent = {}, [], {}
         for cell in cells:
             prefix = '%s/%s/' % (cell.run, cell.directory)
@@ -233,9 +236,6 @@ def load_subject(path) -> Subject:
                 continue
             keys.update(keys_of(cell.results, prefix))
             runs.append((cell.system, cell.results))
-        if not cells:
-            raise CheckError('%s: not a results file nor a sweep\'s output (no '
-                             'cells/RUN/SYSTEM/results.json in it)' % path)
         return Subject(path, 'sweep', keys, runs, absent)
     try:
         results = read_results(path)

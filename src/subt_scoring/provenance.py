@@ -4,9 +4,11 @@ cloud), so a CI artifact says which survey it was scored against.
 
 The results' `provenance` block (doc/formats.md):
   {"tool": "subt_scoring", "version": "0.1.0",
-   "files": [{"role": "ground_truth", "path": ..., "sha256": ...}, ...], "algorithm": "SLAM"}
-A file that cannot be read is listed with `sha256` null (the results say so; scoring
-itself has already refused a missing input).
+   "files": [{"role": "ground_truth", "name": "gt_sr_B.txt", "sha256": ...}, ...],
+   "algorithm": "SLAM"}
+A file is named by its base name only: the same inputs give the same results wherever
+they are installed, and the hash says which file it was. A file that cannot be read is
+listed with `sha256` null (scoring itself has already refused a missing input).
 """
 
 import hashlib
@@ -40,7 +42,7 @@ def file_sha256(path) -> Optional[str]:
 
 
 def file_entry(role, path, **more):
-    entry = {'role': role, 'path': os.fspath(path), 'sha256': file_sha256(path)}
+    entry = {'role': role, 'name': os.path.basename(os.fspath(path)), 'sha256': file_sha256(path)}
     entry.update(more)
     return entry
 
@@ -77,6 +79,6 @@ def describe(prov: Optional[dict]) -> str:
     for f in prov.get('files') or []:
         if isinstance(f, dict):
             digest = f.get('sha256')
-            parts.append('%s %s' % (os.path.basename(str(f.get('path', ''))),
+            parts.append('%s %s' % (f.get('name', ''),
                                     'sha256 ' + digest[:12] if digest else 'unreadable'))
     return '; '.join(parts)

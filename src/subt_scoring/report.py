@@ -620,7 +620,7 @@ def provenance_footer(entries: Sequence[Entry], verdict=None, sweep=None):
         prov = e.results.get('provenance')
         if isinstance(prov, dict):
             files = ''.join('<li>%s: %s, sha256 %s</li>' % (
-                _e(f.get('role', '')), _e(f.get('path', '')), _e(f.get('sha256') or 'unreadable'))
+                _e(f.get('role', '')), _e(f.get('name', '')), _e(f.get('sha256') or 'unreadable'))
                 for f in prov.get('files') or [] if isinstance(f, dict))
             lines.append('<li>%s: written by %s %s<ul>%s</ul></li>' % (
                 _e(e.path), _e(prov.get('tool', '')), _e(prov.get('version', '')), files))
@@ -705,9 +705,6 @@ def entries_of(specs: Sequence[str]):
     from .sweep import read_output
     path = folders[0]
     cells = read_output(path)
-    if not cells:
-        raise SubtScoringError('%s: not a results file nor a sweep\'s output (no '
-                               'cells/RUN/SYSTEM/results.json in it)' % path)
     entries = [Entry(c.system, c.results, os.path.join(path, 'cells', c.run, c.directory,
                                                        'results.json'),
                      anchor='cell-%d' % i, title='%s with %s' % (c.run, c.system))

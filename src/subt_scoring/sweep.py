@@ -444,8 +444,8 @@ def _cell_algorithm(directory):
 
 def read_output(out_dir) -> List[SweepCell]:
     """The cells of a sweep's output folder (`cells/<run>/<system>/`), in Table I's order
-    (table.csv's rows; cells it does not list after them, by name). [] when `out_dir`
-    has no cells."""
+    (table.csv's rows; cells it does not list after them, by name). SubtScoringError
+    when `out_dir` has no cells: it is no sweep's output."""
     cells_dir = os.path.join(out_dir, 'cells')
     found = []
     for run in sorted(os.listdir(cells_dir)) if os.path.isdir(cells_dir) else []:
@@ -469,6 +469,9 @@ def read_output(out_dir) -> List[SweepCell]:
                     order.setdefault((row[0], row[2]), len(order))
     except OSError:
         pass
+    if not found:
+        raise SubtScoringError('%s: not a results file nor a sweep\'s output (no '
+                               'cells/RUN/SYSTEM/results.json in it)' % out_dir)
     return sorted(found, key=lambda c: (order.get((c.run, c.system), len(order)), c.run,
                                         c.system))
 

@@ -41,9 +41,10 @@ def test_a_runs_provenance(tmp_path):
     block = provenance.of_run(cfg, {'map': {'ground_truth_cloud': str(cloud)}})
     assert block['tool'] == 'subt_scoring' and block['version'] == __version__
     assert block['algorithm'] == 'MySLAM'
-    assert [(f['role'], f['path'], f['sha256']) for f in block['files']] == [
-        ('ground_truth', GT, sha256(GT)), ('fiducials', FIDUCIALS, sha256(FIDUCIALS)),
-        ('artifacts', str(art), sha256(art)), ('ground_truth_cloud', str(cloud), sha256(cloud))]
+    assert [(f['role'], f['name'], f['sha256']) for f in block['files']] == [
+        ('ground_truth', 'gt_sr_B.txt', sha256(GT)),
+        ('fiducials', 'fiducials_sr.txt', sha256(FIDUCIALS)),
+        ('artifacts', 'run.artifacts', sha256(art)), ('ground_truth_cloud', 'survey.pcd', sha256(cloud))]
     art.write_text('# changed, and longer\n')            # a rewritten file is hashed again
     again = provenance.of_run(cfg, {})
     assert again['files'][2]['sha256'] == sha256(art) and len(again['files']) == 3
