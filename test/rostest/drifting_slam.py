@@ -6,7 +6,7 @@ map's x axis by ~drift metres per 100 s of its stamp since the first estimate, s
 fiducials at the start still align and the reports made later land farther and
 farther from their artifacts.
 
-Parameters: ~topic (/sim_slam/map_odom), ~drift (m per 100 s, 0.6).
+Parameters: ~topic (/sim_slam/map_odom), ~drift (m per 100 s, 0.65).
 """
 
 import rospy
@@ -17,7 +17,7 @@ from geometry_msgs.msg import TransformStamped
 def main():
     rospy.init_node('drifting_slam')
     topic = rospy.get_param('~topic', '/sim_slam/map_odom')
-    drift = float(rospy.get_param('~drift', 0.6)) / 100.0   # m per s of stamp
+    drift = float(rospy.get_param('~drift', 0.65)) / 100.0   # m per s of stamp
     broadcaster = tf2_ros.TransformBroadcaster()
     first = []
 

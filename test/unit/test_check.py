@@ -315,3 +315,23 @@ def test_a_real_run_offline_and_its_keys(tmp_path):
     assert p.returncode == 1
     assert p.stdout.splitlines()[0] == 'FAIL  rmse %.2f > %.2f (required rmse <= %.2f; ' \
         'margin %.2f)' % (data['rmse'], limit, limit, limit - data['rmse'])
+
+
+def test_check_and_report_need_no_ros(tmp_path):
+    """They read JSON: importing them (and the sweep folder reader) with no ROS in the
+    environment loads no ROS module and none of the package's C++ ones, and a check and a
+    report of a results file work there."""
+    now = write(tmp_path, 'now.json', results())
+    code = ('import sys; sys.path.insert(0, %r)\n'
+            'from subt_scoring import check, report, sweep\n'
+            'v = check.check(%r, ["rmse <= 1.5"])\n'
+            'report.write_report(%r, [%r], verdict=v)\n'
+            'heavy = [m for m in sys.modules if m.split(".")[0] in ("rospy", "rosbag", "genpy",\n'
+            '         "rosgraph", "tf2_ros", "rospkg") or m.startswith("subt_scoring._")]\n'
+            'print(v.code, heavy)\n' % (os.path.join(REPO, 'src'), now,
+                                        str(tmp_path / 'r.html'), now))
+    p = subprocess.run([sys.executable, '-c', code], env={'PATH': '/usr/bin:/bin'},
+                       stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.split() == ['1', '[]']
+    assert 'rmse 1.92 &gt; 1.50' in (tmp_path / 'r.html').read_text()
