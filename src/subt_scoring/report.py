@@ -193,10 +193,12 @@ class Plot:
             _n(px), _n(self.y(y) + dy), size, colour, anchor, _e(text)))
 
     def rect(self, x, y, w, h, colour):
-        """A rectangle of data coordinates (x, y its lowest corner)."""
+        """A rectangle of data coordinates (x, y its lowest corner), a little larger than
+        its cell so that neighbours leave no anti-aliased seam between them."""
         x0, x1, y1, y0 = self.x(x), self.x(x + w), self.y(y), self.y(y + h)
         self.add('<rect x="%s" y="%s" width="%s" height="%s" fill="%s"/>' % (
-            _n(x0), _n(y0), _n(max(x1 - x0, 0.6)), _n(max(y1 - y0, 0.6)), colour))
+            _n(x0 - 0.2), _n(y0 - 0.2), _n(max(x1 - x0, 0.6) + 0.4), _n(max(y1 - y0, 0.6) + 0.4),
+            colour))
 
     def _legend_rows(self):
         """The legend's items in rows that fit the plot's width: [[(x, label, swatch)]]."""
