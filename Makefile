@@ -16,7 +16,7 @@ SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 # Debian 12's own ROS Noetic packages and the tools the tests use.
 APT_PACKAGES := ros-core-dev python3-rospy python3-tf2-ros python3-rosbag python3-rostest \
   python3-roslaunch catkin rosbash tf2-tools python3-tf python3-cv-bridge python3-apriltag \
-  libeigen3-dev pybind11-dev libroslz4-dev libbz2-dev libtf2-msgs-dev python3-dev python3-visualization-msgs python3-geometry-msgs python3-sensor-msgs \
+  libeigen3-dev pybind11-dev liblz4-dev libbz2-dev libtf2-msgs-dev python3-dev python3-visualization-msgs python3-geometry-msgs python3-sensor-msgs \
   python3-nav-msgs python3-std-srvs libstd-srvs-dev libtf2-ros-dev python3-nose \
   libgtest-dev libgmock-dev googletest ros-message-generation ros-message-runtime \
   python3-venv python3-matplotlib python3-opencv python3-numpy python3-scipy build-essential \
@@ -34,7 +34,7 @@ CATKIN := env -u CMAKE_PREFIX_PATH -u ROS_PACKAGE_PATH -u PYTHONPATH -u LD_LIBRA
 .PHONY: setup system venv link build bags demo test unit workspace fuzz clean help sweep test-slam
 
 help:
-	@echo "make demo | make test | make build | make bags | make clean | make test-slam | make test-repeat TEST=... | make sweep | make bench | make fuzz"
+	@echo "make demo | make test | make build | make bags | make clouds | make clean | make test-slam | make test-repeat TEST=... | make sweep | make bench | make fuzz"
 
 # Set-up steps print one line each; apt's, pip's and catkin's output goes to a log in
 # $(LOGS), whose tail and path are printed only when the step fails.
@@ -85,6 +85,11 @@ build: setup link
 # makes every one of them (subt_scoring_bags), as make test needs.
 bags: build
 	@$(call make_bags,subt_scoring_bags)
+
+# Both courses' surveyed-cloud stand-ins (the EX one is no test's: make bags leaves it out)
+.PHONY: clouds
+clouds: build
+	@$(call make_bags,course_cloud_sr course_cloud_ex)
 
 # $(call make_bags,TARGET...): one step making those bag targets of CMakeLists.txt. The
 # generators are independent single-threaded CPU work, so they run side by side: catkin_make's

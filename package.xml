@@ -19,11 +19,13 @@
        and kiss-slam (the LiDAR SLAM adapters), ray (the Ray back end of subt_score sweep).
        test/unit/test_package.py checks that every module
        the nodes, the core and the tests import is declared here. -->
+  <!-- the C++ core (cpp/): bag chunks compressed bz2 (libbz2) and lz4 (liblz4's frame
+       API), read without ROS -->
   <build_depend>bzip2</build_depend>
+  <build_depend>lz4</build_depend>
   <build_depend>message_generation</build_depend>
   <build_depend>pybind11-dev</build_depend>
   <build_depend>python3-dev</build_depend>
-  <build_depend>roslz4</build_depend>
   <!-- the exported headers (umeyama.h, aligner_inputs.h) include Eigen -->
   <build_depend>eigen</build_depend>
   <build_export_depend>eigen</build_export_depend>
@@ -36,8 +38,8 @@
   <depend>tf2_ros</depend>
 
   <exec_depend>message_runtime</exec_depend>
-  <exec_depend>roslz4</exec_depend>
   <exec_depend>bzip2</exec_depend>
+  <exec_depend>lz4</exec_depend>
   <exec_depend>rospy</exec_depend>
   <exec_depend>rosbag</exec_depend>
   <exec_depend>rosgraph</exec_depend>
@@ -55,6 +57,8 @@
   <exec_depend>python3-rospkg</exec_depend>
   <exec_depend>roslaunch</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <!-- score_gate, the rostest checker a user's .test file runs (doc/ci.md) -->
+  <exec_depend>rostest</exec_depend>
   <!-- coding_node, the camera bag: images, depth, JPEG/PNG/compressedDepth decoding,
        solvePnP; tag rendering needs cv2.aruco -->
   <exec_depend>python3-opencv</exec_depend>
@@ -67,6 +71,8 @@
   <exec_depend>apriltag</exec_depend>
 
   <test_depend>rostest</test_depend>
+  <!-- the tests read the JUnit files subt_score check writes with catkin_test_results' reader -->
+  <test_depend>catkin</test_depend>
   <test_depend>rosunit</test_depend>
   <test_depend>rosgraph_msgs</test_depend>
   <test_depend>gtest</test_depend>

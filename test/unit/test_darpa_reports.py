@@ -300,6 +300,9 @@ def test_one_command_gives_table_i_with_the_map_and_the_differences(truth, tmp_p
     assert row[:4] == ['subt_challenge', '-', 'SLAM', '9/14']
     assert row[-2:] == ['%.1f%%' % res['map']['coverage'], '%.1f%%' % res['map']['deviation']]
     assert res['map']['alignment_given'] is True and res['map']['aligned_on'] == []
+    # what the numbers depend on: the list and the survey (no fiducials: nothing aligned)
+    assert [f['role'] for f in res['provenance']['files']] == ['ground_truth',
+                                                               'ground_truth_cloud']
     assert "DARPA's verdicts: 12 of 14 reports agree, 2 differ (DARPA's score 11, ours 9)" \
         in p.stdout
     differ = [l for l in p.stdout.splitlines() if l.startswith('  differs: ')]
