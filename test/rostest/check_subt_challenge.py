@@ -12,7 +12,6 @@ same bag: its numbers must be the live ones exactly.
 
 import json
 import os
-import subprocess
 import sys
 import time
 import unittest
@@ -28,9 +27,7 @@ sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
 from reference import challenge_expected, map_expectations  # noqa: E402
 from checking import ScoringDone, not_done  # noqa: E402
 from check_map_scoring import cloud_xyz, read_cloud_xyz  # noqa: E402
-
-SCRIPT = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.realpath(
-    __file__)))), 'scripts', 'subt_score')
+from agreement import subt_score  # noqa: E402
 
 
 class SubtChallengeCheck(unittest.TestCase):
@@ -51,11 +48,10 @@ class SubtChallengeCheck(unittest.TestCase):
             clouds = [cloud_xyz(m) for _, m, _ in bag.read_messages(topics=['/cloud'])]
         cls.map_expected = map_expectations(np.vstack(clouds), read_cloud_xyz(cls.gt_cloud))
         out = os.path.join(rospy.get_param('~out'), 'offline.json')
-        cls.offline_run = subprocess.run(
-            [sys.executable, SCRIPT, 'score', '--reports-bag', cls.bag, '--ground-truth',
-             cls.gt_csv, '--ground-truth-cloud', cls.gt_cloud, '--cloud-bag', cls.bag,
-             '--cloud-topic', '/cloud', '--json', out], stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE, text=True, timeout=300)
+        cls.offline_run, _ = subt_score(   # (as a user runs it; no deadline, a stall)
+            ['score', '--reports-bag', cls.bag, '--ground-truth', cls.gt_csv,
+             '--ground-truth-cloud', cls.gt_cloud, '--cloud-bag', cls.bag,
+             '--cloud-topic', '/cloud', '--json', out])
         cls.offline = json.load(open(out)) if os.path.exists(out) else {}
 
     def test_1_done(self):

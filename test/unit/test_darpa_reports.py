@@ -16,6 +16,7 @@ import sys
 import numpy as np
 import pytest
 
+import progress  # (test/progress.py: no deadline, a stall)
 from reference import challenge_expected, map_expectations
 from test_map_cli import cli, one_line_error  # (the CLI as a user runs it)
 from subt_scoring import darpa_reports
@@ -133,8 +134,8 @@ def test_ros2_copies_read_the_same(truth, tmp_path, storage):
     if not os.path.exists(CONVERT):
         pytest.skip('rosbags-convert is not installed (pip install rosbags, requirements.txt)')
     dst = str(tmp_path / storage)
-    p = subprocess.run([CONVERT, '--src', BAG, '--dst', dst, '--dst-storage', storage],
-                       stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=300)
+    p = progress.run([CONVERT, '--src', BAG, '--dst', dst, '--dst-storage', storage],
+                     stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     assert p.returncode == 0, p.stdout
     check_reports(darpa_reports.read_bag_reports([dst]), truth)
     bare = [os.path.join(dst, n) for n in os.listdir(dst) if not n.endswith('.yaml')]

@@ -387,12 +387,12 @@ def results_keys(tmp_path_factory):
         '--robot', 'husky:' + os.path.join(ART, 'sr_team.husky.artifacts'))
     # SubT Challenge data: reports given in darpa with DARPA's verdicts, a map in darpa
     out = tmp / 'challenge.json'
-    p = subprocess.run([sys.executable, os.path.join(ROOT, 'scripts', 'subt_score'), 'score',
-                        '--reports-bag', bag('subt_challenge.bag'), '--ground-truth',
-                        os.path.join(ART, 'subt_challenge_artifacts.csv'),
-                        '--ground-truth-cloud', bag('subt_challenge_survey.pcd'), '--cloud-bag',
-                        bag('subt_challenge.bag'), '--cloud-topic', '/cloud', '--json', str(out)],
-                       stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, timeout=300)
+    p = progress.run([sys.executable, os.path.join(ROOT, 'scripts', 'subt_score'), 'score',
+                      '--reports-bag', bag('subt_challenge.bag'), '--ground-truth',
+                      os.path.join(ART, 'subt_challenge_artifacts.csv'),
+                      '--ground-truth-cloud', bag('subt_challenge_survey.pcd'), '--cloud-bag',
+                      bag('subt_challenge.bag'), '--cloud-topic', '/cloud', '--json', str(out)],
+                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     assert p.returncode == 0, p.stderr
     keys = walk_keys(team, walk_keys(single, walk_keys(json.loads(out.read_text()), set())))
     for path, online in ONLINE_ONLY.items():

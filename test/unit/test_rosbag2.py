@@ -5,7 +5,6 @@ rosbag2 directories of both storages, plain and zstd-compressed (whole files, ea
 message, MCAP chunks), plus an lz4-chunked MCAP written with the `mcap` package, and
 the bare .db3 and .mcap files. Each must score as the ROS 1 original does (statuses
 and score equal, positions within 1e-9 m) and as this file's own reference computes
-import progress  # (test/progress.py: no deadline, a stall)
 from the generator's truth (test/reference.py). Damaged copies (truncated, bytes
 overwritten, metadata.yaml missing, naming a missing file, an unknown storage) are
 refused with one FormatError line, in a child process that must not crash.
@@ -24,6 +23,7 @@ import rosbag
 import rospy
 from tf2_msgs.msg import TFMessage
 
+import progress  # (test/progress.py: no deadline, a stall)
 from conftest import run_damage_script
 from reference import expected_reports, odom_point, read_points as points
 from subt_scoring import offline
