@@ -51,9 +51,13 @@ machine, and its last reports came after the checker had given up. The player is
   its order: the sample was lost, or the player was started past it, `rosbag play -s`),
   at once;
 - everything recorded up to its clock, once nothing at all (no TF sample, no count or
-  output from the SLAM) has come for `give_up_s` wall seconds while it was held: a
-  sample that will never come and was not followed by another of its transform, or a
-  SLAM that has stopped (its hang is logged by the node; `slam_silent`).
+  output from the SLAM) has come while it was held for `give_up_s` wall seconds, or for
+  `GIVE_UP_FACTOR` times the longest quiet stretch the run has had between two arrivals
+  when that is longer (`silence_s`): a sample that will never come and was not followed
+  by another of its transform, or a SLAM that has stopped (its hang is logged by the
+  node; `slam_silent`). A machine slow enough to leave the graph quiet for seconds
+  between two arrivals that did come has shown it: the wait grows with it, so how long
+  a working run may be quiet is measured on the run, not assumed.
 
 A sample let past that still arrives is taken as usual; one that never does is what
 `tf_delivery` reports missing. `played_window` and `in_window` restrict what is waited
@@ -76,6 +80,9 @@ DEFAULT_LEAD_MESSAGES = 1000
 #: wall seconds of complete silence (no TF, nothing from the SLAM) while held before the
 #: player is let past what it waits for: far longer than any step of a working run takes
 DEFAULT_GIVE_UP_S = 10.0
+#: the silence that lets a held player go is at least this many times the longest quiet
+#: stretch between two arrivals seen in the run
+GIVE_UP_FACTOR = 5.0
 
 
 class _Link:
@@ -232,6 +239,7 @@ class Lockstep:
         self._last_clock: Optional[Tuple[int, float]] = None
         self._last_sample_wall: Optional[float] = None
         self._last_slam_wall: Optional[float] = None
+        self._longest_quiet_s = 0.0     # the longest wall gap between two arrivals
 
     @property
     def has_slam(self):
@@ -242,7 +250,8 @@ class Lockstep:
         with self._lock:
             if count != self._processed:
                 self._processed = int(count)
-                self._last_sample_wall = self._last_slam_wall = wall_now
+                self._arrived(wall_now)
+                self._last_slam_wall = wall_now
 
     @property
     def processed_count(self):
@@ -262,7 +271,20 @@ class Lockstep:
         count = bisect.bisect_right(self._scans, int(stamp_ns))
         if count > self._processed:
             self._processed = count
-            self._last_sample_wall = self._last_slam_wall = wall_now
+            self._arrived(wall_now)
+            self._last_slam_wall = wall_now
+
+    def _arrived(self, wall_now):
+        if self._last_sample_wall is not None:
+            self._longest_quiet_s = max(self._longest_quiet_s,
+                                        wall_now - self._last_sample_wall)
+        self._last_sample_wall = wall_now
+
+    @property
+    def silence_s(self):
+        """The wall seconds of silence while held that let the player go: `give_up_s`, or
+        `GIVE_UP_FACTOR` times the longest quiet stretch seen between two arrivals."""
+        return max(self.give_up_s, GIVE_UP_FACTOR * self._longest_quiet_s)
 
     def slam_pending(self, stamp_ns):
         """True while the SLAM has still to process the first scan recorded after
@@ -278,7 +300,7 @@ class Lockstep:
         """Note samples the node took at wall time `wall_now`: (child, stamp_ns) of
         dynamic transforms."""
         with self._lock:
-            self._last_sample_wall = wall_now
+            self._arrived(wall_now)
             for child, stamp_ns in samples:
                 link = self._links.get(child)
                 if link is not None:
@@ -339,9 +361,9 @@ class Lockstep:
                 self._held_since = wall_now
                 return False
             quiet_since = max(self._held_since, self._last_sample_wall or self._held_since)
-            if wall_now - quiet_since < self.give_up_s:
+            if wall_now - quiet_since < self.silence_s:
                 return False
-            # nothing at all for give_up_s while held: what it waits for will not come
+            # nothing at all for silence_s while held: what it waits for will not come
             if scan is not None and self._progress_ns() == scan - 1:
                 self.slam_silent += 1
             for link in self._links.values():

@@ -146,10 +146,31 @@ def test_a_player_held_by_samples_that_never_come_is_let_go_after_a_silence():
     clock = stamps[9] + 2 * S
     assert not ls.check_held(clock, 100.0)             # held from now
     assert not ls.check_held(clock, 109.9)             # silent 9.9 s: still waits
-    ls.received([('arm', other[50])], 109.95)          # something came: not silent
-    assert not ls.check_held(clock, 115.0)
-    assert ls.check_held(clock, 120.0)                 # silent 10.05 s: let go
+    assert ls.silence_s == 10.0
+    ls.received([('arm', other[50])], 101.0)           # something came: not silent
+    assert ls.silence_s == 10.0                        # (1 s quiet before it: 5 s < 10 s)
+    assert not ls.check_held(clock, 110.9)
+    assert ls.check_held(clock, 111.05)                # silent 10.05 s: let go
     assert ls.progress_ns() == stamps[30] - 1          # every sample recorded up to the clock
+    assert ls.summary()['released'] == 1
+
+
+def test_the_silence_that_lets_a_player_go_grows_with_the_runs_longest_quiet_stretch():
+    # a machine so loaded that 9.95 s passed between two samples that did come: a quiet
+    # stretch of 10 s there says nothing about a sample that will not come
+    stamps = ten_hz(100)
+    other = ten_hz(100, T0 + S // 20)
+    ls = Lockstep({'base': link(stamps), 'arm': link(other, parent='base')}, lead_s=1.0,
+                  lead_messages=1000, give_up_s=10.0)
+    ls.received([('base', s) for s in stamps[:10]], 100.0)
+    ls.received([('arm', s) for s in other[:50]], 100.0)
+    clock = stamps[9] + 2 * S
+    assert not ls.check_held(clock, 100.0)
+    ls.received([('arm', other[50])], 109.95)          # 9.95 s after the one before it
+    assert ls.silence_s == pytest.approx(5 * 9.95)
+    assert not ls.check_held(clock, 120.0)             # 10.05 s: the machine is that slow
+    assert not ls.check_held(clock, 109.95 + 49.7)
+    assert ls.check_held(clock, 109.95 + 49.8)         # five times the longest: let go
     assert ls.summary()['released'] == 1
 
 
