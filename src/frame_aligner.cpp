@@ -307,6 +307,7 @@ private:
         return;  // its TF may still come
       ++next_;
       head_chain_ = ros::Time();
+      at_risk_ = false;
     }
   }
 
@@ -368,20 +369,35 @@ private:
 
     ros::Time chain;
     std::string ignored;
+    const ros::WallTime wall_now = ros::WallTime::now();
     if (tf_buffer_._getLatestCommonTime(tf_buffer_._lookupFrameNumber(config_.map_frame),
                                         tf_buffer_._lookupFrameNumber(frame), chain, &ignored) == 0 &&
         chain != head_chain_)
     {
       if (!head_chain_.isZero())
-        *waiting_since = ros::WallTime::now();
+      {
+        *waiting_since = wall_now;
+        if (at_risk_)  // the quiet stretches that count: those of a sighting that could be given up
+          longest_quiet_ = std::max(longest_quiet_, (wall_now - last_arrival_).toSec());
+        last_arrival_ = wall_now;
+      }
       head_chain_ = chain;
     }
-    const double waited_wall = (ros::WallTime::now() - *waiting_since).toSec();
-    if (passed && waited_wall >= config_.tf_wall_timeout)
+    if (passed && !at_risk_)
+    {
+      at_risk_ = true;
+      last_arrival_ = wall_now;
+    }
+    // ~tf_wall_timeout, or five times the longest quiet stretch seen between two advances
+    // of a waiting sighting's chain (a loaded machine's wait grows with it; as
+    // run_watch.Patience in the scoring node)
+    const double silence = std::max(config_.tf_wall_timeout, kQuietFactor * longest_quiet_);
+    const double waited_wall = (wall_now - *waiting_since).toSec();
+    if (passed && waited_wall >= silence)
     {
       std::ostringstream reason;
       reason << "no transform from " << frame << " to " << config_.map_frame << " at stamp " << stampText(stamp)
-             << " within " << config_.tf_timeout << " s of TF time and " << config_.tf_wall_timeout
+             << " within " << config_.tf_timeout << " s of TF time and " << silence
              << " s wall time: " << (tf_error.empty() ? "(tf2 gave no error message)" : tf_error);
       step(obs, stamp, false, reason.str());
       return true;
@@ -510,6 +526,7 @@ private:
   void startOver()
   {
     head_chain_ = ros::Time();
+    at_risk_ = false;
     sightings_.clear();
     history_.steps.clear();
     next_ = 0;
@@ -535,6 +552,10 @@ private:
   std::size_t passed_ = 0;                    // observations whose stamp ROS time has passed
   std::vector<ros::WallTime> first_passed_wall_;  // per observation: when ROS time first passed its stamp
   ros::Time head_chain_;  // the latest TF the next observation's chain had, when last seen
+  bool at_risk_ = false;          // the next observation is tf_timeout past in TF time
+  ros::WallTime last_arrival_;    // when its chain last got newer TF (or it became at risk)
+  double longest_quiet_ = 0.0;    // the longest wall gap between two such advances
+  static constexpr double kQuietFactor = 5.0;
   ros::Time last_now_;
 };
 

@@ -72,6 +72,8 @@ from typing import Dict, Optional, Tuple
 
 import numpy as np
 
+from .run_watch import Patience
+
 #: a progress stamp that never holds the player (rosbag reads the header's seconds as an
 #: int32)
 NEVER_HOLD_NS = (2 ** 31 - 1) * 1000000000
@@ -81,7 +83,7 @@ DEFAULT_LEAD_MESSAGES = 1000
 #: player is let past what it waits for: far longer than any step of a working run takes
 DEFAULT_GIVE_UP_S = 10.0
 #: the silence that lets a held player go is at least this many times the longest quiet
-#: stretch between two arrivals seen in the run
+#: stretch between two arrivals seen in the run (`run_watch.Patience`)
 GIVE_UP_FACTOR = 5.0
 
 
@@ -239,7 +241,7 @@ class Lockstep:
         self._last_clock: Optional[Tuple[int, float]] = None
         self._last_sample_wall: Optional[float] = None
         self._last_slam_wall: Optional[float] = None
-        self._longest_quiet_s = 0.0     # the longest wall gap between two arrivals
+        self._patience = Patience(self.give_up_s, GIVE_UP_FACTOR)
 
     @property
     def has_slam(self):
@@ -275,16 +277,14 @@ class Lockstep:
             self._last_slam_wall = wall_now
 
     def _arrived(self, wall_now):
-        if self._last_sample_wall is not None:
-            self._longest_quiet_s = max(self._longest_quiet_s,
-                                        wall_now - self._last_sample_wall)
+        self._patience.arrived(wall_now)
         self._last_sample_wall = wall_now
 
     @property
     def silence_s(self):
         """The wall seconds of silence while held that let the player go: `give_up_s`, or
         `GIVE_UP_FACTOR` times the longest quiet stretch seen between two arrivals."""
-        return max(self.give_up_s, GIVE_UP_FACTOR * self._longest_quiet_s)
+        return self._patience.silence_s
 
     def slam_pending(self, stamp_ns):
         """True while the SLAM has still to process the first scan recorded after
@@ -361,7 +361,7 @@ class Lockstep:
                 self._held_since = wall_now
                 return False
             quiet_since = max(self._held_since, self._last_sample_wall or self._held_since)
-            if wall_now - quiet_since < self.silence_s:
+            if not self._patience.exhausted(quiet_since, wall_now):
                 return False
             # nothing at all for silence_s while held: what it waits for will not come
             if scan is not None and self._progress_ns() == scan - 1:

@@ -18,6 +18,11 @@ the run advances and gives up only after `stall_s` wall seconds in which nothing
   t=1234.500, phase backlog, 3 of 12 reports decided, 11800 TF samples taken, the SLAM
   processed 800 of 1230 scans: waiting for TF still arriving").
 
+`Patience` is the same idea inside a node: how long a silence must last before the node
+takes what it waits for as never coming (lockstep's held player, map_scoring's map
+message whose TF has not come): a floor, or a multiple of the longest quiet stretch the
+run has had between two arrivals that did come, whichever is longer.
+
 Plain Python, no ROS: `ros_conversions.RunStatusListener` feeds it from the topic.
 """
 
@@ -31,6 +36,38 @@ CONTEXT = ('reports_total', 'slam_scans', 'detail')
 #: the default stretch without progress before a waiter gives up (wall s): longer than
 #: any single step of a run takes on a slow machine (a map's metrics, a SLAM's scan)
 DEFAULT_STALL_S = 60.0
+
+
+class Patience:
+    """The wall seconds of silence after which something awaited is taken as never coming:
+    `floor_s`, or `factor` times the longest gap seen between two `arrived` calls when that
+    is longer. A machine that has been quiet for 9 s between two samples that came has
+    shown that 10 s of quiet there says nothing; the wait grows with what the run showed."""
+    __slots__ = ('floor_s', 'factor', 'last', 'longest')
+
+    def __init__(self, floor_s, factor=5.0):
+        self.floor_s = float(floor_s)
+        self.factor = float(factor)
+        self.last: Optional[float] = None       # wall time of the latest arrival
+        self.longest = 0.0                      # the longest gap between two arrivals
+
+    def arrived(self, wall_now):
+        if self.last is not None:
+            self.longest = max(self.longest, wall_now - self.last)
+        self.last = wall_now
+
+    def restart(self, wall_now):
+        """A new wait begins: the time until the next arrival is a gap, the time before
+        it is not (a stretch with nothing awaited says nothing about the machine)."""
+        self.last = wall_now
+
+    @property
+    def silence_s(self):
+        return max(self.floor_s, self.factor * self.longest)
+
+    def exhausted(self, quiet_since, wall_now):
+        """True once `quiet_since` (wall s) is `silence_s` or more ago."""
+        return wall_now - quiet_since >= self.silence_s
 
 
 class RunWatch:

@@ -9,8 +9,10 @@ report whose inputs are complete and leaves the rest waiting:
   at or before it: it waits until the aligner has published that many steps;
 - it waits until TF covers its stamp (map <- report frame). A report whose inputs
   never arrive is given up once ROS time is `tf_timeout` past its stamp AND
-  `wall_timeout` wall seconds have passed since it fell due (so the verdict does not
-  depend on the playback rate or on machine load), or when the run has ended. "ROS
+  `wall_timeout` wall seconds have passed since it fell due, or five times the longest
+  quiet stretch seen between two advances of the chain of a report past `tf_timeout`
+  when that is longer (`run_watch.Patience`; so the verdict does not depend on the playback rate or
+  on machine load), or when the run has ended. "ROS
   time" is the older of the clock and the TF the node has received (`tf_now_ns`): TF
   that lags the clock (playback faster than the graph carries it) is waited for; and
   while the report's own chain still gets newer TF (`chain_time`: a SLAM that lags
@@ -32,6 +34,7 @@ import numpy as np
 from .alignment import AlignmentStep
 from .formats import CodedReport
 from .geometry import apply_transform
+from .run_watch import Patience
 from .scoring import NO_TRANSFORM, UNALIGNED, UNKNOWN_LABEL, ReportResult, Scorer
 
 Lookup = Callable[[str, int], Tuple[Optional[np.ndarray], str]]
@@ -50,6 +53,7 @@ class _Pending:
     due_wall: Optional[float] = None
     chain_ns: Optional[int] = None       # the latest TF its chain had, when last seen
     waited_wall: Optional[float] = None  # since when it waits with no new TF for its chain
+    at_risk_wall: Optional[float] = None  # since when TF's time is tf_timeout past its stamp
 
 
 @dataclass
@@ -70,6 +74,7 @@ class ScoringSession:
         self.use_optical_frame_report = use_optical_frame_report
         self.tf_timeout_ns = int(tf_timeout * 1e9)
         self.wall_timeout = float(wall_timeout)
+        self._patience = Patience(self.wall_timeout)
         ordered = sorted(reports, key=lambda r: (r.stamp_ns, r.line_number))
         self._fiducial_stamps = [r.stamp_ns for r in ordered if r.is_fiducial]
         self._queue: List[_Pending] = [_Pending(r) for r in ordered]
@@ -144,9 +149,16 @@ class ScoringSession:
                 if chain_ns != item.chain_ns:
                     if item.chain_ns is not None:
                         item.waited_wall = wall_now  # newer TF for its chain: still coming
+                        if item.at_risk_wall is not None:
+                            self._patience.arrived(wall_now)
                     item.chain_ns = chain_ns
-            expired = final or (horizon > r.stamp_ns + self.tf_timeout_ns
-                                and wall_now - item.waited_wall >= self.wall_timeout
+            at_risk = horizon > r.stamp_ns + self.tf_timeout_ns
+            if at_risk and item.at_risk_wall is None:
+                # the quiet stretches that count: those of a report that could be given up
+                item.at_risk_wall = wall_now
+                self._patience.restart(wall_now)
+            expired = final or (at_risk
+                                and self._patience.exhausted(item.waited_wall, wall_now)
                                 and not (tf_coming is not None and tf_coming(r.stamp_ns)))
             decision = self._decide(r, lookup, expired, edge_lookup)
             if decision is None:

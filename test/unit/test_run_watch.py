@@ -1,8 +1,8 @@
-"""run_watch.RunWatch: a waiter gives up on a run that stopped, never on one that is slow."""
+"""run_watch.RunWatch: a waiter gives up on a run that stopped, never on one that is slow; run_watch.Patience: a node waits as long as the run has shown it can be quiet."""
 
 import pytest
 
-from subt_scoring.run_watch import RunWatch
+from subt_scoring.run_watch import Patience, RunWatch
 
 T = 1566248111 * 1000000000
 
@@ -66,3 +66,17 @@ def test_a_waiters_own_counters_are_progress_too():
 def test_a_stall_must_be_positive():
     with pytest.raises(ValueError):
         RunWatch(stall_s=0)
+
+
+def test_patience_grows_with_the_longest_quiet_stretch_between_two_arrivals():
+    p = Patience(2.0)
+    assert p.silence_s == 2.0 and not p.exhausted(10.0, 11.9) and p.exhausted(10.0, 12.0)
+    p.restart(100.0)                    # a wait begins: what came before is no gap
+    p.arrived(100.3)
+    assert p.silence_s == 2.0           # 5 x 0.3 s is less than the floor
+    p.arrived(103.3)                    # a loaded machine: 3 s between two that came
+    assert p.silence_s == pytest.approx(15.0)
+    assert not p.exhausted(103.3, 118.2) and p.exhausted(103.3, 118.4)
+    p.restart(500.0)                    # 396.7 s with nothing awaited: not a gap
+    p.arrived(500.1)
+    assert p.silence_s == pytest.approx(15.0)

@@ -198,9 +198,11 @@ def test_tf_that_lags_the_clock_or_still_comes_for_the_chain_is_waited_for():
     assert go(100.0, 16 * S) == [] and go(101.9, 16 * S) == []
     chain['ns'] = int(9.9 * S)
     assert go(101.9, 16 * S) == [] and go(103.8, 16 * S) == []
-    # it has stopped: 2 wall s after its last progress the report is given up, with the
-    # edge rule tried first
-    out = go(103.95, 16 * S, edge_lookup=lambda frame, stamp_ns: (shift(9.9), ''))
+    # it has stopped: 2 wall s after its last progress, or five times the longest quiet
+    # stretch its chain had while the report could be given up (1.9 s, from 100 s to
+    # 101.9 s: 9.5 s) the report is given up, with the edge rule tried first
+    assert go(103.95, 16 * S) == [] and go(111.35, 16 * S) == []
+    out = go(111.45, 16 * S, edge_lookup=lambda frame, stamp_ns: (shift(9.9), ''))
     assert [d.result.status for d in out] == ['unaligned']   # placed (by the edge), no fit
     assert out[0].position_map == pytest.approx((10.9, 0, 0))
 
