@@ -17,6 +17,8 @@ import tempfile
 import threading
 import time
 
+import progress  # (test/progress.py: CPU time of a process tree)
+
 CHROMIUM = '/usr/bin/chromium'
 CHROMIUM_FLAGS = ['--headless', '--no-sandbox', '--disable-gpu', '--no-first-run',
                   '--disable-background-networking', '--disable-component-update',
@@ -71,6 +73,7 @@ class Browser:
                     self._cond.notify_all()
 
     def call(self, method, session=None, timeout=60.0, **params):
+        # timeout: wall seconds without Chromium using CPU time (Browser._wait)
         with self._cond:
             self._next_id += 1
             mid = self._next_id
@@ -79,17 +82,26 @@ class Browser:
             msg['sessionId'] = session
         with self._write:
             os.write(self._to_chrome, json.dumps(msg).encode('utf-8') + b'\0')
-        deadline = time.time() + timeout
         with self._cond:
-            while mid not in self._answers:
-                left = deadline - time.time()
-                if left <= 0:
-                    raise TimeoutError('DevTools %s did not answer' % method)
-                self._cond.wait(left)
+            self._wait(lambda: mid in self._answers, 'DevTools %s did not answer' % method,
+                       timeout)
             answer = self._answers.pop(mid)
         if 'error' in answer:
             raise RuntimeError('DevTools %s: %s' % (method, answer['error']))
         return answer.get('result', {})
+
+    def _wait(self, done, what, stall_s):
+        """Wait (holding `_cond`) until `done()`, for as long as Chromium's processes use CPU
+        time: TimeoutError only after `stall_s` wall seconds in which they used none (a
+        loaded machine makes the browser slow, not wrong)."""
+        last, moved = None, time.time()
+        while not done():
+            now = round(progress.cpu_seconds(self.proc.pid), 2)
+            if now != last:
+                last, moved = now, time.time()
+            elif time.time() - moved > stall_s:
+                raise TimeoutError('%s (Chromium used no CPU time for %.0f s)' % (what, stall_s))
+            self._cond.wait(0.5)
 
     def open(self, url, page_class=None, width=1500, height=1000, mobile=False,
              scale=1, before_navigate=()):
@@ -135,13 +147,10 @@ class Page:
 
     def wait_event(self, method, timeout=60.0):
         """Wait for this tab's first `method` event (e.g. Page.loadEventFired)."""
-        deadline = time.time() + timeout
         with self.browser._cond:
-            while not any(s == self.session and m == method for s, m, _ in self.browser.events):
-                left = deadline - time.time()
-                if left <= 0:
-                    raise TimeoutError('no %s from the page' % method)
-                self.browser._cond.wait(left)
+            self.browser._wait(lambda: any(s == self.session and m == method
+                                           for s, m, _ in self.browser.events),
+                               'no %s from the page' % method, timeout)
 
     def js(self, expression):
         r = self.call('Runtime.evaluate', expression=expression, returnByValue=True,

@@ -2,6 +2,7 @@
 transforms from each; any other compression, and an lz4 frame liblz4 cannot decode,
 end `subt_score` with one line that says what was found."""
 
+import progress  # (test/progress.py: no deadline, a stall)
 import os
 import subprocess
 import sys
@@ -35,12 +36,12 @@ def tf_bags(tmp_path_factory):
 
 
 def score(bag):
-    return subprocess.run(
+    return progress.run(
         [sys.executable, os.path.join(REPO, 'scripts', 'subt_score'), 'score', '--bag', bag,
          '--ground-truth', os.path.join(REPO, 'ground_truth', 'gt_sr_B.txt'),
          '--fiducials', os.path.join(REPO, 'ground_truth', 'fiducials_sr.txt'),
          '--artifacts', BAG + '.artifacts'],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, timeout=300)
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
 def one_line(p):

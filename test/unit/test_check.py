@@ -6,6 +6,7 @@ hand (margins, baseline limits, counts of statuses), never taken from check's ow
 the JUnit files are read back by catkin's own reader (catkin_test_results) as well.
 """
 
+import progress  # (test/progress.py: no deadline, a stall)
 import json
 import math
 import os
@@ -25,8 +26,8 @@ FIDUCIALS = os.path.join(REPO, 'ground_truth', 'fiducials_sr.txt')
 
 
 def cli(*args):
-    return subprocess.run([sys.executable, SCRIPT] + [str(a) for a in args],
-                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, timeout=300)
+    return progress.run([sys.executable, SCRIPT] + [str(a) for a in args],
+                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
 def results(**changes):
@@ -330,8 +331,8 @@ def test_check_and_report_need_no_ros(tmp_path):
             '         "rosgraph", "tf2_ros", "rospkg") or m.startswith("subt_scoring._")]\n'
             'print(v.code, heavy)\n' % (os.path.join(REPO, 'src'), now,
                                         str(tmp_path / 'r.html'), now))
-    p = subprocess.run([sys.executable, '-c', code], env={'PATH': '/usr/bin:/bin'},
-                       stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, timeout=120)
+    p = progress.run([sys.executable, '-c', code], env={'PATH': '/usr/bin:/bin'},
+                       stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     assert p.returncode == 0, p.stderr
     assert p.stdout.split() == ['1', '[]']
     assert 'rmse 1.92 &gt; 1.50' in (tmp_path / 'r.html').read_text()

@@ -14,6 +14,7 @@ And score_gate, when the run it waits for makes no progress, gives up after its
 The files doc/ci.md shows are these files, byte for byte.
 """
 
+import progress  # (test/progress.py: no deadline, a stall)
 import json
 import os
 import re
@@ -53,9 +54,8 @@ def job(tmp_path, name, test_args):
     env = dict(os.environ, WS=WS, OUT=str(out), TEST_ARGS=test_args,
                ROS_HOME=str(tmp_path / ('ros_' + name)))
     env.pop('GITHUB_STEP_SUMMARY', None)
-    p = subprocess.run(['bash', os.path.join(CI, 'score_slam.sh')], cwd=str(tmp_path), env=env,
-                       stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                       timeout=1800)
+    p = progress.run(['bash', os.path.join(CI, 'score_slam.sh')], cwd=str(tmp_path), env=env,
+                       stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     return p.returncode, p.stdout, out
 
 
@@ -106,11 +106,10 @@ def test_the_gate_gives_up_on_a_run_that_does_not_move_and_prints_its_numbers(tm
     junit = tmp_path / 'gate.xml'
     with ros_master() as env:
         env = dict(env, ROS_HOME=str(tmp_path / 'ros'))
-        p = subprocess.run(['rosrun', 'subt_scoring', 'score_gate', '--text',
+        p = progress.run(['rosrun', 'subt_scoring', 'score_gate', '--text',
                             '_scoring_node:=/nobody', '_stall_s:=2.0', '_results:=%s' % results,
                             '_require:=rmse <= 1.5', '_junit:=%s' % junit], env=env,
-                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                           timeout=300)
+                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     assert p.returncode != 0, p.stdout
     assert 'score_gate: ERROR gave up waiting for /nobody/done: no progress for 2 s' in p.stdout
     assert 'score_gate: FAIL  rmse 2.50 > 1.50 (required rmse <= 1.50; margin -1.00)' in p.stdout

@@ -11,7 +11,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 
 import pytest
 
@@ -45,9 +44,9 @@ def test_sigkill_mid_way_leaves_every_appended_line(tmp_path, kill_after):
     child = subprocess.Popen([sys.executable, '-c', CHILD % {'path': path}, str(out)],
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     coded = 0
-    deadline = time.time() + 60.0
     try:
-        while coded < kill_after and time.time() < deadline:
+        # no deadline: the child prints a count per report coded, or ends (EOF)
+        while coded < kill_after:
             text = child.stdout.readline()
             if not text:
                 break

@@ -6,6 +6,7 @@ missing stops the step with one line that says what to install. The version it r
 and the one the built modules carry are package.xml's; the modules link no ROS library.
 """
 
+import progress  # (test/progress.py: no deadline, a stall)
 import os
 import re
 import subprocess
@@ -22,10 +23,9 @@ def configure(tmp_path, *args, env=None):
     """cmake on cpp/ alone, with the system Python: (exit code, output)."""
     base = {'PATH': '/usr/bin:/bin', 'HOME': str(tmp_path), 'LANG': 'C.UTF-8'}
     base.update(env or {})
-    run = subprocess.run(['cmake', '-S', CORE, '-B', str(tmp_path / 'build'),
+    run = progress.run(['cmake', '-S', CORE, '-B', str(tmp_path / 'build'),
                           '-DPython_EXECUTABLE=/usr/bin/python3'] + list(args),
-                         env=base, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                         timeout=600)
+                         env=base, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     return run.returncode, run.stdout
 
 

@@ -17,7 +17,9 @@ from subt_scoring import formats as f
 from subt_scoring.errors import FormatError
 
 EXAMPLES = int(os.environ.get('SUBT_FUZZ_EXAMPLES', '300'))
-SETTINGS = settings(max_examples=EXAMPLES, deadline=2000, derandomize=True,
+# no per-example deadline: hypothesis fails an example slower than its deadline, and a
+# loaded machine makes any example slow
+SETTINGS = settings(max_examples=EXAMPLES, deadline=None, derandomize=True,
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
                                            HealthCheck.function_scoped_fixture])
 

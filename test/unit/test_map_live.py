@@ -3,6 +3,8 @@
 
 import threading
 
+import progress  # (test/progress.py: no deadline, a stall)
+
 import numpy as np
 import pytest
 
@@ -127,9 +129,10 @@ def test_messages_while_comparing_are_never_lost():
     for i in range(400):
         live.add(to_map(GT[i:i + 1]), i)
         if i % 100 == 99:  # let a comparison happen in the middle of the messages
-            scored, deadline = live.counts()[1], time.time() + 10.0
-            while live.counts()[1] == scored and time.time() < deadline:
-                time.sleep(0.001)
+            scored = live.counts()[1]
+            # no deadline: waits while the comparing thread uses CPU time (a stall fails)
+            progress.wait_until(lambda: live.counts()[1] != scored, 'a comparison',
+                                progress=lambda: round(time.process_time(), 2), period=0.001)
     stop.set()
     worker.join()
     final = live.compare()

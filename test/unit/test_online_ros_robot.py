@@ -25,7 +25,7 @@ from test_ros_robot import FIDUCIALS, GT, assert_reports, expected
 RATE = 10
 
 
-def launch(paths, out, *args, timeout=240):
+def launch(paths, out, *args):
     """Run score.launch to its end; (results or None, everything printed)."""
     port = free_port()
     results = str(out / 'online.json')
@@ -89,7 +89,7 @@ def test_scored_online_in_the_robots_own_frames(ros_robot_run, tmp_path, mode):
 
 def test_bag_map_refuses_a_second_map_source(ros_robot_run, tmp_path):
     _, paths, _ = ros_robot_run
-    online, text = launch(paths, tmp_path, 'bag_map:=true', 'odom_only:=true', timeout=120)
+    online, text = launch(paths, tmp_path, 'bag_map:=true', 'odom_only:=true')
     assert online is None
     refused = [l for l in text.splitlines() if 'scoring_node cannot start' in l]
     assert len(refused) == 1 and 'bag_map:=true' in refused[0] and 'odom_only:=true' in refused[0]

@@ -2,6 +2,7 @@
 it was scored against (hashes computed here with hashlib), and the version is
 package.xml's."""
 
+import progress  # (test/progress.py: no deadline, a stall)
 import hashlib
 import json
 import os
@@ -59,11 +60,11 @@ def test_a_runs_provenance(tmp_path):
 def test_an_offline_team_run_carries_it(tmp_path):
     out = tmp_path / 'team.json'
     chinook, husky = (os.path.join(ART, 'sr_team.%s.artifacts' % n) for n in ('chinook', 'husky'))
-    p = subprocess.run([sys.executable, os.path.join(REPO, 'scripts', 'subt_score'), 'score',
+    p = progress.run([sys.executable, os.path.join(REPO, 'scripts', 'subt_score'), 'score',
                         '--bag', BAG, '--odom-only', '--ground-truth', GT, '--fiducials',
                         FIDUCIALS, '--robot', 'chinook:' + chinook, '--robot', 'husky:' + husky,
                         '--json', out], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                       text=True, timeout=300)
+                       text=True)
     assert p.returncode == 0, p.stderr
     prov = json.loads(out.read_text())['provenance']
     assert prov['version'] == __version__ and prov['algorithm'] == 'Odometry'

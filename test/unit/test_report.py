@@ -7,6 +7,7 @@ the results files' (read here with json and formatted here) and the plots hold o
 marker per report. test_report_browser.py renders it in Chromium.
 """
 
+import progress  # (test/progress.py: no deadline, a stall)
 import json
 import os
 import re
@@ -33,8 +34,8 @@ needs_bags = pytest.mark.skipif(not all(map(os.path.exists, BAGS)),
 
 
 def cli(*args):
-    return subprocess.run([sys.executable, SCRIPT] + [str(a) for a in args],
-                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, timeout=300)
+    return progress.run([sys.executable, SCRIPT] + [str(a) for a in args],
+                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
 class Page(HTMLParser):

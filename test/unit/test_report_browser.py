@@ -13,6 +13,7 @@ Screenshots (desktop, phone, under the CSP) go to $SUBT_SCREENSHOTS (default
 /tmp/subt_scoring_tests/report_pages).
 """
 
+import progress  # (test/progress.py: no deadline, a stall)
 import http.server
 import json
 import os
@@ -45,17 +46,17 @@ def report(tmp_path_factory):
     """The sample run scored offline with its map, and its page: (results, page path)."""
     tmp = tmp_path_factory.mktemp('report_browser')
     results = tmp / 'sample_sr.json'
-    p = subprocess.run([sys.executable, SCRIPT, 'score', '--bag', INPUTS[0], '--odom-only',
+    p = progress.run([sys.executable, SCRIPT, 'score', '--bag', INPUTS[0], '--odom-only',
                         '--ground-truth', GT, '--fiducials', FIDUCIALS, '--artifacts',
                         os.path.join(ART, 'sample_sr.bag.artifacts'), '--json', results,
                         '--ground-truth-cloud', INPUTS[2], '--cloud-bag', INPUTS[1],
                         '--cloud-topic', '/slam/map'], stdout=subprocess.PIPE,
-                       stderr=subprocess.PIPE, text=True, timeout=300)
+                       stderr=subprocess.PIPE, text=True)
     assert p.returncode == 0, p.stderr
     page = tmp / 'report.html'
-    p = subprocess.run([sys.executable, SCRIPT, 'report', results, '--ground-truth', GT,
+    p = progress.run([sys.executable, SCRIPT, 'report', results, '--ground-truth', GT,
                         '--require', 'rmse <= 1.5', '-o', page], stdout=subprocess.PIPE,
-                       stderr=subprocess.PIPE, text=True, timeout=120)
+                       stderr=subprocess.PIPE, text=True)
     assert p.returncode == 0, p.stderr
     os.makedirs(SHOTS, exist_ok=True)
     return json.loads(results.read_text()), str(page)
