@@ -48,8 +48,8 @@ def rosbag_read():
 
 
 def rebuild():
-    from subt_scoring import offline
-    from subt_scoring.config import ScoringConfig
+    from subt_scoring.offline import offline
+    from subt_scoring.core.config import ScoringConfig
     from subt_scoring.maps import evaluation
     cfg = ScoringConfig(fiducials=FIDUCIALS, artifacts=CODED)
     tf = offline.TfOptions(bags=[BAG], odom_only=True)

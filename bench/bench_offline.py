@@ -38,8 +38,8 @@ try:
     import subt_scoring  # noqa: F401
 except ImportError:
     sys.path.insert(0, os.path.join(REPO, 'src'))
-from subt_scoring import offline  # noqa: E402
-from subt_scoring.config import ScoringConfig  # noqa: E402
+from subt_scoring.offline import offline  # noqa: E402
+from subt_scoring.core.config import ScoringConfig  # noqa: E402
 
 T0_NS = 1600000000 * 1000000000
 ODOM_HZ = 100

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Benchmark of the exact relative metric (subt_scoring.relative), one line per case.
+"""Benchmark of the exact relative metric (subt_scoring.core.relative), one line per case.
 
 Run after `source .ws/devel/setup.bash` with the workspace's Python:
     .venv/bin/python3 bench/bench_relative.py [--seeds 20]
@@ -32,7 +32,7 @@ except ImportError:
     sys.path.insert(0, os.path.join(HERE, '..', 'src'))
 
 from subt_scoring.formats import read_ground_truth  # noqa: E402
-from subt_scoring.relative import relative_metric  # noqa: E402
+from subt_scoring.core.relative import relative_metric  # noqa: E402
 
 GT = read_ground_truth(os.path.join(HERE, '..', 'ground_truth', 'gt_sr_B.txt'))
 Q = np.array([g.position for g in GT])

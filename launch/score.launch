@@ -217,7 +217,7 @@
     <param name="lockstep_lead" value="$(arg lockstep_lead)"/>
     <param name="unpause_player" value="true"/>
     <param name="exit_when_done" value="$(arg exit_when_done)"/>
-    <!-- draws the course's drifts (approximate, src/subt_scoring/sim/course.py) in rviz -->
+    <!-- draws the course's drifts (approximate, src/subt_scoring/core/course.py) in rviz -->
     <!-- (only sr and ex have one: the Urban courses alpha and beta are drawn without) -->
     <param name="course" value="$(eval course if course in ('sr', 'ex') else '')"/>
     <!-- playback waits until these topics have subscribers (TOPIC@NODE: that node's) -->

@@ -1,4 +1,4 @@
-# scoring_node's ~progress, the lockstep of playback (subt_scoring/lockstep.py): rosbag play,
+# scoring_node's ~progress, the lockstep of playback (subt_scoring/online/lockstep.py): rosbag play,
 # started with --rate-control-topic on this topic and --rate-control-max-delay LEAD, holds its
 # clock while the clock is more than LEAD past header.stamp, so it never runs further ahead of
 # the nodes than its queues hold and no TF is dropped.

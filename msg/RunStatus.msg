@@ -1,7 +1,7 @@
 # scoring_node's ~status: where the run is, for whoever waits for its end (the rostest
 # checkers, score_gate). Latched; published when a field changes (at most 4 times a second)
 # and once a second while none does, so a waiter tells a run that advances from one that
-# has stopped (subt_scoring/run_watch.py) without a wall-clock deadline.
+# has stopped (subt_scoring/online/run_watch.py) without a wall-clock deadline.
 Header header            # stamp: the node's ROS time (the player's /clock)
 string phase             # starting | playing | backlog | slam | map | done
 uint32 reports_decided   # coded reports decided so far (every robot's)

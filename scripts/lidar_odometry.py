@@ -1,7 +1,7 @@
 """The one rospy node behind every LiDAR odometry adapter (kiss_icp_node, genz_icp_node,
 kiss_slam_node): subscribe to the cloud, estimate, publish the correction and the Path.
 
-The estimators and the frame algebra are the ROS-free `subt_scoring.lidar_odometry`
+The estimators and the frame algebra are the ROS-free `subt_scoring.core.lidar_odometry`
 (see its docstring); this module only wires them to ROS:
 
 - subscribes to ~cloud_topic (/chinook/ouster/points, sensor_msgs/PointCloud2); clouds
@@ -21,7 +21,7 @@ The estimators and the frame algebra are the ROS-free `subt_scoring.lidar_odomet
 
 Parameters: ~cloud_topic, ~robot (chinook), ~map_frame (map), ~odom_frame
 (<robot>/odom), ~base_frame (<robot>/base), ~path_every (10), ~tf_timeout (10 s, wall
-time: how long a cloud waits for its TF), and the estimator's own (`subt_scoring.lidar_odometry.<System>.PARAMETERS`,
+time: how long a cloud waits for its TF), and the estimator's own (`subt_scoring.core.lidar_odometry.<System>.PARAMETERS`,
 e.g. ~voxel_size, ~max_range).
 """
 
@@ -37,9 +37,9 @@ from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import UInt32
 
 from subt_scoring.errors import SubtScoringError
-from subt_scoring.lidar_odometry import ESTIMATORS, OdometryTrack, make_estimator, xyz_from_cloud
-from subt_scoring.ros_conversions import (matrix_to_transform, path_message, time_to_ns,
-                                         transform_to_matrix)
+from subt_scoring.core.lidar_odometry import ESTIMATORS, OdometryTrack, make_estimator, xyz_from_cloud
+from subt_scoring.ros.ros_conversions import (matrix_to_transform, path_message, time_to_ns,
+                                              transform_to_matrix)
 
 
 class LidarOdometryNode:

@@ -53,7 +53,7 @@ def main(argv=None):
 
     from scipy.spatial import cKDTree
     from subt_scoring.maps.cloud_io import read_point_cloud
-    from subt_scoring.ros_conversions import cloud_message, ns_to_time
+    from subt_scoring.ros.ros_conversions import cloud_message, ns_to_time
     from subt_scoring.sim.run import SampleRun, _stamp, invert
 
     run = SampleRun()

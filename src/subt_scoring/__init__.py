@@ -1,7 +1,18 @@
 """subt_scoring: score SLAM by surveyed artifact positions (SubT-Tunnel, ICRA 2020).
 
-The modules under this package are ROS-free except `ros_conversions`; see the
-package README for the layering.
+Layers, lowest first; a module imports its own layer and those below it, never one
+above (test/unit/test_layering.py checks it; doc/architecture.md explains it):
+
+  base     errors, atomic, formats and the C++ modules (_umeyama, _bag_tf, _cloud_io)
+  core     what online and offline scoring share: geometry, alignment, scoring, session
+  bags     bag readers and PointCloud2 decoding
+  offline  recorded runs: TF from bags, offline scoring, sweeps, check, report, plots
+  maps     map scoring (coverage, deviation)
+  online   the live run's decisions, without ROS
+  coding   the coding web page's core
+  ros      the only modules that import rospy, tf2_ros or ROS messages
+  sim      the simulated runs (still writing ROS bags with ROS messages)
+  cli      `subt_score` (python -m subt_scoring)
 """
 
 #: The package's version, as package.xml gives it (test_provenance checks they agree):

@@ -113,8 +113,8 @@ class OutlierCheck(FaultRunCheck):
         self.assertGreater(a['rejected'][self.outlier], 9.0)
 
     def test_without_rejection_its_leave_one_out_stands_out(self):
-        from subt_scoring import offline
-        from subt_scoring.config import ScoringConfig
+        from subt_scoring.offline import offline
+        from subt_scoring.core.config import ScoringConfig
         cfg = ScoringConfig(ground_truth=rospy.get_param('~ground_truth'),
                             fiducials=rospy.get_param('~fiducials'),
                             artifacts=rospy.get_param('~artifacts'), results='/dev/null')

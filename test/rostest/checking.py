@@ -17,10 +17,10 @@ assertion messages (`not_done()`).
 
 import rospy
 
-from subt_scoring.ros_conversions import RunStatusListener
+from subt_scoring.ros.ros_conversions import RunStatusListener
 
 NODE = '/scoring_node'
-#: wall seconds without any progress before a checker gives up (subt_scoring.run_watch)
+#: wall seconds without any progress before a checker gives up (subt_scoring.online.run_watch)
 STALL_S = 60.0
 #: why the last wait ended without `done` (None: it did not)
 WHY = None

@@ -1,7 +1,7 @@
 """make test-slam: the KISS-ICP and GenZ-ICP cells on sr_lidar print the same numbers on a
 quiet machine and beside two CPU hogs (issue 22).
 
-Each cell is the sweep's (`subt_scoring.sweep.run_cell`: score.launch in its own ROS
+Each cell is the sweep's (`subt_scoring.offline.sweep.run_cell`: score.launch in its own ROS
 master, the demo's rates: KISS-ICP 3x, GenZ-ICP 2x). Playback waits for the SLAM and the
 adapters never drop a scan (the results' slam_input says so), so load must not change
 what a SLAM computes: Table I's numbers must be identical and every report's position
@@ -15,9 +15,9 @@ import textwrap
 
 import pytest
 
-from subt_scoring.results import table_rows
-from subt_scoring.sweep import RESULTS, plan, run_cell
-from subt_scoring.sweep_manifest import read_manifest
+from subt_scoring.core.results import table_rows
+from subt_scoring.offline.sweep import RESULTS, plan, run_cell
+from subt_scoring.offline.sweep_manifest import read_manifest
 
 PACKAGE = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 BAG = os.path.join(PACKAGE, 'artifacts', 'sr_lidar.bag')

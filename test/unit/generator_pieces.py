@@ -65,7 +65,8 @@ def sr_team():
 def sr_lidar():
     """The LiDAR run's first 20 s of route and odometry, and three scans (points, rings
     and the caster's float64 ranges before noise and millimetres)."""
-    from subt_scoring.sim import lidar_run, portable, runs
+    from subt_scoring.sim import lidar_run, runs
+    from subt_scoring.core import portable
     spec = lidar_run.SPEC
     states = runs.simulate_route(spec)[:1000]
     poses = runs.true_poses(states, spec.floor)

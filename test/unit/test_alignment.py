@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from subt_scoring.alignment import align_fiducials, umeyama
+from subt_scoring.core.alignment import align_fiducials, umeyama
 from subt_scoring.errors import AlignmentError
 
 

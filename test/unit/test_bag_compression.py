@@ -9,7 +9,7 @@ import sys
 import pytest
 import rosbag
 
-from subt_scoring.tf_source import read_bags
+from subt_scoring.offline.tf_source import read_bags
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 BAG = os.path.join(REPO, 'artifacts', 'sample_sr.bag')

@@ -1,4 +1,4 @@
-"""`subt_score check` and its core (subt_scoring.check): requirements, keys, lines, exit
+"""`subt_score check` and its core (subt_scoring.offline.check): requirements, keys, lines, exit
 codes, JUnit and Markdown.
 
 The expected values are read from the results files with `json` and worked out here by
@@ -15,7 +15,7 @@ import xml.etree.ElementTree as ET
 
 import pytest
 
-from subt_scoring import check as chk
+from subt_scoring.offline import check as chk
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 SCRIPT = os.path.join(REPO, 'scripts', 'subt_score')
@@ -323,7 +323,7 @@ def test_check_and_report_need_no_ros(tmp_path):
     report of a results file work there."""
     now = write(tmp_path, 'now.json', results())
     code = ('import sys; sys.path.insert(0, %r)\n'
-            'from subt_scoring import check, report, sweep\n'
+            'from subt_scoring.offline import check, report, sweep\n'
             'v = check.check(%r, ["rmse <= 1.5"])\n'
             'report.write_report(%r, [%r], verdict=v)\n'
             'heavy = [m for m in sys.modules if m.split(".")[0] in ("rospy", "rosbag", "genpy",\n'

@@ -20,7 +20,7 @@ import pytest
 from conftest import run_damage_script
 from subt_scoring import _cloud_io
 from subt_scoring.errors import FormatError, SubtScoringError
-from subt_scoring.maps.cloud import Cloud
+from subt_scoring.core.cloud import Cloud
 from subt_scoring.maps.cloud_io import read_point_cloud, write_point_cloud
 
 KINDS = [('pcd', 'ascii'), ('pcd', 'binary'), ('pcd', 'binary_compressed'), ('ply', 'ascii'),
@@ -507,7 +507,7 @@ _DAMAGE_SCRIPT = textwrap.dedent('''
     from damage import damaged_copies
     warnings.simplefilter('error')  # a warning on a damaged file is a failure too
     from subt_scoring.errors import FormatError
-    from subt_scoring.maps.cloud import Cloud
+    from subt_scoring.core.cloud import Cloud
     from subt_scoring.maps.cloud_io import read_point_cloud
     path, out, seed, count = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4])
     out += os.path.splitext(path)[1]

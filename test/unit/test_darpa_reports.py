@@ -1,4 +1,4 @@
-"""SubT Challenge data: reports and maps already in darpa (subt_scoring.darpa_reports, the
+"""SubT Challenge data: reports and maps already in darpa (subt_scoring.offline.darpa_reports, the
 `subt_challenge` bag of sim/challenge_run.py), read, scored and checked as a user does.
 
 Expectations come from the generator's truth (the positions and verdicts it wrote) and
@@ -19,9 +19,9 @@ import pytest
 import progress  # (test/progress.py: no deadline, a stall)
 from reference import challenge_expected, map_expectations
 from test_map_cli import cli, one_line_error  # (the CLI as a user runs it)
-from subt_scoring import darpa_reports
+from subt_scoring.offline import darpa_reports
 from subt_scoring.bags import RawMessage
-from subt_scoring.config import ScoringConfig
+from subt_scoring.core.config import ScoringConfig
 from subt_scoring.errors import ConfigError, FormatError
 from subt_scoring.formats import canonical_label, read_given_reports, read_ground_truth
 

@@ -232,7 +232,7 @@ CPP_PARAM = re.compile(r'''(?:readParam\(\s*\w+\s*,\s*|\.(?:param|getParam|hasPa
 
 def scoring_config_names():
     sys.path.insert(0, os.path.join(ROOT, 'src'))
-    from subt_scoring.config import ScoringConfig
+    from subt_scoring.core.config import ScoringConfig
     return list(ScoringConfig.defaults())
 
 
@@ -247,7 +247,7 @@ def literal_dict_keys(source, name):
 
 def estimator_parameter_names():
     sys.path.insert(0, os.path.join(ROOT, 'src'))
-    from subt_scoring.lidar_odometry import ESTIMATORS
+    from subt_scoring.core.lidar_odometry import ESTIMATORS
     return sorted({p for cls in ESTIMATORS.values() for p in cls.PARAMETERS})
 
 
@@ -325,14 +325,14 @@ DATA_KEYED = {'tf_repeated', 'tf_invalid', 'missing', 'contributed', 'residuals'
 # keys only a live run writes, and the file that writes each (checked to hold it, so
 # this list cannot outlive the code)
 ONLINE_ONLY = {
-    'src/subt_scoring/live.py': ['live_reports', 'live_summary', 'robot', 'frame', 'spent',
+    'src/subt_scoring/online/live.py': ['live_reports', 'live_summary', 'robot', 'frame', 'spent',
                                  'received', 'reports_left'],
-    'src/subt_scoring/tf_delivery.py': ['rate', 'bag_samples', 'received', 'missing',
+    'src/subt_scoring/online/tf_delivery.py': ['rate', 'bag_samples', 'received', 'missing',
                                         'backlog_s', 'hint', 'of', 'first_missing',
                                         'last_received', 'last_in_bag'],
     'scripts/scoring_node': ['tf_delivery', 'path_darpa', 'slam_input'],
     # a LiDAR SLAM's input and what it took (scoring_node, with slam:=)
-    'src/subt_scoring/slam_input.py': ['topic', 'scans', 'processed', 'dropped'],
+    'src/subt_scoring/online/slam_input.py': ['topic', 'scans', 'processed', 'dropped'],
     # map_scoring's ~finish: the results' "map" block of a live run
     'scripts/map_scoring': ['comparisons', 'skipped_states', 'thinned', 'export'],
 }

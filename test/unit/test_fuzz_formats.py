@@ -145,7 +145,7 @@ def test_tum_trajectories(text, tmp_path_factory):
     """TUM lines `t x y z qx qy qz qw`: parsed to what they say (unit quaternions,
     increasing stamps) or refused with the package's error naming the line."""
     from subt_scoring.errors import SubtScoringError
-    from subt_scoring.tf_source import read_tum
+    from subt_scoring.offline.tf_source import read_tum
     path = tmp_path_factory.mktemp('fuzz') / 'traj.tum'
     path.write_bytes(text.encode('utf-8', 'surrogatepass'))
     try:

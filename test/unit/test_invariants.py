@@ -18,9 +18,9 @@ import random
 import numpy as np
 import pytest
 
-from subt_scoring import offline
-from subt_scoring.config import ScoringConfig
-from subt_scoring.offline import TfOptions
+from subt_scoring.offline import offline
+from subt_scoring.core.config import ScoringConfig
+from subt_scoring.offline.offline import TfOptions
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 ARTIFACTS = os.path.join(REPO, 'artifacts')

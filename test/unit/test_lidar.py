@@ -8,8 +8,9 @@ import os
 import numpy as np
 import pytest
 
-from subt_scoring.lidar_odometry import xyz_from_cloud
-from subt_scoring.sim import course, lidar, lidar_run, run, tunnel
+from subt_scoring.core.lidar_odometry import xyz_from_cloud
+from subt_scoring.core import course
+from subt_scoring.sim import lidar, lidar_run, run, tunnel
 
 REPO = os.path.abspath(os.path.join(os.path.dirname(__file__), '..', '..'))
 ARTIFACTS = os.path.join(REPO, 'artifacts')

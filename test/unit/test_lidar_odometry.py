@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from subt_scoring.errors import ConfigError
-from subt_scoring.geometry import transform_matrix
-from subt_scoring.lidar_odometry import ESTIMATORS, OdometryTrack, make_estimator
+from subt_scoring.core.geometry import transform_matrix
+from subt_scoring.core.lidar_odometry import ESTIMATORS, OdometryTrack, make_estimator
 
 
 def pose(x, y, z, yaw):
@@ -111,7 +111,7 @@ import hashlib, sys
 import numpy as np
 sys.path[:0] = %r
 from test_lidar_odometry import drive
-from subt_scoring.lidar_odometry import make_estimator
+from subt_scoring.core.lidar_odometry import make_estimator
 poses, _ = drive(make_estimator('genz_icp', {'max_range': 30.0}), clouds=4)
 print(hashlib.sha1(np.array(poses).tobytes()).hexdigest())
 """

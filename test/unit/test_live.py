@@ -8,11 +8,11 @@ import math
 import numpy as np
 import pytest
 
-from subt_scoring.alignment import Alignment, AlignmentStep
+from subt_scoring.core.alignment import Alignment, AlignmentStep
 from subt_scoring.formats import CodedReport, SurveyedPoint
-from subt_scoring.live import PLACED, WAIT, LiveReports, place_point
-from subt_scoring.scoring import GroundTruth, Scorer
-from subt_scoring.session import ScoringSession
+from subt_scoring.online.live import PLACED, WAIT, LiveReports, place_point
+from subt_scoring.core.scoring import GroundTruth, Scorer
+from subt_scoring.core.session import ScoringSession
 
 S = 1000000000
 GT = GroundTruth([SurveyedPoint('backpack', (10.0, 0.0, 0.0)),
@@ -96,7 +96,7 @@ def test_waits_for_the_aligner_and_for_tf_then_gives_up():
 
 
 def placed(x, y=0.0):
-    from subt_scoring.live import Placement
+    from subt_scoring.online.live import Placement
     return Placement(PLACED, np.array([x, y, 0.0]))
 
 
@@ -119,7 +119,7 @@ def test_tunnel_rules_by_default_duplicates_spend_and_the_budget_ends_scoring():
 
 
 def test_unknown_unaligned_and_no_transform_spend_nothing():
-    from subt_scoring.live import Placement
+    from subt_scoring.online.live import Placement
     live = LiveReports(GT, report_limit=1)
     a = live.answer(live.add('robot_dog', 1, '', 'darpa', None))
     assert a['status'] == 'unknown_label' and a['reports_left'] == 1 and a['gt_index'] == -1

@@ -12,7 +12,7 @@ import os
 import numpy as np
 import pytest
 
-from subt_scoring.lockstep import NEVER_HOLD_NS, Lockstep
+from subt_scoring.online.lockstep import NEVER_HOLD_NS, Lockstep
 
 S = 1000000000
 T0 = 1566248111 * S
@@ -178,7 +178,7 @@ def test_nothing_to_wait_for_never_holds():
 
 def test_the_bag_readers_schedule_is_rosbags():
     rosbag = pytest.importorskip('rosbag')
-    from subt_scoring.tf_source import read_bags
+    from subt_scoring.offline.tf_source import read_bags
     path = os.path.join(ROOT, 'artifacts', 'sample_sr.bag')
     if not os.path.exists(path):
         pytest.skip('make bags first')
@@ -252,7 +252,7 @@ def test_a_slam_without_a_count_says_what_it_processed_by_its_output_stamps():
 
 
 def test_played_window_reads_rosbag_plays_start_and_duration():
-    from subt_scoring.lockstep import played_window
+    from subt_scoring.online.lockstep import played_window
     assert played_window('', T0) == (T0, None, False)
     assert played_window('-u 130', T0) == (T0, T0 + 130 * S, False)
     assert played_window(['-s', '10', '--duration=2.5', '-l'], T0) == (
@@ -265,7 +265,7 @@ def test_played_window_reads_rosbag_plays_start_and_duration():
 
 
 def test_in_window_keeps_what_the_player_plays():
-    from subt_scoring.lockstep import in_window
+    from subt_scoring.online.lockstep import in_window
     stamps = ten_hz(100)
     out = in_window({'base': link(stamps)}, stamps[10], stamps[20])
     parent, kept, records = out['base']
@@ -275,7 +275,7 @@ def test_in_window_keeps_what_the_player_plays():
 
 def test_a_bags_record_times_of_a_topic_are_rosbags():
     rosbag = pytest.importorskip('rosbag')
-    from subt_scoring.slam_input import bag_scan_times
+    from subt_scoring.online.slam_input import bag_scan_times
     path = os.path.join(ROOT, 'artifacts', 'sample_sr.bag')
     if not os.path.exists(path):
         pytest.skip('make bags first')

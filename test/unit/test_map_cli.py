@@ -170,7 +170,7 @@ def test_a_darpa_cloud_file_needs_no_tf_and_is_exact(truth, tmp_path):
 
 
 def test_a_map_frame_file_is_aligned_as_the_topic(accumulated, truth, tmp_path):
-    from subt_scoring.maps.cloud import Cloud
+    from subt_scoring.core.cloud import Cloud
     from subt_scoring.maps.cloud_io import write_point_cloud
     path = str(tmp_path / 'map.pcd')
     write_point_cloud(path, Cloud(bag_clouds(MAP_BAG, truth['topic']), 'map'))
@@ -277,7 +277,7 @@ def scan_run(tmp_path_factory):
     coded fiducial sightings align it. Returns (bag, scans, the scans in darpa by the true
     poses)."""
     import rosbag
-    from subt_scoring.ros_conversions import cloud_message, ns_to_time
+    from subt_scoring.ros.ros_conversions import cloud_message, ns_to_time
     from subt_scoring.sim import bagwriting, lidar, lidar_run, run
     r = lidar_run.LidarRun()
     T_base_sensor = lidar.mount_transform()

@@ -6,7 +6,7 @@ import threading
 import numpy as np
 import pytest
 
-from subt_scoring.maps.cloud import Cloud
+from subt_scoring.core.cloud import Cloud
 from subt_scoring.maps.live import LiveMap
 from subt_scoring.maps.metrics import GroundTruthIndex
 from subt_scoring.maps.sources import Placement, accumulate

@@ -15,10 +15,10 @@ import numpy as np
 import pytest
 
 from reference import expected_reports, kabsch, odom_point, read_points as points
-from subt_scoring import offline
-from subt_scoring.config import ScoringConfig
+from subt_scoring.offline import offline
+from subt_scoring.core.config import ScoringConfig
 from subt_scoring.formats import CodedReport
-from subt_scoring.offline import AlignerOptions, TfOptions, aligner_steps
+from subt_scoring.offline.offline import AlignerOptions, TfOptions, aligner_steps
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 ARTIFACTS = os.path.join(REPO, 'artifacts')

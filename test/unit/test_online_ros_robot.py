@@ -18,8 +18,8 @@ import subprocess
 import pytest
 
 from ros_processes import free_port, ros_env
-from subt_scoring import offline
-from subt_scoring.config import ScoringConfig
+from subt_scoring.offline import offline
+from subt_scoring.core.config import ScoringConfig
 from test_ros_robot import FIDUCIALS, GT, assert_reports, expected
 
 RATE = 10

@@ -3,9 +3,9 @@
 import numpy as np
 
 from subt_scoring.formats import SurveyedPoint
-from subt_scoring.plots import plot_results
-from subt_scoring.results import build_results
-from subt_scoring.scoring import GroundTruth, Scorer
+from subt_scoring.offline.plots import plot_results
+from subt_scoring.core.results import build_results
+from subt_scoring.core.scoring import GroundTruth, Scorer
 
 
 def count(img, rgb, tol=0.08):
@@ -36,7 +36,7 @@ def test_plot_with_no_report(tmp_path):
 
 def test_course_outline_walls_are_half_a_width_off_the_centre_line():
     from types import SimpleNamespace
-    from subt_scoring.markers import course_outline
+    from subt_scoring.core.markers import course_outline
     drift = SimpleNamespace(points=[(0.0, 0.0), (10.0, 0.0), (10.0, 20.0)], width=6.0)
     (m,) = course_outline([drift])
     assert m.kind == 'lines' and len(m.points) == 8   # 2 segments x 2 walls x 2 ends
@@ -56,7 +56,7 @@ def test_plot_into_a_path_under_a_file_is_one_error(tmp_path):
 
 def test_plot_draws_the_path_and_the_course_outline_under_the_reports(tmp_path):
     import matplotlib.image
-    from subt_scoring.plots import OUTLINE, PATH, course_of
+    from subt_scoring.offline.plots import OUTLINE, PATH, course_of
     gt = [SurveyedPoint('backpack', (60.0, 0.0, 0.0))]
     s = Scorer(GroundTruth(gt))
     s.add_position('backpack', 1000000000, (61.0, 0.5, 0.0))
@@ -74,7 +74,7 @@ def test_plot_draws_the_path_and_the_course_outline_under_the_reports(tmp_path):
 
 
 def test_overview_of_a_sweep(tmp_path):
-    from subt_scoring.plots import plot_overview
+    from subt_scoring.offline.plots import plot_overview
     gt = [SurveyedPoint('backpack', (0.0, 0.0, 0.0))]
     s = Scorer(GroundTruth(gt))
     s.add_position('backpack', 1000000000, (1.0, 1.0, 0.0))
@@ -87,7 +87,7 @@ def test_overview_of_a_sweep(tmp_path):
 def test_plot_draws_the_path_the_results_carry(tmp_path):
     """No --trajectory: the results' own path_darpa (a team's: every robot's) is drawn."""
     import matplotlib.image
-    from subt_scoring.plots import PATH, result_paths
+    from subt_scoring.offline.plots import PATH, result_paths
     gt = [SurveyedPoint('backpack', (60.0, 0.0, 0.0))]
     s = Scorer(GroundTruth(gt))
     s.add_position('backpack', 1000000000, (61.0, 0.5, 0.0))

@@ -1,4 +1,4 @@
-"""PointCloud2 decoding (maps.pointcloud2, ros_conversions.cloud_from_message) and the
+"""PointCloud2 decoding (bags.pointcloud2, ros_conversions.cloud_from_message) and the
 bag readers' point_clouds(), ROS 1 and ROS 2, against points built by hand."""
 
 import os
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from subt_scoring.errors import FormatError
-from subt_scoring.maps.pointcloud2 import xyz_points
+from subt_scoring.bags.pointcloud2 import xyz_points
 
 FLOAT32, FLOAT64, UINT16 = 7, 8, 4
 
@@ -87,7 +87,7 @@ def test_bad_layouts_are_format_errors():
 
 def test_ros_message_round_trip():
     import rospy  # noqa: F401  (genpy time)
-    from subt_scoring.ros_conversions import cloud_from_message, cloud_message
+    from subt_scoring.ros.ros_conversions import cloud_from_message, cloud_message
     msg = cloud_message(POINTS, '/map', 1566248111460000000)
     buff = __import__('io').BytesIO()
     msg.serialize(buff)
@@ -100,7 +100,7 @@ def test_ros_message_round_trip():
 
 def write_cloud_bag(path, topic='/cloud'):
     import rosbag
-    from subt_scoring.ros_conversions import cloud_message, ns_to_time
+    from subt_scoring.ros.ros_conversions import cloud_message, ns_to_time
     from subt_scoring.sim import bagwriting
     with rosbag.Bag(path, 'w') as bag:
         bag.write('/tf', bagwriting.tf_message(1000000000, 'map', 'base', (0, 0, 0, 0, 0, 0, 1)),

@@ -1,11 +1,11 @@
-"""sim.portable: accurate enough for the sim, and the generators' bytes the same whatever
+"""core.portable: accurate enough for the sim, and the generators' bytes the same whatever
 the processor's SIMD, FMA and BLAS kernels.
 
 The second part runs test/unit/generator_pieces.py (a small piece of every sample-bag
 generator's output, as md5s) in subprocesses: as the machine is, and with numpy's
 dispatched SIMD paths switched off (NPY_DISABLE_CPU_FEATURES), glibc's FMA variants of
 libm switched off (GLIBC_TUNABLES) and OpenBLAS told to use another processor's kernels
-(OPENBLAS_CORETYPE). Before sim.portable each of the three changed the bytes on an
+(OPENBLAS_CORETYPE). Before core.portable each of the three changed the bytes on an
 AVX-512 machine (the route by libm and BLAS, the LiDAR ranges by numpy's float32 sin and
 by BLAS); OPENBLAS_CORETYPE is set here only because BLAS is shown to matter.
 """
@@ -20,7 +20,7 @@ import sys
 import numpy as np
 import pytest
 
-from subt_scoring.sim import portable
+from subt_scoring.core import portable
 
 PIECES = os.path.join(os.path.dirname(os.path.abspath(__file__)), 'generator_pieces.py')
 

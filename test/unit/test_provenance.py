@@ -11,8 +11,9 @@ import xml.etree.ElementTree as ET
 
 import pytest
 
-from subt_scoring import __version__, provenance
-from subt_scoring.config import ScoringConfig
+from subt_scoring import __version__
+from subt_scoring.offline import provenance
+from subt_scoring.core.config import ScoringConfig
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 ART = os.path.join(REPO, 'artifacts')

@@ -22,8 +22,8 @@ import pytest
 import rosbag
 
 from ros_processes import ros_master, stop, subscribers, wait_until
-from subt_scoring import offline
-from subt_scoring.config import ScoringConfig
+from subt_scoring.offline import offline
+from subt_scoring.core.config import ScoringConfig
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 BAG = os.path.join(REPO, 'artifacts', 'sample_sr.bag')

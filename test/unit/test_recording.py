@@ -1,4 +1,4 @@
-"""The scoring node's recording (record:=, subt_scoring.recording), without a master.
+"""The scoring node's recording (record:=, subt_scoring.online.recording), without a master.
 
 The queue and the writer thread with a writer of this file's own (order, times, the
 .active file, a failing disk, a put that never waits), then rosbag's writer
@@ -12,7 +12,7 @@ import time
 
 import pytest
 
-from subt_scoring.recording import ACTIVE_SUFFIX, Recording, RecordingError
+from subt_scoring.online.recording import ACTIVE_SUFFIX, Recording, RecordingError
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 ARTIFACTS = os.path.join(REPO, 'artifacts')
@@ -179,8 +179,8 @@ def feed_like_the_listener(bag_path, rec, strip):
     import rosbag
     from geometry_msgs.msg import TransformStamped
     from tf2_msgs.msg import TFMessage
-    from subt_scoring.ros_conversions import strip_frames, time_to_ns
-    from subt_scoring.tf_gaps import TfGaps
+    from subt_scoring.ros.ros_conversions import strip_frames, time_to_ns
+    from subt_scoring.core.tf_gaps import TfGaps
     fed = TfGaps()
     identity = TransformStamped()
     identity.header.frame_id, identity.child_frame_id = 'map', 'chinook/odom'
@@ -202,12 +202,12 @@ def feed_like_the_listener(bag_path, rec, strip):
 @needs_bag
 def test_a_recording_written_this_way_rescores_as_what_was_fed(tmp_path):
     import rosbag
-    from subt_scoring import offline
-    from subt_scoring.config import ScoringConfig, default_strip_frames
-    from subt_scoring.offline import TfOptions
-    from subt_scoring.ros_conversions import BagWriter, time_to_ns
-    from subt_scoring.tf_delivery import recording_line
-    from subt_scoring.tf_source import read_bags
+    from subt_scoring.offline import offline
+    from subt_scoring.core.config import ScoringConfig, default_strip_frames
+    from subt_scoring.offline.offline import TfOptions
+    from subt_scoring.ros.ros_conversions import BagWriter, time_to_ns
+    from subt_scoring.online.tf_delivery import recording_line
+    from subt_scoring.offline.tf_source import read_bags
     path = str(tmp_path / 'recording.bag')
     rec = Recording(path, BagWriter)
     fed = feed_like_the_listener(BAG, rec, default_strip_frames('map', 'chinook/odom'))
@@ -241,7 +241,7 @@ def test_a_topic_taken_as_received_is_written_as_its_type(tmp_path):
     import rospy
     from nav_msgs.msg import Path
     from geometry_msgs.msg import PoseStamped
-    from subt_scoring.ros_conversions import BagWriter
+    from subt_scoring.ros.ros_conversions import BagWriter
     path = Path()
     path.header.frame_id = 'map'
     pose = PoseStamped()

@@ -1,4 +1,4 @@
-"""The exact relative metric (subt_scoring.relative) against independent references.
+"""The exact relative metric (subt_scoring.core.relative) against independent references.
 
 The references here are written separately from the module: a brute force that
 enumerates every label-consistent assignment and fits each with its own batched SVD
@@ -16,9 +16,9 @@ import pytest
 
 from subt_scoring.errors import AlignmentError
 from subt_scoring.formats import SurveyedPoint, read_ground_truth
-from subt_scoring.relative import (InfeasibleAssignment, RelativeResult, assignment_sse,
-                                   relative_metric)
-from subt_scoring.scoring import GroundTruth
+from subt_scoring.core.relative import (InfeasibleAssignment, RelativeResult, assignment_sse,
+                                        relative_metric)
+from subt_scoring.core.scoring import GroundTruth
 
 REPO = os.path.join(os.path.dirname(__file__), '..', '..')
 GT_SR_B = os.path.join(REPO, 'ground_truth', 'gt_sr_B.txt')
@@ -211,7 +211,7 @@ def test_random_motion_recovered(one_to_one):
 
 def test_final_transform_matches_cpp_umeyama():
     try:
-        from subt_scoring.alignment import umeyama
+        from subt_scoring.core.alignment import umeyama
         umeyama(np.eye(3), np.eye(3))
     except AlignmentError as e:
         pytest.skip(str(e))

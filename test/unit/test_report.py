@@ -1,4 +1,4 @@
-"""`subt_score report`: one self-contained HTML page (subt_scoring.report).
+"""`subt_score report`: one self-contained HTML page (subt_scoring.offline.report).
 
 The page is parsed here (html.parser) and held to what the CSP Jenkins serves archived
 files with lets through: no script, no event handler, no style attribute, nothing
@@ -17,8 +17,8 @@ from html.parser import HTMLParser
 import pytest
 
 from subt_scoring import __version__
-from subt_scoring.report import nice_ticks, render, Entry
-from subt_scoring.maps.top_view import runs as top_view_runs, top_view
+from subt_scoring.offline.report import nice_ticks, render, Entry
+from subt_scoring.core.top_view import runs as top_view_runs, top_view
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 SCRIPT = os.path.join(REPO, 'scripts', 'subt_score')

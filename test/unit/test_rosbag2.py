@@ -26,12 +26,12 @@ from tf2_msgs.msg import TFMessage
 import progress  # (test/progress.py: no deadline, a stall)
 from conftest import run_damage_script
 from reference import expected_reports, odom_point, read_points as points
-from subt_scoring import offline
+from subt_scoring.offline import offline
 from subt_scoring.bags import open_bag
-from subt_scoring.config import ScoringConfig
+from subt_scoring.core.config import ScoringConfig
 from subt_scoring.errors import FormatError, SubtScoringError
-from subt_scoring.offline import TfOptions
-from subt_scoring.tf_source import read_bags
+from subt_scoring.offline.offline import TfOptions
+from subt_scoring.offline.tf_source import read_bags
 from test_tf_source import tf
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
@@ -311,7 +311,7 @@ def test_damaged_copies_are_refused_in_one_line(copies, tmp_path):
 _DAMAGE_SCRIPT = textwrap.dedent('''
     import os, random, shutil, sys
     from subt_scoring.errors import FormatError, SubtScoringError
-    from subt_scoring.tf_source import read_bags
+    from subt_scoring.offline.tf_source import read_bags
     source, work, seed, count = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4])
     names = sorted(os.listdir(source))
     data = {n: open(os.path.join(source, n), 'rb').read() for n in names}
@@ -402,7 +402,7 @@ def test_tf_of_another_type_is_refused(tmp_path):
 def test_a_sweep_plays_ros1_bags_only(copies, tmp_path):
     """subt_score sweep plays each run with rosbag play: a ROS 2 bag is refused there,
     in one line, before any cell runs."""
-    from subt_scoring.sweep_manifest import read_manifest
+    from subt_scoring.offline.sweep_manifest import read_manifest
     bag = str(tmp_path / 'run.mcap')
     shutil.copy(copies['bare_mcap'], bag)
     shutil.copy(MAIN, bag + '.artifacts')

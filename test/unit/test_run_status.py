@@ -8,8 +8,8 @@ import pytest
 
 rospy = pytest.importorskip('rospy')
 
-from subt_scoring.ros_conversions import header_stamp_ns, run_status_message, run_status_state  # noqa: E402
-from subt_scoring.run_watch import RunWatch  # noqa: E402
+from subt_scoring.ros.ros_conversions import header_stamp_ns, run_status_message, run_status_state  # noqa: E402
+from subt_scoring.online.run_watch import RunWatch  # noqa: E402
 
 
 def raw(msg):

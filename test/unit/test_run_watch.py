@@ -2,7 +2,7 @@
 
 import pytest
 
-from subt_scoring.run_watch import RunWatch
+from subt_scoring.online.run_watch import RunWatch
 
 T = 1566248111 * 1000000000
 

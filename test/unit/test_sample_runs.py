@@ -1,7 +1,7 @@
 """The course-realistic sample runs (make_sample_run --run sr_B_loop | ex_B_drifts).
 
 Checks the committed artifacts/ text files are what the generator makes, that the routes
-stay inside the approximate drifts of sim.course, that every artifact is coded from 2-8 m
+stay inside the approximate drifts of core.course, that every artifact is coded from 2-8 m
 and the fiducial lines come first, that the odometry drift grows and the SLAM-like
 estimate's error stays small: the rows are computed here with this file's own Kabsch on
 the fiducials, independently of the package's alignment and scoring code. The bag is
@@ -20,7 +20,8 @@ import pytest
 from reference import kabsch, read_points
 
 from subt_scoring import formats
-from subt_scoring.sim import course, runs
+from subt_scoring.core import course
+from subt_scoring.sim import runs
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 ARTIFACTS = os.path.join(REPO, 'artifacts')

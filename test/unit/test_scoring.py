@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from subt_scoring.formats import SurveyedPoint
-from subt_scoring.results import (build_results, format_table, run_name, table_rows,
-                                  write_json_atomic)
-from subt_scoring.scoring import GroundTruth, Scorer
+from subt_scoring.core.results import (build_results, format_table, run_name, table_rows,
+                                       write_json_atomic)
+from subt_scoring.core.scoring import GroundTruth, Scorer
 
 GT = GroundTruth([
     SurveyedPoint('backpack', (0.0, 0.0, 0.0)),     # 0

@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from subt_scoring.alignment import Alignment, AlignmentStep
+from subt_scoring.core.alignment import Alignment, AlignmentStep
 from subt_scoring.formats import CodedReport, SurveyedPoint
-from subt_scoring.scoring import GroundTruth, Scorer
-from subt_scoring.session import RunMeter, ScoringSession
+from subt_scoring.core.scoring import GroundTruth, Scorer
+from subt_scoring.core.session import RunMeter, ScoringSession
 
 S = 1000000000
 GT = GroundTruth([SurveyedPoint('backpack', (10.0, 0.0, 0.0)),

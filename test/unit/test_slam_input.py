@@ -3,7 +3,7 @@
 import pytest
 
 from subt_scoring.errors import SubtScoringError
-from subt_scoring.slam_input import bag_scans, dropped_text, slam_input_block
+from subt_scoring.online.slam_input import bag_scans, dropped_text, slam_input_block
 
 TOPIC = '/chinook/ouster/points'
 

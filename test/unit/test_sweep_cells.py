@@ -5,8 +5,8 @@ import shutil
 
 import pytest
 
-from subt_scoring.sweep import CellSpec, run_cell, table_of
-from subt_scoring.sweep_manifest import Manifest, Run, System
+from subt_scoring.offline.sweep import CellSpec, run_cell, table_of
+from subt_scoring.offline.sweep_manifest import Manifest, Run, System
 
 pytestmark = pytest.mark.skipif(not shutil.which('roscore'), reason='needs ROS (roscore)')
 

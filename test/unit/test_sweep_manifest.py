@@ -8,8 +8,8 @@ import xml.etree.ElementTree as ElementTree
 import pytest
 
 from subt_scoring.errors import FormatError, SubtScoringError
-from subt_scoring.sweep import cell_launch, plan
-from subt_scoring.sweep_manifest import read_manifest
+from subt_scoring.offline.sweep import cell_launch, plan
+from subt_scoring.offline.sweep_manifest import read_manifest
 
 REPO = os.path.abspath(os.path.join(os.path.dirname(__file__), '..', '..'))
 BAG = os.path.join(REPO, 'artifacts', 'sample_sr.bag')

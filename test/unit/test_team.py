@@ -9,14 +9,14 @@ import math
 import numpy as np
 import pytest
 
-from subt_scoring.alignment import Alignment, AlignmentStep
-from subt_scoring.config import ScoringConfig, robot_names, split_robots
+from subt_scoring.core.alignment import Alignment, AlignmentStep
+from subt_scoring.core.config import ScoringConfig, robot_names, split_robots
 from subt_scoring.errors import ConfigError
 from subt_scoring.formats import CodedReport, SurveyedPoint
-from subt_scoring.results import (TEAM_TABLE_COLUMNS, format_table, is_team, table_rows)
-from subt_scoring.scoring import GroundTruth, Scorer
-from subt_scoring.team import (RobotScoring, build_team_results, robot_config, team_score,
-                               team_timeseries_rows)
+from subt_scoring.core.results import (TEAM_TABLE_COLUMNS, format_table, is_team, table_rows)
+from subt_scoring.core.scoring import GroundTruth, Scorer
+from subt_scoring.core.team import (RobotScoring, build_team_results, robot_config, team_score,
+                                    team_timeseries_rows)
 
 S = 1000000000
 GT = GroundTruth([
@@ -189,7 +189,7 @@ def test_team_results_have_robot_rows_and_a_team_row():
 def test_a_single_robots_rows_keep_their_shape():
     s = Scorer(GT)
     s.add_position('backpack', S, (3.0, 4.0, 0.0))
-    from subt_scoring.results import build_results
+    from subt_scoring.core.results import build_results
     res = build_results('one', s, None, 1.0, 2.0)
     assert not is_team(res)
     assert [len(r) for r in table_rows(res, 'SLAM')] == [7, 7]

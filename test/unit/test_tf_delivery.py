@@ -1,11 +1,11 @@
-"""Lost and late TF at fast playback (subt_scoring.tf_delivery), without a master.
+"""Lost and late TF at fast playback (subt_scoring.online.tf_delivery), without a master.
 
 The node's side is fed by hand here: what the bag holds (a TfGaps as the offline
 reader makes it) and what "arrived" (another TfGaps), with wall times.
 """
 
-from subt_scoring.tf_delivery import TfDelivery
-from subt_scoring.tf_gaps import TfGaps
+from subt_scoring.online.tf_delivery import TfDelivery
+from subt_scoring.core.tf_gaps import TfGaps
 
 S = 1000000000
 T0 = 1566248111 * S
@@ -74,7 +74,7 @@ def test_unknown_bag_reports_null_and_still_waits_for_a_backlog():
 def test_a_recording_that_lacks_received_tf_is_said_in_one_line():
     """record:=: every TF sample scoring_node took must be in the recording it wrote;
     one line names how many are not, the link that lost most, and where its loss starts."""
-    from subt_scoring.tf_delivery import recording_line
+    from subt_scoring.online.tf_delivery import recording_line
     received, recorded = TfGaps(), TfGaps()
     odom = [k * 10000000 for k in range(1, 101)]            # 100 Hz for 1 s
     slam = [k * 100000000 for k in range(1, 11)]            # 10 Hz

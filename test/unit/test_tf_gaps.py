@@ -1,8 +1,8 @@
-"""TF gaps (subt_scoring.tf_gaps): lookups across a gap wider than max_tf_gap are refused."""
+"""TF gaps (subt_scoring.core.tf_gaps): lookups across a gap wider than max_tf_gap are refused."""
 
 import numpy as np
 
-from subt_scoring.tf_gaps import TfGaps, gap_checked
+from subt_scoring.core.tf_gaps import TfGaps, gap_checked
 
 S = 1000000000
 T0 = 1500000000 * S

@@ -21,11 +21,11 @@ import tf2_py
 from geometry_msgs.msg import TransformStamped
 from tf2_msgs.msg import TFMessage
 
-from subt_scoring import tf_rules
+from subt_scoring.core import tf_rules
 from subt_scoring.formats import parse_stamp_ns
-from subt_scoring.ros_conversions import TfLookup
-from subt_scoring.tf_rules import EDGE_TOLERANCE_NS, TfRepeats, edge_stamp, tf2_stamp_ns
-from subt_scoring.tf_source import read_bags, read_tum
+from subt_scoring.ros.ros_conversions import TfLookup
+from subt_scoring.core.tf_rules import EDGE_TOLERANCE_NS, TfRepeats, edge_stamp, tf2_stamp_ns
+from subt_scoring.offline.tf_source import read_bags, read_tum
 
 S = 1000000000
 
@@ -137,7 +137,7 @@ def test_reader_prints_nothing_for_repeats(tmp_path):
         for stamp in STAMPS:
             for _ in range(3):
                 bag.write('/tf', TFMessage([tf(stamp, 'odom', 'base')]), stamp)
-    code = ('import sys; from subt_scoring.tf_source import read_bags; '
+    code = ('import sys; from subt_scoring.offline.tf_source import read_bags; '
             'print(read_bags([sys.argv[1]], strip=()).repeated_stamps)')
     out = subprocess.run([sys.executable, '-c', code, path], capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
@@ -346,7 +346,7 @@ import json, sys
 import numpy as np
 import rospy, tf2_ros
 from tf2_msgs.msg import TFMessage
-from subt_scoring.ros_conversions import TfListener, TfLookup
+from subt_scoring.ros.ros_conversions import TfListener, TfLookup
 sys.path.insert(0, sys.argv[1])
 from test_tf_rules import LOOKED_UP, LOOKUP_STAMPS, invalid_stream
 rospy.rostime.set_rostime_initialized(True)   # wall time: no master, no /clock
@@ -388,8 +388,8 @@ LOOPED = r'''
 import json, sys
 import rospy, tf2_ros
 from tf2_msgs.msg import TFMessage
-from subt_scoring import ros_conversions
-from subt_scoring.ros_conversions import TfListener, TfLookup
+from subt_scoring.ros import ros_conversions
+from subt_scoring.ros.ros_conversions import TfListener, TfLookup
 sys.path.insert(0, sys.argv[1])
 from test_tf_rules import tf
 rospy.rostime.set_rostime_initialized(True)
@@ -460,7 +460,7 @@ def test_the_end_of_a_pass_is_told_from_the_next_pass_per_transform():
     """A looped playback: after the clock jumped back, the pass's last samples still on
     their way through tf_filter are taken; a transform's first sample of the next pass
     closes it (tf_rules.PassEnd)."""
-    from subt_scoring.tf_rules import PassEnd
+    from subt_scoring.core.tf_rules import PassEnd
     S = 1000000000
     t0 = 1566248111 * S
     p = PassEnd()

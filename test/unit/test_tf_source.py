@@ -1,4 +1,4 @@
-"""TF from bags and TUM files (subt_scoring.tf_source), without a master.
+"""TF from bags and TUM files (subt_scoring.offline.tf_source), without a master.
 
 Bags are written here with rosbag; the C++ reader (subt_scoring._bag_tf) is checked
 against rosbag's own message deserialization into the scoring node's tf2_ros buffer
@@ -18,9 +18,9 @@ from std_msgs.msg import String
 from tf2_msgs.msg import TFMessage
 
 from conftest import run_damage_script
-from subt_scoring import tf_source
+from subt_scoring.offline import tf_source
 from subt_scoring.errors import FormatError, SubtScoringError
-from subt_scoring.tf_source import read_bags, read_tum
+from subt_scoring.offline.tf_source import read_bags, read_tum
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 SAMPLE_BAG = os.path.join(REPO, 'artifacts', 'sample_sr.bag')
@@ -128,7 +128,7 @@ def test_reader_equals_the_node_buffer():
     """The sample bag through rosbag's messages + strip_frames into a tf2_ros buffer, as
     the scoring node fills it during playback: the same lookups, bit for bit."""
     import tf2_ros
-    from subt_scoring.ros_conversions import TfLookup, strip_frames
+    from subt_scoring.ros.ros_conversions import TfLookup, strip_frames
     if not os.path.exists(SAMPLE_BAG):
         pytest.skip('the sample bag is made by make bags')
     reference = tf2_ros.Buffer(cache_time=rospy.Duration(7200), debug=False)
@@ -229,7 +229,7 @@ _DAMAGE_SCRIPT = textwrap.dedent('''
     import sys
     from damage import damaged_copies
     from subt_scoring.errors import FormatError
-    from subt_scoring.tf_source import read_bags
+    from subt_scoring.offline.tf_source import read_bags
     path, out, seed, count = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4])
     data = open(path, 'rb').read()
     outcomes = {'read': 0, 'refused': 0}

@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 from subt_scoring.maps.metrics import score_map
-from subt_scoring.sim import course, lidar, tunnel, tunnel_cloud
+from subt_scoring.core import course
+from subt_scoring.sim import lidar, tunnel, tunnel_cloud
 
 REPO = os.path.abspath(os.path.join(os.path.dirname(__file__), '..', '..'))
 #: where Entry 2 meets A Butt (SR): two drifts and a niche, every wall axis-aligned

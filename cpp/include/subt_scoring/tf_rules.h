@@ -2,7 +2,7 @@
 // reader (cpp/src/bag_tf_py.cpp, subt_scoring._bag_tf, over tf_buffer.h's TfBuffer) and
 // frame_aligner's listener (over tf2_ros). No ROS type here: stamps are nanoseconds as
 // tf2 stores them, a buffer is asked through a callable. The scoring node's rospy side
-// has the same rules in src/subt_scoring/tf_rules.py.
+// has the same rules in src/subt_scoring/core/tf_rules.py.
 //
 // - TfRepeats: a transform whose child already has a sample at that stamp is counted
 //   per link and not handed to tf2. tf2 ignores it anyway, but prints two lines

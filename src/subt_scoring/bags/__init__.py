@@ -1,4 +1,6 @@
-"""The bags offline scoring reads TF from: one small interface, a reader per container.
+"""Reading bags (ROS 1, rosbag2, MCAP) and decoding PointCloud2; imports the base modules and core.
+
+The bags offline scoring reads TF from: one small interface, a reader per container.
 
 `open_bag(path)` tells the container by its content, not its name:
 
@@ -66,16 +68,16 @@ class CloudMessage:
     topic: str
     frame_id: str
     stamp_ns: int
-    layout: tuple  # the arguments of maps.pointcloud2.xyz_points after `fields`
+    layout: tuple  # the arguments of bags.pointcloud2.xyz_points after `fields`
 
     def where(self):
         return '%s:%s at t=%d.%09d' % (self.path, self.topic, self.stamp_ns // 1000000000,
                                       self.stamp_ns % 1000000000)
 
     def cloud(self):
-        """The message as a `maps.cloud.Cloud` (finite points, metres, in `frame_id`)."""
-        from ..maps.cloud import Cloud
-        from ..maps.pointcloud2 import xyz_points
+        """The message as a `core.cloud.Cloud` (finite points, metres, in `frame_id`)."""
+        from ..core.cloud import Cloud
+        from .pointcloud2 import xyz_points
         points, dropped = xyz_points(*self.layout, where=self.where())
         return Cloud(points, self.frame_id.lstrip('/'), self.stamp_ns, dropped, self.where())
 

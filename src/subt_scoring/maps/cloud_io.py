@@ -55,7 +55,7 @@ import numpy as np
 
 from ..atomic import write_bytes_atomic
 from ..errors import ConfigError, FormatError, SubtScoringError
-from .cloud import Cloud, finite
+from ..core.cloud import Cloud, finite
 
 FORMATS = {'.pcd': 'PCD (PCL; DATA ascii, binary, binary_compressed)',
            '.ply': 'PLY (ascii, binary_little_endian; binary_big_endian read too)'}

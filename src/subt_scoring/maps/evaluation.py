@@ -22,7 +22,7 @@ from . import sources
 from .cloud_io import read_point_cloud
 from .metrics import (CURVE_TOLERANCES, DEFAULT_TOLERANCE, DEFAULT_VOXEL, GroundTruthIndex,
                       MapComparison)
-from .top_view import top_view
+from ..core.top_view import top_view
 
 log = logging.getLogger(__name__)
 
@@ -134,7 +134,7 @@ def map_block(metrics, ground_truth_cloud, messages, used, skipped_lines, alignm
 
 
 def comparison_top_view(comparison: MapComparison, ground_truth_points):
-    """The results' `map.top_view` of a comparison (`maps.top_view`)."""
+    """The results' `map.top_view` of a comparison (`core.top_view`)."""
     if ground_truth_points is None:
         return None
     return top_view(ground_truth_points, comparison.map_points, comparison.map_distances,
@@ -178,7 +178,7 @@ def run_placement(cfg, tf, aligner=None, source=None):
     """(Placement, fiducials aligned on) for a run: its TF (`offline.load_tf`, unless
     `source` is given) and its final alignment from the coded fiducial sightings
     (`offline.aligner_steps`, as `subt_score score`)."""
-    from .. import offline
+    from ..offline import offline
     from ..formats import read_coded_artifacts, read_fiducials
     if tf.trajectory:
         raise ConfigError('a map is placed by bag TF: give --bag/--slam-bag/--odom-only, not a '
@@ -210,7 +210,7 @@ def run_placement(cfg, tf, aligner=None, source=None):
 def darpa_path(source, placement: sources.Placement, frame, period_s=0.5):
     """(N, 3) darpa positions of `frame` every `period_s` of the run (TF and the final
     alignment, `offline.darpa_path`), for the pictures; None without TF or alignment."""
-    from ..offline import darpa_path as path_rows
+    from ..offline.offline import darpa_path as path_rows
     if source is None or placement is None:
         return None
     # (a Placement carries the alignment's T_darpa_map, all offline.darpa_path reads of it)

@@ -28,7 +28,7 @@ from typing import Callable, Dict, Iterable, Optional, Tuple
 import numpy as np
 
 from ..errors import SubtScoringError
-from .cloud import Cloud
+from ..core.cloud import Cloud
 from .metrics import VoxelGrid
 
 DARPA = 'darpa'

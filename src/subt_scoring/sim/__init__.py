@@ -1,4 +1,4 @@
-"""Simulated runs for tests and the demo (no rospy; rosbag and message classes only).
+"""Simulated runs for tests and the demo; imports every layer but cli (rosbag and message classes until issue 27's ROS-free writer).
 
 Every run writes its bag and text files through `subt_scoring.sim.bagwriting`.
 

@@ -64,9 +64,10 @@ import numpy as np
 
 from ..coding import image_codecs
 from ..errors import SubtScoringError
-from . import bagwriting, portable
+from . import bagwriting
+from ..core import portable
 from . import run as sample_run
-from .portable import matmul
+from ..core.portable import matmul
 
 WIDTH, HEIGHT = sample_run.WIDTH, sample_run.HEIGHT
 FX, FY, CX, CY = sample_run.FX, sample_run.FY, sample_run.CX, sample_run.CY

@@ -32,7 +32,7 @@ way such a bag is made:
 
 Also written: `subt_challenge_reports.csv` (the same reports as `time,type,x,y,z`, CSV)
 and `subt_challenge.truth.json` (every artifact, report and map message as generated).
-Everything is integer arithmetic, IEEE + - * / and sqrt, or `sim.portable`: the same
+Everything is integer arithmetic, IEEE + - * / and sqrt, or `core.portable`: the same
 bytes on any x86-64 machine.
 """
 
@@ -41,9 +41,10 @@ import os
 
 import numpy as np
 
-from .. import darpa_reports
-from . import bagwriting, portable, tunnel, tunnel_cloud
-from .course import Drift
+from ..offline import darpa_reports
+from . import bagwriting, tunnel, tunnel_cloud
+from ..core import portable
+from ..core.course import Drift
 
 NAME = 'subt_challenge'
 GENERATOR = 'make_challenge_run'
@@ -280,7 +281,7 @@ class ChallengeRun:
         return out, (darpa_reports.ARTIFACT_REPORT_DEFINITION, md5)
 
     def write_bag(self, path, **options):
-        from ..ros_conversions import cloud_message
+        from ..ros.ros_conversions import cloud_message
         reports, (definition, md5) = self.report_messages()
 
         class ReportType:  # what rosbag's raw write asks of a message class
@@ -302,7 +303,7 @@ class ChallengeRun:
 
     def write(self, out_dir, bag_only=False):
         """The bag and the survey cloud, and unless `bag_only` the text files."""
-        from ..maps.cloud import Cloud
+        from ..core.cloud import Cloud
         from ..maps.cloud_io import write_point_cloud
         paths = bagwriting.write_run(self, out_dir, bag_only=bag_only)
         paths['survey'] = os.path.join(out_dir, NAME + '_survey.pcd')

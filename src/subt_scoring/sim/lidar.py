@@ -8,7 +8,7 @@ deskew). Points are in the sensor frame `chinook/ouster` (x forward, y left, z u
 mounted on `chinook/base` at MOUNT_XYZ with no rotation. The cloud is unorganised
 (height 1): dropped returns are left out. Noise and dropouts are seeded per scan
 (seed, scan index), so a run is deterministic. Ranges are whole millimetres, as an Ouster
-reports them; the geometry is `sim.portable` arithmetic, so the clouds are the same bytes
+reports them; the geometry is `core.portable` arithmetic, so the clouds are the same bytes
 on every processor.
 """
 
@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from . import portable
+from ..core import portable
 
 FRAME = 'chinook/ouster'
 TOPIC = '/chinook/ouster/points'

@@ -34,7 +34,8 @@ import time
 import numpy as np
 
 from .. import formats
-from . import bagwriting, course, portable
+from . import bagwriting
+from ..core import course, portable
 from . import lidar as lidar_mod
 from . import run as base
 from . import runs

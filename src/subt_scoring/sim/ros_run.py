@@ -31,7 +31,8 @@ recorders of real robots write, each of it something the scorer must take:
 import numpy as np
 
 from .. import formats
-from . import bagwriting, course
+from . import bagwriting
+from ..core import course
 from . import run as base
 from . import runs
 

@@ -29,8 +29,8 @@ import numpy as np
 
 from .. import formats
 from . import bagwriting
-from . import portable
-from .portable import matmul, mul
+from ..core import portable
+from ..core.portable import matmul, mul
 
 ROUTE_VERSION = 1
 GENERATOR = 'make_sample_run'
@@ -186,7 +186,7 @@ class OdometryModel:
                                'translation_noise ds (n1, n2, 0); dR_est = dR Rz(e), '
                                'e = heading_bias ds + turn_scale_error dyaw + '
                                'heading_noise sqrt(ds) n3, dyaw = atan2(dR[1,0], dR[0,0]); n ~ N(0, 1) '
-                               'by Box-Muller from numpy RandomState(seed) uniforms (sim.portable), three per step'}
+                               'by Box-Muller from numpy RandomState(seed) uniforms (core.portable), three per step'}
 
 
 # --------------------------------------------------------------------------- geometry

@@ -1,7 +1,7 @@
 """Course-realistic sample runs with a SLAM-like estimate: `sr_B_loop` and `ex_B_drifts`.
 
 Next to the original `sample_sr` (subt_scoring.sim.run, unchanged), these runs follow the
-approximate drift centre-lines of `sim.course` through the real SubT Tunnel Circuit
+approximate drift centre-lines of `core.course` through the real SubT Tunnel Circuit
 survey (configuration B): in through the entrance gate (tags seen from a few metres, the
 distal tag about 30 m inside), past configuration-B artifacts (each coded from 2-8 m),
 round a loop and back over places already seen. Everything comes from one seed.
@@ -32,8 +32,9 @@ import os
 import numpy as np
 
 from .. import formats
-from . import bagwriting, course, portable
-from .portable import matmul, mul
+from . import bagwriting
+from ..core import course, portable
+from ..core.portable import matmul, mul
 from . import run as base
 
 GENERATOR = 'make_sample_run'
@@ -376,7 +377,7 @@ class CourseRun:
     def _route_truth(self):
         """The truth file's route entries every run built on this one has."""
         return {
-            'course_geometry': {'module': 'subt_scoring.sim.course', 'approximate': True,
+            'course_geometry': {'module': 'subt_scoring.core.course', 'approximate': True,
                                 'drifts': [d.as_dict() for d in self.drifts],
                                 'route_waypoints': [list(w) for w in self.spec.waypoints]},
             'start_pose': {'xy': list(self.spec.waypoints[0]),

@@ -29,7 +29,8 @@ coding are `sim.runs`'s and `sim.run`'s; only the second robot is new.
 import math
 
 from .. import formats
-from . import bagwriting, course
+from . import bagwriting
+from ..core import course
 from . import run as base
 from . import runs
 

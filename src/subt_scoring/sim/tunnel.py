@@ -1,4 +1,4 @@
-"""Tunnel geometry for the simulated LiDAR: the drifts of `sim.course` as rock surfaces.
+"""Tunnel geometry for the simulated LiDAR: the drifts of `core.course` as rock surfaces.
 
 Deterministic from a seed. The free space is a union of drift pieces, each an oriented
 rectangle in the horizontal plane (one per centre-line segment, lengthened by half a
@@ -36,9 +36,9 @@ import math
 
 import numpy as np
 
-from . import course
-from . import portable
-from .portable import matmul
+from ..core import course
+from ..core import portable
+from ..core.portable import matmul
 
 WIDTH = 4.0
 WIDTH_JITTER = 0.3

@@ -33,15 +33,15 @@ divided by ceil(length / spacing): deterministic, uniform to within a few percen
 smooth surface (the roughness stretches it by ~8 % on average). Coordinates are rounded
 to 1 mm, a real survey's resolution. Rounding alone would not make the bytes the same
 on every x86-64 processor (a value a last bit from a millimetre boundary rounds either
-way), so the arithmetic is `sim.portable`'s, which does not depend on the processor.
+way), so the arithmetic is `core.portable`'s, which does not depend on the processor.
 """
 
 import math
 
 import numpy as np
 
-from . import portable
-from .portable import matmul
+from ..core import portable
+from ..core.portable import matmul
 
 DEFAULT_SPACING = 0.1
 #: metres a point must be inside a rectangle or box to be inside it (boundaries are not)

@@ -11,10 +11,10 @@ from nav_msgs.msg import Path
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
-from .alignment import Alignment, AlignmentStep
-from .geometry import matrix_to_quaternion, transform_matrix
-from .tf_rules import (FIRST_INVALID, FIRST_REPEAT, TIME_JUMP_NS, VALID, PassEnd, TfInvalid,
-                       TfRepeats, edge_stamp, tf2_stamp_ns)
+from ..core.alignment import Alignment, AlignmentStep
+from ..core.geometry import matrix_to_quaternion, transform_matrix
+from ..core.tf_rules import (FIRST_INVALID, FIRST_REPEAT, TIME_JUMP_NS, VALID, PassEnd, TfInvalid,
+                             TfRepeats, edge_stamp, tf2_stamp_ns)
 
 _KINDS = {'sphere': Marker.SPHERE, 'cube': Marker.CUBE, 'text': Marker.TEXT_VIEW_FACING,
           'lines': Marker.LINE_LIST}
@@ -91,7 +91,7 @@ class RunStatusListener:
     def __init__(self, node='/scoring_node', stall_s=None):
         from std_msgs.msg import Bool
         from subt_scoring.msg import RunStatus
-        from .run_watch import DEFAULT_STALL_S, RunWatch
+        from ..online.run_watch import DEFAULT_STALL_S, RunWatch
         node = node.rstrip('/')
         self.done = None
         self._lock = threading.Lock()
@@ -465,10 +465,10 @@ class BagWriter:
 # ---------------------------------------------------------------------- point clouds
 
 def cloud_from_message(msg, where=''):
-    """sensor_msgs/PointCloud2 -> maps.cloud.Cloud (finite x, y, z in its frame, metres).
+    """sensor_msgs/PointCloud2 -> core.cloud.Cloud (finite x, y, z in its frame, metres).
     FormatError for a layout without x, y and z."""
-    from .maps.cloud import Cloud
-    from .maps.pointcloud2 import xyz_points
+    from ..core.cloud import Cloud
+    from ..bags.pointcloud2 import xyz_points
     stamp_ns = time_to_ns(msg.header.stamp)
     where = where or '%s at t=%d.%09d' % (msg.header.frame_id or 'PointCloud2',
                                           stamp_ns // 1000000000, stamp_ns % 1000000000)

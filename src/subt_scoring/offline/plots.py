@@ -2,7 +2,7 @@
 a sweep's overview (every system on every run).
 
 The map draws, bottom to top as rviz does: the course's drifts (grey, approximate:
-`sim.course`), the robot's path in darpa (the one the results carry, `path_darpa`; or
+`core.course`), the robot's path in darpa (the one the results carry, `path_darpa`; or
 from a TUM file, or the path the scoring node drew, recorded with record:=), the
 surveyed artifacts and fiducials, and the reports with a line to their artifact.
 matplotlib is imported here only (Agg backend, no display needed).
@@ -14,9 +14,9 @@ from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .errors import SubtScoringError
-from .formats import SurveyedPoint
-from .results import is_team
+from ..errors import SubtScoringError
+from ..formats import SurveyedPoint
+from ..core.results import is_team
 
 SURVEYED = '#2659ff'
 SCORED = '#19c819'
@@ -51,14 +51,14 @@ def result_paths(results: dict) -> List[np.ndarray]:
 def course_of(ground_truth_path):
     """The course a ground-truth file is of, from its name (gt_<course>_<config>.txt),
     when the package draws that course ('' otherwise)."""
-    from .sim.course import DRIFTS
+    from ..core.course import DRIFTS
     m = COURSE_FROM_GROUND_TRUTH.match(os.path.basename(os.fspath(ground_truth_path)))
     return m.group(1) if m and m.group(1) in DRIFTS else ''
 
 
 def _draw_outline(ax, course):
-    from .markers import course_outline
-    from .sim.course import DRIFTS
+    from ..core.markers import course_outline
+    from ..core.course import DRIFTS
     if course not in DRIFTS:
         raise SubtScoringError('course %r has no outline (known: %s)'
                                % (course, ', '.join(sorted(DRIFTS))))

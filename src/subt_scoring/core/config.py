@@ -11,7 +11,7 @@ import re
 from dataclasses import dataclass, field
 from typing import List
 
-from .errors import ConfigError
+from ..errors import ConfigError
 from .scoring import MODES, Scorer
 
 
@@ -55,14 +55,14 @@ class ScoringConfig:
     tf_cache_time: float = 7200.0     # s of TF history kept (lookups are at report stamps)
     max_tf_gap: float = 2.0           # s: a report whose TF samples around it are further
                                       # apart is not interpolated across (0: no check)
-    # several robots in one run (see subt_scoring.team): two or more `NAME` or
+    # several robots in one run (see subt_scoring.core.team): two or more `NAME` or
     # `NAME:ARTIFACTS` (a list or one whitespace-separated string); `NAME` alone takes its
     # coded artifacts from `artifacts_pattern` with {robot} replaced by the name
     robots: List[str] = field(default_factory=list)
     artifacts_pattern: str = ''
     team_mode: str = 'unique'         # the team row's mode (DARPA: each artifact once)
     # SubT Challenge data: artifact reports already in darpa, DARPA's scoring message
-    # (subt_scoring.darpa_reports), on this topic instead of coded artifacts: no
+    # (subt_scoring.offline.darpa_reports), on this topic instead of coded artifacts: no
     # fiducials, no aligner ('': coded artifacts)
     reports_topic: str = ''
     problems: List[str] = field(default_factory=list, repr=False)

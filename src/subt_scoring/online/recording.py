@@ -35,7 +35,7 @@ import threading
 from collections import Counter
 from typing import Callable, Optional
 
-from .errors import SubtScoringError
+from ..errors import SubtScoringError
 
 log = logging.getLogger(__name__)
 

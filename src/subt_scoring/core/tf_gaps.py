@@ -17,7 +17,7 @@ import bisect
 import threading
 from typing import Dict, Iterable, List, Optional, Tuple
 
-from .formats import format_stamp
+from ..formats import format_stamp
 
 
 def _frame(name):

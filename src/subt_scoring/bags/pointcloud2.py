@@ -13,7 +13,7 @@ from typing import Sequence, Tuple
 import numpy as np
 
 from ..errors import FormatError
-from .cloud import finite
+from ..core.cloud import finite
 
 #: PointField datatypes (sensor_msgs/PointField.msg) as numpy type codes
 DATATYPES = {1: 'i1', 2: 'u1', 3: 'i2', 4: 'u2', 5: 'i4', 6: 'u4', 7: 'f4', 8: 'f8'}

@@ -46,8 +46,8 @@ import xml.etree.ElementTree as ElementTree
 from dataclasses import dataclass, field
 from typing import Dict, List, Optional, Tuple
 
-from .errors import FormatError, SubtScoringError
-from .lidar_odometry import ESTIMATORS
+from ..errors import FormatError, SubtScoringError
+from ..core.lidar_odometry import ESTIMATORS
 
 BUILTIN_SYSTEMS = ('odom_only', 'replay') + tuple(sorted(ESTIMATORS))
 SYSTEMS = BUILTIN_SYSTEMS + ('launch',)
@@ -220,8 +220,8 @@ def _file(node: _Node, base, what):
 
 def read_manifest(path) -> Manifest:
     """Read and check a manifest; raises FormatError naming the line of a problem."""
-    from .bags import open_bag
-    from .bags.ros1 import Ros1Bag
+    from ..bags import open_bag
+    from ..bags.ros1 import Ros1Bag
     yaml = _yaml()
     path = os.fspath(path)
     try:

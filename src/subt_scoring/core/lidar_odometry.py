@@ -33,7 +33,7 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .errors import ConfigError
+from ..errors import ConfigError
 
 
 def xyz_from_cloud(msg):

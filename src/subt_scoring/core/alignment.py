@@ -10,8 +10,8 @@ from typing import Dict, List, Optional, Sequence
 
 import numpy as np
 
-from .errors import AlignmentError
-from .formats import fiducial_id
+from ..errors import AlignmentError
+from ..formats import fiducial_id
 
 
 @dataclass
@@ -54,7 +54,7 @@ class AlignmentStep:
 
 def _umeyama():
     try:
-        from . import _umeyama
+        from .. import _umeyama
     except ImportError as e:  # not built: the C++ module comes from catkin_make
         raise AlignmentError('the C++ Umeyama module is not built (%s); run catkin_make' % e)
     return _umeyama

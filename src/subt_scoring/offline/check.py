@@ -31,10 +31,10 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from typing import Dict, List, Optional, Sequence, Tuple
 
-from . import __version__
-from .errors import SubtScoringError
+from .. import __version__
+from ..errors import SubtScoringError
 from .provenance import describe as describe_provenance
-from .results import format_table, is_team, read_results, table_rows, with_map_columns
+from ..core.results import format_table, is_team, read_results, table_rows, with_map_columns
 
 OPERATORS = ('>=', '<=', '==', '>', '<')
 NEGATION = {'>=': '<', '>': '<=', '<=': '>', '<': '>=', '==': '!='}

@@ -30,7 +30,7 @@ from typing import Callable, Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from .alignment import AlignmentStep
-from .formats import CodedReport
+from ..formats import CodedReport
 from .geometry import apply_transform
 from .scoring import NO_TRANSFORM, UNALIGNED, UNKNOWN_LABEL, ReportResult, Scorer
 

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from typing import Dict, List, Optional, Sequence, Tuple
 
 from .config import ScoringConfig
-from .formats import CodedReport
+from ..formats import CodedReport
 from .results import SUMMARY_KEYS, alignment_json, build_results, run_name
 from .scoring import UNKNOWN_LABEL, GroundTruth, ReportResult, Scorer
 from .session import Decision, RunMeter, ScoringSession

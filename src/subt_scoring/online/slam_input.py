@@ -18,7 +18,7 @@ from typing import List, Optional
 def bag_scans(bags, topic) -> Optional[int]:
     """Messages on `topic` over the bags (paths), from their index; None when a bag's
     container does not say. Raises SubtScoringError for an unreadable bag."""
-    from .bags import open_bag
+    from ..bags import open_bag
     total = 0
     for path in bags:
         count = open_bag(path, need_tf=False).message_count(topic)
@@ -31,7 +31,7 @@ def bag_scans(bags, topic) -> Optional[int]:
 def bag_scan_times(bags, topic) -> Optional[List[int]]:
     """The record times (ns, sorted) of the messages on `topic` over the bags (paths),
     from their index; None when a bag's container does not say."""
-    from .bags import open_bag
+    from ..bags import open_bag
     times = []
     for path in bags:
         t = open_bag(path, need_tf=False).record_times(topic)

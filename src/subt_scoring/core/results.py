@@ -16,9 +16,9 @@ import os
 from typing import List, Optional, Sequence, Tuple
 
 from .alignment import Alignment
-from .atomic import write_text_atomic
-from .errors import SubtScoringError
-from .formats import format_timeseries_row, timeseries_header
+from ..atomic import write_text_atomic
+from ..errors import SubtScoringError
+from ..formats import format_timeseries_row, timeseries_header
 from .scoring import Scorer
 
 SUMMARY_KEYS = ('score', 'reports', 'rmse', 'min_error', 'max_error', 'score_2d', 'rmse_2d',
@@ -280,7 +280,7 @@ def with_map_columns(rows_per_file: Sequence[Tuple[dict, List[List[str]]]]):
 
 
 def is_team(results: dict):
-    """True for the results of several robots (see subt_scoring.team)."""
+    """True for the results of several robots (see subt_scoring.core.team)."""
     return isinstance(results.get('robots'), dict) and 'team' in results
 
 

@@ -26,9 +26,9 @@ from typing import Callable, List, Optional, Tuple
 
 import numpy as np
 
-from .geometry import apply_transform
-from .markers import GREEN, RED, MarkerSpec
-from .scoring import NO_TRANSFORM, UNALIGNED, UNKNOWN_LABEL, ReportResult, Scorer
+from ..core.geometry import apply_transform
+from ..core.markers import GREEN, RED, MarkerSpec
+from ..core.scoring import NO_TRANSFORM, UNALIGNED, UNKNOWN_LABEL, ReportResult, Scorer
 
 #: Placement outcomes besides UNALIGNED and NO_TRANSFORM.
 PLACED = 'placed'

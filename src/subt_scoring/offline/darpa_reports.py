@@ -39,12 +39,12 @@ from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .config import ScoringConfig
-from .errors import ConfigError, FormatError, SubtScoringError
-from .formats import (canonical_label, format_stamp, read_given_reports, read_ground_truth,
-                      timeseries_text)
-from .results import build_results
-from .scoring import GroundTruth, ReportResult
+from ..core.config import ScoringConfig
+from ..errors import ConfigError, FormatError, SubtScoringError
+from ..formats import (canonical_label, format_stamp, read_given_reports, read_ground_truth,
+                       timeseries_text)
+from ..core.results import build_results
+from ..core.scoring import GroundTruth, ReportResult
 
 log = logging.getLogger(__name__)
 
@@ -148,7 +148,7 @@ def report_from_message(msg, raw) -> DarpaReport:
 
 def decode_reports(raws, decoder=None) -> List[DarpaReport]:
     """The reports of `bags.RawMessage`s, in their order."""
-    from .bags.typed import MessageDecoder
+    from ..bags.typed import MessageDecoder
     decoder = decoder or MessageDecoder()
     return [report_from_message(decoder.decode(raw, ARTIFACT_REPORT_DEFINITION), raw)
             for raw in raws]
@@ -157,7 +157,7 @@ def decode_reports(raws, decoder=None) -> List[DarpaReport]:
 def read_bag_reports(paths, topic=DEFAULT_TOPIC) -> List[DarpaReport]:
     """The reports on `topic` of one or more bags (any container `bags.open_bag` reads),
     in record order."""
-    from .bags import open_bag
+    from ..bags import open_bag
     raws = []
     for path in paths:
         bag = open_bag(path, need_tf=None)
@@ -182,7 +182,7 @@ def read_file_reports(path) -> List[DarpaReport]:
 
 def bags_span_ns(paths):
     """(first, last) record time (ns) over the bags' messages, from their indexes."""
-    from .bags import open_bag
+    from ..bags import open_bag
     bags = [open_bag(p, need_tf=None) for p in paths]
     return min(b.start_ns for b in bags), max(b.end_ns for b in bags)
 
@@ -225,7 +225,7 @@ class DarpaReportScoring:
 
     def add_raw(self, raw):
         """Decode a `bags.RawMessage` of DARPA's scoring message and `add` it."""
-        from .bags.typed import MessageDecoder
+        from ..bags.typed import MessageDecoder
         self._decoder = self._decoder or MessageDecoder()
         (report,) = decode_reports([raw], self._decoder)
         return self.add(report)
@@ -242,7 +242,7 @@ class DarpaReportScoring:
         else:
             result = self.scorer.add_unknown(report.label, report.stamp_ns)
         if result.matched:
-            from .relative import relative_metric
+            from ..core.relative import relative_metric
             self._placed.append((report.label, np.asarray(report.position, dtype=float)))
             self.relative = relative_metric(self._placed, self.ground_truth,
                                             warm_start=self.relative, node_limit=20000,

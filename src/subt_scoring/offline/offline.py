@@ -35,21 +35,21 @@ from typing import Dict, List, Optional, Sequence
 import numpy as np
 
 from . import provenance
-from .alignment import AlignmentStep, align_fiducials
-from .atomic import write_text_atomic
-from .config import ScoringConfig, default_strip_frames, frame_problem
-from .errors import AlignmentError, ConfigError, SubtScoringError
-from .formats import (CodedReport, fiducial_id, format_stamp, read_coded_artifacts,
-                      read_fiducials, read_ground_truth, timeseries_text)
-from .geometry import apply_transform
-from .results import (build_results, format_table, path_rows, run_name, table_rows,
-                      with_map_columns, write_json_atomic)
-from .scoring import GroundTruth, Scorer
-from .session import Decision, report_point
-from .team import (RobotScoring, build_team_results, robot_config, team_run_name, team_score,
-                   team_timeseries_rows)
-from .tf_gaps import gap_checked
-from .tf_rules import invalid_text, repeat_text
+from ..core.alignment import AlignmentStep, align_fiducials
+from ..atomic import write_text_atomic
+from ..core.config import ScoringConfig, default_strip_frames, frame_problem
+from ..errors import AlignmentError, ConfigError, SubtScoringError
+from ..formats import (CodedReport, fiducial_id, format_stamp, read_coded_artifacts,
+                       read_fiducials, read_ground_truth, timeseries_text)
+from ..core.geometry import apply_transform
+from ..core.results import (build_results, format_table, path_rows, run_name, table_rows,
+                            with_map_columns, write_json_atomic)
+from ..core.scoring import GroundTruth, Scorer
+from ..core.session import Decision, report_point
+from ..core.team import (RobotScoring, build_team_results, robot_config, team_run_name, team_score,
+                         team_timeseries_rows)
+from ..core.tf_gaps import gap_checked
+from ..core.tf_rules import invalid_text, repeat_text
 from .tf_source import Progress, format_tum_line, read_bags, read_path, read_tum
 
 log = logging.getLogger(__name__)

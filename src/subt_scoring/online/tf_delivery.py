@@ -34,8 +34,8 @@ from typing import Dict, Optional
 
 import numpy as np
 
-from .formats import format_stamp
-from .tf_gaps import TfGaps
+from ..formats import format_stamp
+from ..core.tf_gaps import TfGaps
 
 
 def expected_samples(schedule) -> Dict[str, tuple]:

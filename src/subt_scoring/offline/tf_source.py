@@ -33,13 +33,13 @@ from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from . import _bag_tf
-from .bags import Bag, Progress, no_such_file, open_bag
-from .errors import FormatError, SubtScoringError
-from .formats import format_stamp, parse_stamp_ns
-from .geometry import matrix_to_quaternion, transform_matrix
-from .tf_gaps import TfGaps
-from .tf_rules import EDGE_TOLERANCE_NS
+from .. import _bag_tf
+from ..bags import Bag, Progress, no_such_file, open_bag
+from ..errors import FormatError, SubtScoringError
+from ..formats import format_stamp, parse_stamp_ns
+from ..core.geometry import matrix_to_quaternion, transform_matrix
+from ..core.tf_gaps import TfGaps
+from ..core.tf_rules import EDGE_TOLERANCE_NS
 
 
 log = logging.getLogger(__name__)

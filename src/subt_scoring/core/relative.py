@@ -42,7 +42,7 @@ of a node at once with numpy's batched SVD. Pruning only fires when a bound exce
 the incumbent by more than a rounding margin, so rounding cannot cut the optimum.
 
 These bounds use a numpy Kabsch of this module rather than the package's C++ Umeyama
-(`subt_scoring.alignment.umeyama`): inside the search most partial sets have one or
+(`subt_scoring.core.alignment.umeyama`): inside the search most partial sets have one or
 two pairs or are collinear, which the C++ fit (a fiducial alignment, which must refuse
 degenerate geometry) rejects, while here their optimal SSE is exactly what is needed.
 The final transform is computed with the same numpy Kabsch on the final assignment:
@@ -85,8 +85,8 @@ from typing import List, Optional, Sequence
 
 import numpy as np
 
-from .errors import SubtScoringError
-from .formats import SurveyedPoint
+from ..errors import SubtScoringError
+from ..formats import SurveyedPoint
 
 __all__ = ['RelativeResult', 'InfeasibleAssignment', 'relative_metric', 'kabsch',
            'assignment_sse']
@@ -418,7 +418,7 @@ def relative_metric(reports: Sequence, ground_truth, one_to_one: bool = False,
 
     `reports`: a sequence of (label, position) pairs, or of objects with `label` and
     `position` attributes; positions (3,) in the SLAM map frame, metres.
-    `ground_truth`: a `subt_scoring.scoring.GroundTruth` or a list of `SurveyedPoint`.
+    `ground_truth`: a `subt_scoring.core.scoring.GroundTruth` or a list of `SurveyedPoint`.
     `one_to_one`: each surveyed artifact serves at most one report
     (`InfeasibleAssignment` when impossible).
     `node_limit`, `time_limit_s` (None for no limit): past either, the best assignment

@@ -33,10 +33,11 @@ from typing import Callable, Dict, List, Optional
 import xml.etree.ElementTree as ElementTree
 from xml.sax.saxutils import quoteattr
 
-from .atomic import write_text_atomic
-from .errors import ConfigError, SubtScoringError
-from .formats import read_coded_artifacts
-from .results import format_table, read_results, results_problem, table_rows, with_map_columns
+from ..atomic import write_text_atomic
+from ..errors import ConfigError, SubtScoringError
+from ..formats import read_coded_artifacts
+from ..core.results import (format_table, read_results, results_problem, table_rows,
+                            with_map_columns)
 from .sweep_manifest import ESTIMATORS, Manifest, Run, System
 
 log = logging.getLogger(__name__)
@@ -478,7 +479,7 @@ def read_output(out_dir) -> List[SweepCell]:
 
 def plot_cell(directory, run: Run):
     """The cell's top-down plot, with the robot's path from its recording."""
-    from .formats import read_fiducials, read_ground_truth
+    from ..formats import read_fiducials, read_ground_truth
     from .plots import plot_results, recorded_path
     results = read_results(os.path.join(directory, RESULTS))
     path = recorded_path(os.path.join(directory, RECORDING))

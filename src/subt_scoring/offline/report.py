@@ -24,12 +24,12 @@ import os
 from dataclasses import dataclass, field
 from typing import List, Optional, Sequence, Tuple
 
-from . import __version__
+from .. import __version__
 from .check import algorithm_of
-from .errors import SubtScoringError
-from .maps.top_view import INLIER, OUTLIER, SURVEY, runs as top_view_runs
-from .results import (MAP_TABLE_COLUMNS, TABLE_COLUMNS, TEAM_TABLE_COLUMNS, has_map, is_team,
-                      map_cells, read_results, table_rows, with_map_columns)
+from ..errors import SubtScoringError
+from ..core.top_view import INLIER, OUTLIER, SURVEY, runs as top_view_runs
+from ..core.results import (MAP_TABLE_COLUMNS, TABLE_COLUMNS, TEAM_TABLE_COLUMNS, has_map, is_team,
+                            map_cells, read_results, table_rows, with_map_columns)
 
 SCORED = '#17a317'
 MISSED = '#d81b1b'
@@ -717,8 +717,8 @@ def entries_of(specs: Sequence[str]):
 def write_report(out_path, specs: Sequence[str], ground_truth=None, verdict=None, title=None):
     """Read the results (`entries_of`), the surveyed artifacts file `ground_truth` (or
     None) and write the page to `out_path` atomically; returns the entries drawn."""
-    from .atomic import write_text_atomic
-    from .formats import read_ground_truth
+    from ..atomic import write_text_atomic
+    from ..formats import read_ground_truth
     entries, sweep = entries_of(specs)
     gt = read_ground_truth(ground_truth) if ground_truth else ()
     write_text_atomic(out_path, render(entries, gt, verdict, sweep, title))

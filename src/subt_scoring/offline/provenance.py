@@ -15,7 +15,7 @@ import hashlib
 import os
 from typing import Dict, List, Optional, Tuple
 
-from . import __version__
+from .. import __version__
 
 TOOL = 'subt_scoring'
 

@@ -22,7 +22,7 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .formats import SurveyedPoint
+from ..formats import SurveyedPoint
 
 SCORED = 'scored'
 MISSED = 'missed'
