@@ -37,7 +37,8 @@ from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import UInt32
 
 from subt_scoring.errors import SubtScoringError
-from subt_scoring.core.lidar_odometry import ESTIMATORS, OdometryTrack, make_estimator, xyz_from_cloud
+from subt_scoring.core.lidar_odometry import (ESTIMATORS, OdometryTrack, make_estimator,
+                                              xyz_from_cloud)
 from subt_scoring.ros.ros_conversions import (matrix_to_transform, path_message, time_to_ns,
                                               transform_to_matrix)
 
