@@ -261,8 +261,13 @@ def error_line(rc, stderr, argv):
     return line
 
 
-with open(SCRIPT, encoding='utf-8') as _f:
-    KNOWN_OPTIONS = set(re.findall(r"'(--[a-z][a-z-]+)'", _f.read())) | {'command'}
+# every option the CLI defines or names in a message (subt_scoring.cli, a module per subcommand)
+CLI_SOURCES = os.path.join(REPO, 'src', 'subt_scoring', 'cli')
+KNOWN_OPTIONS = {'command'}
+for _name in sorted(os.listdir(CLI_SOURCES)):
+    if _name.endswith('.py'):
+        with open(os.path.join(CLI_SOURCES, _name), encoding='utf-8') as _f:
+            KNOWN_OPTIONS |= set(re.findall(r"'(--[a-z][a-z-]+)'", _f.read()))
 
 def outcome_kind(line):
     """A coarse class of an error line, for hypothesis' statistics."""
