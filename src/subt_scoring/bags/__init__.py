@@ -1,4 +1,5 @@
-"""Reading bags (ROS 1, rosbag2, MCAP) and decoding PointCloud2; imports the base modules and core.
+"""Reading bags (ROS 1, rosbag2, MCAP) and decoding PointCloud2; imports the base modules and
+core.
 
 The bags offline scoring reads TF from: one small interface, a reader per container.
 

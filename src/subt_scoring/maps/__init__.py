@@ -1,4 +1,5 @@
-"""Maps scored against the survey (coverage, deviation; the paper's Fig. 6); imports the base modules, core, bags and offline.
+"""Maps scored against the survey (coverage, deviation; the paper's Fig. 6); imports the base
+modules, core, bags and offline.
 
 ROS-free. A SLAM's map and the surveyors' point cloud are `core.cloud.Cloud`s (an (N, 3)
 array of metres and the frame it is in); `cloud_io` reads and writes them (PCD, PLY);

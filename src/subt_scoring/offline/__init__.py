@@ -1,1 +1,2 @@
-"""Scoring recorded runs: TF from bags, offline scoring, DARPA reports, sweeps, the CI gate, reports, plots; imports the base modules, core and bags."""
+"""Scoring recorded runs: TF from bags, offline scoring, DARPA reports, sweeps, the CI gate,
+reports, plots; imports the base modules, core and bags."""

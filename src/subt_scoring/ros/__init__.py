@@ -1,1 +1,2 @@
-"""The only modules that import rospy, tf2_ros or ROS messages: conversions between ROS messages and the core's types; may import every layer below sim."""
+"""The only modules that import rospy, tf2_ros or ROS messages: conversions between ROS
+messages and the core's types; may import every layer below sim."""

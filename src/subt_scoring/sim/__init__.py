@@ -1,4 +1,5 @@
-"""Simulated runs for tests and the demo; imports every layer but cli (rosbag and message classes until issue 27's ROS-free writer).
+"""Simulated runs for tests and the demo; imports every layer but cli (rosbag and message
+classes until issue 27's ROS-free writer).
 
 Every run writes its bag and text files through `subt_scoring.sim.bagwriting`.
 
