@@ -122,10 +122,11 @@ function(subt_generated_bag target output script)
 endfunction()
 
 set(SIM src/${PROJECT_NAME}/sim)
+set(CORE src/${PROJECT_NAME}/core)
 # the short sample run the rostests play (2 MB, a few seconds)
 subt_generated_bag(sample_run artifacts/sample_sr.bag scripts/make_sample_run
   ARGS --out-dir ${PROJECT_SOURCE_DIR}/artifacts --bag-only
-  DEPENDS ${SIM}/run.py ${SIM}/portable.py)
+  DEPENDS ${SIM}/run.py ${CORE}/portable.py)
 # fault variants of the sample run for the faults_*.test rostests (artifacts/faults/)
 subt_generated_bag(fault_bags artifacts/faults/sample_sr_tf.bag test/make_fault_bags.py
   ARGS --out-dir ${PROJECT_SOURCE_DIR}/artifacts/faults
@@ -133,20 +134,20 @@ subt_generated_bag(fault_bags artifacts/faults/sample_sr_tf.bag test/make_fault_
 # sr_B_loop with its SLAM-like estimate (the demo and sample_run_slam)
 subt_generated_bag(sample_run_sr_B_loop artifacts/sr_B_loop.bag scripts/make_sample_run
   ARGS --run sr_B_loop --out-dir ${PROJECT_SOURCE_DIR}/artifacts --bag-only
-  DEPENDS ${SIM}/run.py ${SIM}/runs.py ${SIM}/course.py ${SIM}/portable.py)
+  DEPENDS ${SIM}/run.py ${SIM}/runs.py ${CORE}/course.py ${CORE}/portable.py)
 # sr_lidar (simulated Ouster) for KISS-ICP: 140 MB, about a minute
 subt_generated_bag(sample_run_sr_lidar artifacts/sr_lidar.bag scripts/make_lidar_run
   ARGS --out-dir ${PROJECT_SOURCE_DIR}/artifacts --bag-only
   DEPENDS ${SIM}/lidar_run.py ${SIM}/lidar.py ${SIM}/tunnel.py ${SIM}/run.py ${SIM}/runs.py
-          ${SIM}/course.py ${SIM}/portable.py)
+          ${CORE}/course.py ${CORE}/portable.py)
 # sr_team: two robots (chinook, husky) in one run, in a few seconds
 subt_generated_bag(sample_run_sr_team artifacts/sr_team.bag scripts/make_team_run
   ARGS --out-dir ${PROJECT_SOURCE_DIR}/artifacts --bag-only
-  DEPENDS ${SIM}/team_run.py ${SIM}/bagwriting.py ${SIM}/run.py ${SIM}/runs.py ${SIM}/portable.py)
+  DEPENDS ${SIM}/team_run.py ${SIM}/bagwriting.py ${SIM}/run.py ${SIM}/runs.py ${CORE}/portable.py)
 # the sample run's rendered camera bag, for the coding page
 subt_generated_bag(sample_run_camera artifacts/sample_sr_camera.bag scripts/make_camera_bag
   ARGS --out-dir ${PROJECT_SOURCE_DIR}/artifacts --run sample_sr
-  DEPENDS ${SIM}/camera.py ${SIM}/run.py ${SIM}/portable.py)
+  DEPENDS ${SIM}/camera.py ${SIM}/run.py ${CORE}/portable.py)
 # one camera window in every colour and depth encoding the coding node reads, for the
 # same rostest (a few seconds)
 subt_generated_bag(sample_run_camera_encodings artifacts/sample_sr_camera_encodings.bag
@@ -159,11 +160,11 @@ subt_generated_bag(sample_run_camera_encodings artifacts/sample_sr_camera_encodi
 # (NOT_FOR_TESTS: make test does not make it; `make clouds` does, for course:=ex maps).
 subt_generated_bag(course_cloud_sr artifacts/sr_course_cloud.pcd scripts/make_course_cloud
   ARGS --course sr --out ${PROJECT_SOURCE_DIR}/artifacts/sr_course_cloud.pcd
-  DEPENDS ${SIM}/tunnel_cloud.py ${SIM}/tunnel.py ${SIM}/course.py ${SIM}/portable.py)
+  DEPENDS ${SIM}/tunnel_cloud.py ${SIM}/tunnel.py ${CORE}/course.py ${CORE}/portable.py)
 subt_generated_bag(course_cloud_ex artifacts/ex_course_cloud.pcd scripts/make_course_cloud
   NOT_FOR_TESTS
   ARGS --course ex --out ${PROJECT_SOURCE_DIR}/artifacts/ex_course_cloud.pcd
-  DEPENDS ${SIM}/tunnel_cloud.py ${SIM}/tunnel.py ${SIM}/course.py ${SIM}/portable.py)
+  DEPENDS ${SIM}/tunnel_cloud.py ${SIM}/tunnel.py ${CORE}/course.py ${CORE}/portable.py)
 # TF made to be hard, for the TF buffer's parity test with tf2 (artifacts/tf_parity/,
 # under a second)
 subt_generated_bag(tf_parity_bags artifacts/tf_parity/trees.bag test/make_tf_parity_bags.py
@@ -177,8 +178,8 @@ subt_generated_bag(sample_run_map artifacts/sample_sr_map.bag test/make_map_bag.
 # and map updates, all in darpa; its survey cloud beside it), 1 MB, a few seconds
 subt_generated_bag(challenge_run artifacts/subt_challenge.bag scripts/make_challenge_run
   ARGS --out-dir ${PROJECT_SOURCE_DIR}/artifacts --bag-only
-  DEPENDS ${SIM}/challenge_run.py ${SIM}/tunnel.py ${SIM}/tunnel_cloud.py ${SIM}/portable.py
-          ${SIM}/bagwriting.py src/${PROJECT_NAME}/darpa_reports.py)
+  DEPENDS ${SIM}/challenge_run.py ${SIM}/tunnel.py ${SIM}/tunnel_cloud.py ${CORE}/portable.py
+          ${SIM}/bagwriting.py src/${PROJECT_NAME}/offline/darpa_reports.py)
 
 # ---------------------------------------------------------------------------- tests
 # subt_test_scripts(file...): rostest checkers, runnable in devel space with the build's
