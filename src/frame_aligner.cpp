@@ -390,7 +390,7 @@ private:
     }
     // ~tf_wall_timeout, or five times the longest quiet stretch seen between two advances
     // of a waiting sighting's chain (a loaded machine's wait grows with it; as
-    // run_watch.Patience in the scoring node)
+    // core.patience.Patience in the scoring node)
     const double silence = std::max(config_.tf_wall_timeout, kQuietFactor * longest_quiet_);
     const double waited_wall = (wall_now - *waiting_since).toSec();
     if (passed && waited_wall >= silence)

@@ -8,7 +8,7 @@ import progress  # (test/progress.py: no deadline, a stall)
 import numpy as np
 import pytest
 
-from subt_scoring.maps.cloud import Cloud
+from subt_scoring.core.cloud import Cloud
 from subt_scoring.maps.live import LiveMap
 from subt_scoring.maps.metrics import GroundTruthIndex
 from subt_scoring.maps.sources import Placement, accumulate

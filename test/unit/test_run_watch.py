@@ -1,8 +1,9 @@
-"""run_watch.RunWatch: a waiter gives up on a run that stopped, never on one that is slow; run_watch.Patience: a node waits as long as the run has shown it can be quiet."""
+"""run_watch.RunWatch: a waiter gives up on a run that stopped, never on one that is slow; core.patience.Patience: a node waits as long as the run has shown it can be quiet."""
 
 import pytest
 
-from subt_scoring.run_watch import Patience, RunWatch
+from subt_scoring.online.run_watch import RunWatch
+from subt_scoring.core.patience import Patience
 
 T = 1566248111 * 1000000000
 
