@@ -72,3 +72,34 @@ def test_the_modules_link_no_ros_library():
             assert not re.search(r'ros|tf2|console_bridge|boost', library), (module.__name__, library)
     run = subprocess.run(['ldd', _bag_tf.__file__], stdout=subprocess.PIPE, text=True, check=True)
     assert 'liblz4' in run.stdout and 'libbz2' in run.stdout
+
+
+def compile_flags(build_dir):
+    """{module: its CXX_FLAGS} of a configured build of the core."""
+    flags = {}
+    for module in ('_bag_tf', '_cloud_io', '_umeyama'):
+        path = os.path.join(build_dir, 'CMakeFiles', module + '.dir', 'flags.make')
+        with open(path) as f:
+            flags[module] = re.search(r'^CXX_FLAGS = (.*)$', f.read(), re.M).group(1).split()
+    return flags
+
+
+def test_the_pip_build_compiles_the_core_with_the_catkin_builds_flags(tmp_path):
+    """pip/CMakeLists.txt (what pyproject.toml's scikit-build-core configures, Release)
+    against the catkin build's own configured core: the same flags on every module,
+    among them -O3, -ffp-contract=off, -std=gnu++14 and no -ffast-math."""
+    catkin = os.path.join(REPO, '.ws', 'build', 'subt_scoring', 'cpp')
+    if not os.path.isdir(catkin):
+        pytest.skip('no catkin build in .ws/ (make build)')
+    env = {'PATH': '/usr/bin:/bin', 'HOME': str(tmp_path), 'LANG': 'C.UTF-8'}
+    run = subprocess.run(['cmake', '-S', os.path.join(REPO, 'pip'), '-B', str(tmp_path / 'pip'),
+                          '-DSKBUILD_PLATLIB_DIR=%s' % (tmp_path / 'wheel'),
+                          '-DCMAKE_BUILD_TYPE=Release', '-DPython_EXECUTABLE=/usr/bin/python3'],
+                         env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                         timeout=600)
+    assert run.returncode == 0, run.stdout
+    pip_flags = compile_flags(str(tmp_path / 'pip' / 'cpp'))
+    assert pip_flags == compile_flags(catkin)
+    for flags in pip_flags.values():
+        assert '-O3' in flags and '-ffp-contract=off' in flags and '-std=gnu++14' in flags
+        assert not any('fast-math' in f or f == '-Ofast' for f in flags), flags
