@@ -93,7 +93,12 @@ endforeach()
 add_custom_target(${PROJECT_NAME}_bags)
 function(subt_generated_bag target output script)
   cmake_parse_arguments(BAG "NOT_FOR_TESTS" "" "ARGS;DEPENDS" ${ARGN})
-  set(files ${PROJECT_SOURCE_DIR}/${script})
+  # every generator writes its bag with the package's ROS 1 bag writer
+  set(files ${PROJECT_SOURCE_DIR}/${script}
+    ${PROJECT_SOURCE_DIR}/src/${PROJECT_NAME}/sim/bagwriting.py
+    ${PROJECT_SOURCE_DIR}/src/${PROJECT_NAME}/bags/ros1_writer.py
+    ${PROJECT_SOURCE_DIR}/src/${PROJECT_NAME}/bags/ros1_messages.py
+    ${PROJECT_SOURCE_DIR}/src/${PROJECT_NAME}/bags/ros1_types.py)
   set(bag_targets ${PROJECT_NAME}_generate_messages_py _cloud_io _bag_tf)
   foreach(dep ${BAG_DEPENDS})
     if(TARGET ${dep})

@@ -42,6 +42,9 @@
   <exec_depend>lz4</exec_depend>
   <exec_depend>rospy</exec_depend>
   <exec_depend>rosbag</exec_depend>
+  <!-- bags.ros1_writer's lz4 chunks (the camera encodings test bag only; the pip
+       install writes none and bz2 chunks without it) -->
+  <exec_depend>roslz4</exec_depend>
   <exec_depend>rosgraph</exec_depend>
   <exec_depend>genpy</exec_depend>
   <exec_depend>message_filters</exec_depend>

@@ -154,9 +154,13 @@ def test_deterministic_from_the_seed():
 
 
 def test_point_cloud2_round_trip():
-    genpy = pytest.importorskip('genpy')
+    """Our serialization, decoded by genpy's sensor_msgs/PointCloud2 (the catkin build)."""
+    sensor_msgs = pytest.importorskip('sensor_msgs.msg')
     pts = np.random.RandomState(1).uniform(-5, 5, (100, 3)).astype(np.float32)
-    msg = lidar.point_cloud2(pts, np.arange(100, dtype=np.uint16) % 16, genpy.Time(5, 0))
+    ours = lidar.point_cloud2(pts, np.arange(100, dtype=np.uint16) % 16, 5000000000)
+    assert ours.md5sum == sensor_msgs.PointCloud2._md5sum
+    msg = sensor_msgs.PointCloud2().deserialize(ours.data)
+    assert msg.header.stamp.secs == 5 and msg.header.stamp.nsecs == 0
     assert msg.width == 100 and msg.point_step == 16 and msg.header.frame_id == lidar.FRAME
     assert np.array_equal(xyz_from_cloud(msg), pts.astype(float))  # what the adapters read
 

@@ -276,26 +276,25 @@ def scan_run(tmp_path_factory):
     rigid motion) and the simulated Ouster's scans cast from them, once a second; its
     coded fiducial sightings align it. Returns (bag, scans, the scans in darpa by the true
     poses)."""
-    import rosbag
-    from subt_scoring.ros_conversions import cloud_message, ns_to_time
+    from subt_scoring.ros_conversions import cloud_message
     from subt_scoring.sim import bagwriting, lidar, lidar_run, run
     r = lidar_run.LidarRun()
     T_base_sensor = lidar.mount_transform()
     T_map_darpa = run.make_transform(run.rot_z(np.radians(40.0)), (5.0, -3.0, 1.0))
     path = str(tmp_path_factory.mktemp('scans') / 'scans.bag')
     truth = []
-    with rosbag.Bag(path, 'w') as bag:
+    with bagwriting.writing_bag(path) as bag:
         bagwriting.write_tf_static(bag, r.first_ns, [
             (run.BASE_FRAME, lidar.FRAME, run.tq_from_matrix(T_base_sensor))])
         for k in range(r.n):
             stamp = r._stamp(k)
             bag.write('/tf', bagwriting.tf_message(stamp, 'map', run.BASE_FRAME,
                                                    run.tq_from_matrix(T_map_darpa @ r.poses[k])),
-                      ns_to_time(stamp))
+                      stamp)
             if k % SCAN_EVERY == 0:
                 T_darpa_sensor = r.sensor_pose(k)
                 pts, _, _ = r.lidar.scan(T_darpa_sensor, k)
-                bag.write(SCAN_TOPIC, cloud_message(pts, lidar.FRAME, stamp), ns_to_time(stamp))
+                bag.write(SCAN_TOPIC, cloud_message(pts, lidar.FRAME, stamp), stamp)
                 p = pts.astype(float)
                 truth.append(p @ T_darpa_sensor[:3, :3].T + T_darpa_sensor[:3, 3])
     return path, len(truth), np.vstack(truth)

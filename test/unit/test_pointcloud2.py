@@ -99,15 +99,14 @@ def test_ros_message_round_trip():
 
 
 def write_cloud_bag(path, topic='/cloud'):
-    import rosbag
-    from subt_scoring.ros_conversions import cloud_message, ns_to_time
+    from subt_scoring.ros_conversions import cloud_message
     from subt_scoring.sim import bagwriting
-    with rosbag.Bag(path, 'w') as bag:
+    with bagwriting.writing_bag(path) as bag:
         bag.write('/tf', bagwriting.tf_message(1000000000, 'map', 'base', (0, 0, 0, 0, 0, 0, 1)),
-                  ns_to_time(1000000000))
+                  1000000000)
         for k in range(3):
             stamp = 1000000000 + k * 100000000
-            bag.write(topic, cloud_message(POINTS + k, 'base', stamp), ns_to_time(stamp))
+            bag.write(topic, cloud_message(POINTS + k, 'base', stamp), stamp)
 
 
 def test_bag_readers_ros1_and_ros2(tmp_path):

@@ -4,19 +4,23 @@ It checks every offset and length, so a damaged bag is a FormatError naming the 
 where it is damaged, never a crash. An uncompressed chunk is read through its index
 records, only the TF message records of it (a real robot's LiDAR and camera bytes are
 never read); a bz2 or lz4 chunk is decompressed whole, by two threads where there are
-several. A nav_msgs/Path (`last_path`) is read with rosbag's Python API; a topic's
-messages as stored (`raw_messages`, each with the bag's own definition of its type) with
-rosbags' pure-Python ROS 1 reader, which needs no ROS and no message package.
+several. Any other topic (a nav_msgs/Path, point clouds, a topic's messages as stored)
+is read with rosbags' pure-Python ROS 1 reader, each message decoded with the bag's own
+definition of its type: no ROS, no message package.
 """
 
 from contextlib import contextmanager
-
-import rosbag
 
 from .. import _bag_tf
 from ..errors import FormatError, SubtScoringError
 from . import (POINTCLOUD2_TYPE, Bag, PathMessage, Progress, RawMessage, cloud_message,
                needs_rosbags, no_such_file, one_line)
+
+
+def ros1_name(msgtype):
+    """rosbags' 'pkg/msg/Type' as ROS 1 names it, 'pkg/Type'."""
+    package, _, name = msgtype.rpartition('/')
+    return (package[:-len('/msg')] if package.endswith('/msg') else package) + '/' + name
 
 
 def format_error(path, error: '_bag_tf.BagTfError'):
@@ -42,72 +46,64 @@ class Ros1Bag(Bag):
         except _bag_tf.BagTfError as e:
             raise format_error(self.path, e) from None
 
-    def _rosbag(self):
-        """The bag opened with rosbag's Python API (for the messages the C++ reader skips)."""
-        try:
-            return rosbag.Bag(self.path, 'r')
-        except rosbag.ROSBagUnindexedException:
-            raise FormatError(self.path, 0, 'an indexed ROS bag',
-                              detail='it is not indexed (rosbag reindex it first)') from None
-        except rosbag.ROSBagException as e:
-            raise FormatError(self.path, 0, 'a ROS bag',
-                              detail=str(e).strip() or 'it is not one') from None
-        except OSError as e:
-            raise SubtScoringError('%s: %s' % (self.path, e.strerror or e)) from None
-        except Exception as e:  # rosbag lets struct/value errors of a garbled header through
-            raise FormatError(self.path, 0, 'a ROS bag',
-                              detail='%s: %s' % (type(e).__name__, e)) from None
+    def _messages(self, topic, msgtype):
+        """(connection, record time ns, message) of `topic`, in record-time order, each
+        decoded by rosbags with the bag's own definition of its type (`msgtype`, ROS 1's
+        name; any other type on the topic is a FormatError)."""
+        from rosbags.rosbag1 import Reader
+        from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+        with Reader(self.path) as reader:
+            connections = [c for c in reader.connections if c.topic == topic]
+            store = get_typestore(Stores.EMPTY)
+            for c in connections:
+                if ros1_name(c.msgtype) != msgtype:
+                    raise FormatError(self.path, 0, '%s on %s' % (msgtype, topic),
+                                      detail='it carries %s' % ros1_name(c.msgtype))
+                if c.msgtype not in store.types:
+                    store.register(get_types_from_msg(c.msgdef.data, c.msgtype))
+            if not connections:
+                return
+            for connection, stamp, data in reader.messages(connections):
+                yield connection, int(stamp), store.deserialize_ros1(data, connection.msgtype)
+
+    def _index(self, topic):
+        """The index entries of `topic` (rosbags' reader: no message is read)."""
+        from rosbags.rosbag1 import Reader
+        with Reader(self.path) as reader:
+            ids = [c.id for c in reader.connections if c.topic == topic]
+            return [e for i in ids for e in reader.indexes[i]]
 
     def last_path(self, topic):
-        bag = self._rosbag()
         last = None
-        try:
-            for _, msg, _ in bag.read_messages(topics=[topic]):
-                if getattr(msg, '_type', '') != 'nav_msgs/Path':
-                    raise FormatError(self.path, 0, 'nav_msgs/Path on %s' % topic,
-                                      detail='it carries %s' % getattr(msg, '_type', '?'))
+        with self._rosbags_reading():
+            for _, _, msg in self._messages(topic, 'nav_msgs/Path'):
                 last = msg
-        finally:
-            bag.close()
         if last is None:
             return None
+        poses = last.poses
         return PathMessage(
-            last.header.frame_id or (last.poses[0].header.frame_id if last.poses else ''),
-            [p.header.stamp.secs * 1000000000 + p.header.stamp.nsecs for p in last.poses],
-            [(p.pose.position.x, p.pose.position.y, p.pose.position.z) for p in last.poses],
+            last.header.frame_id or (poses[0].header.frame_id if len(poses) else ''),
+            [p.header.stamp.sec * 1000000000 + p.header.stamp.nanosec for p in poses],
+            [(p.pose.position.x, p.pose.position.y, p.pose.position.z) for p in poses],
             [(p.pose.orientation.x, p.pose.orientation.y, p.pose.orientation.z,
-              p.pose.orientation.w) for p in last.poses])
+              p.pose.orientation.w) for p in poses])
 
     def message_count(self, topic):
-        bag = self._rosbag()
-        try:
-            return int(bag.get_message_count(topic_filters=[topic]))
-        finally:
-            bag.close()
+        with self._rosbags_reading():
+            return len(self._index(topic))
 
     def record_times(self, topic):
-        bag = self._rosbag()
-        try:
-            # (rosbag's index entries: the record times without reading the messages)
-            return sorted(e.time.to_nsec() for e in bag._get_entries(
-                list(bag._get_connections(topics=[topic]))))
-        finally:
-            bag.close()
+        with self._rosbags_reading():
+            return sorted(int(e.time) for e in self._index(topic))
 
     def point_clouds(self, topic):
-        bag = self._rosbag()
-        try:
-            for _, msg, _ in bag.read_messages(topics=[topic]):
-                if getattr(msg, '_type', '') != POINTCLOUD2_TYPE:
-                    raise FormatError(self.path, 0, '%s on %s' % (POINTCLOUD2_TYPE, topic),
-                                      detail='it carries %s' % getattr(msg, '_type', '?'))
-                stamp = msg.header.stamp.secs * 1000000000 + msg.header.stamp.nsecs
+        with self._rosbags_reading():
+            for _, _, msg in self._messages(topic, POINTCLOUD2_TYPE):
+                stamp = msg.header.stamp.sec * 1000000000 + msg.header.stamp.nanosec
                 fields = [(f.name, f.offset, f.datatype, f.count) for f in msg.fields]
                 yield cloud_message(self.path, topic, msg.header.frame_id, stamp, fields,
                                     msg.data, msg.width, msg.height, msg.point_step,
                                     msg.row_step, msg.is_bigendian)
-        finally:
-            bag.close()
 
     def raw_messages(self, topic):
         with self._rosbags_reading():
@@ -133,5 +129,8 @@ class Ros1Bag(Bag):
         except FileNotFoundError:
             raise no_such_file(self.path) from None
         except Exception as e:  # rosbags on damaged bytes: ReaderError, struct, lz4, bz2...
+            if 'not indexed' in str(e):
+                raise FormatError(self.path, 0, 'an indexed ROS bag',
+                                  detail='it is not indexed (rosbag reindex it first)') from None
             raise FormatError(self.path, 0, 'a readable ROS 1 bag',
                               detail='it is damaged: %s' % one_line(e)) from None

@@ -2,65 +2,55 @@
 
 The sample run (`sim.run`), the course runs (`sim.runs`), the LiDAR run
 (`sim.lidar_run`), the camera bag (`sim.camera`) and the two-robot run (`sim.team_run`)
-all write their bags the same way:
+all write their bags the same way, with the package's own ROS 1 bag writer
+(bags.ros1_writer: no rosbag, no genpy, rosbag's bytes), so the catkin build and the
+pip install write the same bytes:
 
-- stamps are integer nanoseconds, turned into `genpy.Time` exactly (`gtime`);
+- stamps are integer nanoseconds;
 - a transform is `(tx, ty, tz, qx, qy, qz, qw)` (`tstamped`, `tf_message`);
 - `/tf_static` is written with a latched connection header, as `rosbag record` stores
   a latched topic, so `rosbag play` re-latches it (`write_tf_static`);
 - the bag is written to `<name>.tmp.bag` and renamed over `<name>.bag` only once it is
   closed, so a reader (the build, a test) never sees a half-written bag (`writing_bag`).
-
-No rospy: rosbag and message classes only, so this runs without a ROS master.
 """
 
 import contextlib
 import os
 
 from ..atomic import write_text_atomic
+from ..bags import ros1_messages
+from ..bags.ros1_writer import Ros1BagWriter
 
 
 def gtime(stamp_ns):
-    """Integer nanoseconds -> genpy.Time, exactly."""
+    """Integer nanoseconds -> genpy.Time, exactly (for the genpy messages of the
+    camera bag, which only the catkin build writes)."""
     import genpy
     return genpy.Time(stamp_ns // 1000000000, stamp_ns % 1000000000)
 
 
 def tstamped(stamp_ns, parent, child, tq):
     """geometry_msgs/TransformStamped parent -> child at `stamp_ns`; tq = (t, q xyzw)."""
-    from geometry_msgs.msg import TransformStamped
-    ts = TransformStamped()
-    ts.header.stamp = gtime(stamp_ns)
-    ts.header.frame_id = parent
-    ts.child_frame_id = child
-    tr = ts.transform.translation
-    tr.x, tr.y, tr.z = tq[:3]
-    r = ts.transform.rotation
-    r.x, r.y, r.z, r.w = tq[3:]
-    return ts
+    return ros1_messages.transform_stamped(stamp_ns, parent, child, tq)
 
 
 def tf_message(stamp_ns, parent, child, tq):
     """A tf2_msgs/TFMessage holding one transform (see `tstamped`)."""
-    from tf2_msgs.msg import TFMessage
-    return TFMessage(transforms=[tstamped(stamp_ns, parent, child, tq)])
+    return ros1_messages.tf_message([(stamp_ns, parent, child, tq)])
 
 
 def tf_static_header():
     """The connection header of a latched /tf_static publisher."""
-    from tf2_msgs.msg import TFMessage
+    md5sum, definition = ros1_messages.TYPES['tf2_msgs/TFMessage']
     return {'callerid': '/sim', 'topic': '/tf_static', 'latching': '1',
-            'type': TFMessage._type, 'md5sum': TFMessage._md5sum,
-            'message_definition': TFMessage._full_text}
+            'type': 'tf2_msgs/TFMessage', 'md5sum': md5sum, 'message_definition': definition}
 
 
 def write_tf_static(bag, stamp_ns, transforms):
     """One latched /tf_static message at `stamp_ns` with every static transform:
     `transforms` = [(parent, child, tq)]."""
-    from tf2_msgs.msg import TFMessage
-    bag.write('/tf_static',
-              TFMessage(transforms=[tstamped(stamp_ns, p, c, tq) for p, c, tq in transforms]),
-              gtime(stamp_ns), connection_header=tf_static_header())
+    bag.write('/tf_static', ros1_messages.tf_message([(stamp_ns, p, c, tq) for p, c, tq in transforms]),
+              stamp_ns, connection_header=tf_static_header())
 
 
 def temporary_bag_path(path):
@@ -72,11 +62,10 @@ def temporary_bag_path(path):
 def writing_bag(path, **options):
     """`with writing_bag(path) as bag:` writes a temporary bag, renamed over `path` once
     closed; on an error the temporary bag is removed and `path` is left as it was.
-    `options` go to `rosbag.Bag` (e.g. compression='bz2')."""
-    import rosbag
+    `options` go to `Ros1BagWriter` (e.g. compression='bz2')."""
     tmp = temporary_bag_path(path)
     try:
-        with rosbag.Bag(tmp, 'w', **options) as bag:
+        with Ros1BagWriter(tmp, **options) as bag:
             yield bag
     except BaseException:
         if os.path.exists(tmp):

@@ -42,6 +42,7 @@ import os
 import numpy as np
 
 from .. import darpa_reports
+from ..bags import ros1_messages
 from . import bagwriting, portable, tunnel, tunnel_cloud
 from .course import Drift
 
@@ -280,25 +281,26 @@ class ChallengeRun:
         return out, (darpa_reports.ARTIFACT_REPORT_DEFINITION, md5)
 
     def write_bag(self, path, **options):
-        from ..ros_conversions import cloud_message
         reports, (definition, md5) = self.report_messages()
-
-        class ReportType:  # what rosbag's raw write asks of a message class
-            _type = darpa_reports.MESSAGE_TYPE
-            _md5sum = md5
-            _full_text = definition
         header = {'callerid': '/darpa_scorer', 'topic': REPORTS_TOPIC, 'latching': '0',
-                  'type': ReportType._type, 'md5sum': md5, 'message_definition': definition}
+                  'type': darpa_reports.MESSAGE_TYPE, 'md5sum': md5,
+                  'message_definition': definition}
         messages = [(s, 0, i) for i, (s, _) in enumerate(reports)] + \
             [(s, 1, i) for i, (s, _, _, _) in enumerate(self.maps)]
+        f32 = ros1_messages.FLOAT32
         with bagwriting.writing_bag(path, **options) as bag:
             for stamp, kind, i in sorted(messages):
                 if kind == 0:
-                    bag.write(REPORTS_TOPIC, (ReportType._type, reports[i][1], md5, ReportType),
-                              bagwriting.gtime(stamp), raw=True, connection_header=header)
+                    bag.write(REPORTS_TOPIC, ros1_messages.Ros1Message(
+                        darpa_reports.MESSAGE_TYPE, md5, definition, reports[i][1]),
+                        stamp, connection_header=header)
                 else:
-                    bag.write(CLOUD_TOPIC, cloud_message(self.maps[i][1], CLOUD_FRAME, stamp),
-                              bagwriting.gtime(stamp))
+                    points = np.ascontiguousarray(np.asarray(self.maps[i][1], dtype='<f4')
+                                                  .reshape(-1, 3))
+                    bag.write(CLOUD_TOPIC, ros1_messages.point_cloud2(
+                        stamp, CLOUD_FRAME, 1, len(points),
+                        [('x', 0, f32, 1), ('y', 4, f32, 1), ('z', 8, f32, 1)],
+                        12, 12 * len(points), points.tobytes()), stamp)
 
     def write(self, out_dir, bag_only=False):
         """The bag and the survey cloud, and unless `bag_only` the text files."""

@@ -16,6 +16,7 @@ import math
 
 import numpy as np
 
+from ..bags import ros1_messages
 from . import portable
 
 FRAME = 'chinook/ouster'
@@ -83,27 +84,17 @@ class Lidar:
                 'cast_from': 'the true pose at the stamp (no motion distortion)'}
 
 
-def point_cloud2(points, rings, stamp, frame=FRAME):
-    """sensor_msgs/PointCloud2 with float32 x y z intensity (point step 16); intensity
-    carries the beam (ring) index times 10 (there is no reflectivity model)."""
-    from sensor_msgs.msg import PointCloud2, PointField
+def point_cloud2(points, rings, stamp_ns, frame=FRAME):
+    """sensor_msgs/PointCloud2 (bags.ros1_messages) with float32 x y z intensity (point
+    step 16) at `stamp_ns`; intensity carries the beam (ring) index times 10 (there is
+    no reflectivity model)."""
     n = len(points)
     a = np.empty((n, 4), dtype='<f4')
     a[:, :3] = points
     a[:, 3] = rings.astype(np.float32) * 10.0
-    msg = PointCloud2()
-    msg.header.stamp = stamp
-    msg.header.frame_id = frame
-    msg.height, msg.width = 1, n
-    msg.fields = [PointField('x', 0, PointField.FLOAT32, 1),
-                  PointField('y', 4, PointField.FLOAT32, 1),
-                  PointField('z', 8, PointField.FLOAT32, 1),
-                  PointField('intensity', 12, PointField.FLOAT32, 1)]
-    msg.is_bigendian = False
-    msg.point_step = 16
-    msg.row_step = 16 * n
-    msg.is_dense = True
-    msg.data = a.tobytes()
-    return msg
+    f32 = ros1_messages.FLOAT32
+    return ros1_messages.point_cloud2(
+        stamp_ns, frame, 1, n, [('x', 0, f32, 1), ('y', 4, f32, 1), ('z', 8, f32, 1),
+                                ('intensity', 12, f32, 1)], 16, 16 * n, a.tobytes())
 
 

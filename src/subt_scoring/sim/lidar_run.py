@@ -197,16 +197,15 @@ class LidarRun(runs.CourseRun):
                 (base.BASE_FRAME, lidar_mod.FRAME, base.tq_from_matrix(lidar_mod.mount_transform()))])
             for k in range(self.n):
                 stamp = self._stamp(k)
-                t = bagwriting.gtime(stamp)
                 bag.write('/tf', bagwriting.tf_message(stamp, base.ODOM_FRAME, base.BASE_FRAME,
-                                                       self.odom_tq[k]), t)
+                                                       self.odom_tq[k]), stamp)
                 if k % base.MAP_EVERY == 0:
                     bag.write('/tf', bagwriting.tf_message(stamp, base.MAP_FRAME, base.ODOM_FRAME,
-                                                           map_tq), t)
+                                                           map_tq), stamp)
                 if k % CLOUD_EVERY == 0:
                     kk, pts, rings = next(scans)
                     assert kk == k
-                    bag.write(lidar_mod.TOPIC, lidar_mod.point_cloud2(pts, rings, t), t)
+                    bag.write(lidar_mod.TOPIC, lidar_mod.point_cloud2(pts, rings, stamp), stamp)
 
     def write(self, out_dir, bag_only=False, workers=2):
         """Write the bag (and unless bag_only the text files); returns the paths written."""

@@ -103,9 +103,11 @@ class RosRobotRun(runs.CourseRun):
 
     def tf_stamp_ns(self, k):
         """The TF stamp of sample k: the robot's time through `Time.from_sec` (a rospy
-        node's stamp), so nanoseconds as a double carries them."""
-        import genpy
-        return genpy.Time.from_sec(self._exact_ns(k) / 1e9).to_nsec()
+        node's stamp), so nanoseconds as a double carries them: genpy's from_sec, whole
+        seconds by int(), the rest times 1e9 by int()."""
+        t = self._exact_ns(k) / 1e9
+        secs = int(t)
+        return secs * 1000000000 + int((t - secs) * 1000000000)
 
     def _stamp(self, k):
         """The coded-artifacts file's time of sample k: the robot's time to the
@@ -182,13 +184,12 @@ class RosRobotRun(runs.CourseRun):
                 (f['camera_link'], f['camera'], base.tq_from_matrix(T_CAMERA_LINK_OPTICAL))])
             for k in range(self.n):
                 stamp = self.tf_stamp_ns(k)
-                t = bagwriting.gtime(stamp)
                 odom = bagwriting.tf_message(stamp, f['odom'], f['footprint'], self.odom_tq[k])
-                bag.write('/tf', odom, t)
-                bag.write('/tf', odom, t)  # the same stamp again
+                bag.write('/tf', odom, stamp)
+                bag.write('/tf', odom, stamp)  # the same stamp again
                 if k % runs.SLAM_EVERY == 0:
                     bag.write('/tf', bagwriting.tf_message(stamp, f['map'], f['odom'],
-                                                           self.slam_tq[k]), t)
+                                                           self.slam_tq[k]), stamp)
 
     def write(self, out_dir, bag_only=False, **bag_options):
         """Write the bag (and unless bag_only the text files); returns the paths written."""

@@ -606,11 +606,10 @@ class SampleRun:
                 (BASE_FRAME, CAMERA_FRAME, tq_from_matrix(camera_transform()))])
             for k in range(self.n):
                 stamp = _stamp(k)
-                t = bagwriting.gtime(stamp)
                 bag.write('/tf', bagwriting.tf_message(stamp, ODOM_FRAME, BASE_FRAME,
-                                                       self.odom_tq[k]), t)
+                                                       self.odom_tq[k]), stamp)
                 if k % MAP_EVERY == 0:
-                    bag.write('/tf', bagwriting.tf_message(stamp, MAP_FRAME, ODOM_FRAME, map_tq), t)
+                    bag.write('/tf', bagwriting.tf_message(stamp, MAP_FRAME, ODOM_FRAME, map_tq), stamp)
 
     def text_files(self):
         """(key, file name, text) of the coded artifacts, the faults variant and the truth."""

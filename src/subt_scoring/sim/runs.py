@@ -32,6 +32,7 @@ import os
 import numpy as np
 
 from .. import formats
+from ..bags import ros1_messages
 from . import bagwriting, course, portable
 from .portable import matmul, mul
 from . import run as base
@@ -518,37 +519,23 @@ class CourseRun:
         }
 
     def write_bag(self, path):
-        from geometry_msgs.msg import PoseStamped
-        from nav_msgs.msg import Path
-
-        gtime = bagwriting.gtime
         map_tq = base.tq_from_matrix(base.recording_map_odom())
         with bagwriting.writing_bag(path) as bag:
             bagwriting.write_tf_static(bag, self.first_ns, [
                 (base.BASE_FRAME, base.CAMERA_FRAME, base.tq_from_matrix(base.camera_transform()))])
             for k in range(self.n):
                 stamp = self._stamp(k)
-                t = gtime(stamp)
                 bag.write('/tf', bagwriting.tf_message(stamp, base.ODOM_FRAME, base.BASE_FRAME,
-                                                       self.odom_tq[k]), t)
+                                                       self.odom_tq[k]), stamp)
                 if k % base.MAP_EVERY == 0:
                     bag.write('/tf', bagwriting.tf_message(stamp, base.MAP_FRAME, base.ODOM_FRAME,
-                                                           map_tq), t)
+                                                           map_tq), stamp)
                 if k % SLAM_EVERY == 0:
                     bag.write(SLAM_TOPIC, bagwriting.tstamped(stamp, base.MAP_FRAME,
-                                                              base.ODOM_FRAME, self.slam_tq[k]), t)
-            msg = Path()
-            msg.header.stamp = gtime(self.last_ns)
-            msg.header.frame_id = base.MAP_FRAME
-            for k, tq in self.path:
-                ps = PoseStamped()
-                ps.header.stamp = gtime(self._stamp(k))
-                ps.header.frame_id = base.MAP_FRAME
-                ps.pose.position.x, ps.pose.position.y, ps.pose.position.z = tq[:3]
-                o = ps.pose.orientation
-                o.x, o.y, o.z, o.w = tq[3:]
-                msg.poses.append(ps)
-            bag.write(PATH_TOPIC, msg, gtime(self.last_ns))
+                                                              base.ODOM_FRAME, self.slam_tq[k]), stamp)
+            bag.write(PATH_TOPIC, ros1_messages.path(
+                self.last_ns, base.MAP_FRAME, [(self._stamp(k), tq) for k, tq in self.path]),
+                self.last_ns)
 
     def text_files(self):
         """(key, file name, text) of the coded artifacts and the truth."""

@@ -230,13 +230,12 @@ class TeamRun:
             for k in range(self.n):
                 for r in self.robots:
                     stamp = r._stamp(k)
-                    t = bagwriting.gtime(stamp)
                     f = r.frames
                     bag.write('/tf', bagwriting.tf_message(stamp, f['odom'], f['base'],
-                                                           r.odom_tq[k]), t)
+                                                           r.odom_tq[k]), stamp)
                     if k % base.MAP_EVERY == 0:
                         bag.write('/tf', bagwriting.tf_message(stamp, f['map'], f['odom'],
-                                                               map_tq[r.robot]), t)
+                                                               map_tq[r.robot]), stamp)
 
     def text_files(self):
         """(key, file name, text): each robot's coded artifacts, and the truth."""
