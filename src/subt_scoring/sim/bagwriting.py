@@ -22,13 +22,6 @@ from ..bags import ros1_messages
 from ..bags.ros1_writer import Ros1BagWriter
 
 
-def gtime(stamp_ns):
-    """Integer nanoseconds -> genpy.Time, exactly (for the genpy messages of the
-    camera bag, which only the catkin build writes)."""
-    import genpy
-    return genpy.Time(stamp_ns // 1000000000, stamp_ns % 1000000000)
-
-
 def tstamped(stamp_ns, parent, child, tq):
     """geometry_msgs/TransformStamped parent -> child at `stamp_ns`; tq = (t, q xyzw)."""
     return ros1_messages.transform_stamped(stamp_ns, parent, child, tq)

@@ -64,9 +64,10 @@ import numpy as np
 
 from ..coding import image_codecs
 from ..errors import SubtScoringError
-from . import bagwriting, portable
+from . import bagwriting
+from ..core import portable
 from . import run as sample_run
-from .portable import matmul
+from ..core.portable import matmul
 
 WIDTH, HEIGHT = sample_run.WIDTH, sample_run.HEIGHT
 FX, FY, CX, CY = sample_run.FX, sample_run.FY, sample_run.CX, sample_run.CY
@@ -530,12 +531,19 @@ def quantise_depth(depth):
     return (np.round(np.asarray(depth, dtype=np.float64) / DEPTH_STEP) * DEPTH_STEP).astype(np.float32)
 
 
+def gtime(stamp_ns):
+    """Integer nanoseconds -> genpy.Time, exactly (the camera bag's messages are genpy's:
+    this generator is the catkin build's only; the bag writer takes them as they are)."""
+    import genpy
+    return genpy.Time(stamp_ns // 1000000000, stamp_ns % 1000000000)
+
+
 def camera_info(stamp_ns, width=WIDTH, height=HEIGHT):
     """sensor_msgs/CameraInfo of the left camera at `stamp_ns`."""
     from sensor_msgs.msg import CameraInfo
     fields = camera_info_fields()
     m = CameraInfo()
-    m.header.stamp, m.header.frame_id = bagwriting.gtime(stamp_ns), CAMERA_FRAME
+    m.header.stamp, m.header.frame_id = gtime(stamp_ns), CAMERA_FRAME
     m.width, m.height, m.distortion_model = width, height, fields['distortion_model']
     m.D, m.K, m.R, m.P = fields['D'], fields['K'], fields['R'], fields['P']
     return m
@@ -567,7 +575,7 @@ def colour_message(img, stamp_ns, encoding='jpeg'):
         m.format, m.data = 'bgr8; %s compressed bgr8' % encoding, buf.tobytes()
     else:
         raise ValueError('colour encoding %r is not one of %s' % (encoding, COLOUR_ENCODINGS))
-    m.header.stamp, m.header.frame_id = bagwriting.gtime(stamp_ns), CAMERA_FRAME
+    m.header.stamp, m.header.frame_id = gtime(stamp_ns), CAMERA_FRAME
     return m
 
 
@@ -597,7 +605,7 @@ def depth_message(depth, stamp_ns, encoding='32FC1'):
         m.height, m.width = values.shape
         m.encoding, m.is_bigendian, m.step = unit, 0, values.shape[1] * values.itemsize
         m.data = np.ascontiguousarray(values, dtype=values.dtype.newbyteorder('<')).tobytes()
-    m.header.stamp, m.header.frame_id = bagwriting.gtime(stamp_ns), CAMERA_FRAME
+    m.header.stamp, m.header.frame_id = gtime(stamp_ns), CAMERA_FRAME
     return m
 
 
@@ -610,7 +618,7 @@ def write_camera_bag(out_dir, name='sample_sr', seed=1):
     path = os.path.join(out_dir, name + '_camera.bag')
     with bagwriting.writing_bag(path, compression='bz2') as bag:
         for _, k, stamp_ns, img, depth in render_windows(run):
-            stamp = bagwriting.gtime(stamp_ns)
+            stamp = gtime(stamp_ns)
             bag.write(IMAGE_TOPIC, colour_message(img, stamp_ns, 'jpeg'), stamp)
             bag.write(IMAGE_INFO_TOPIC, camera_info(stamp_ns), stamp)
             if depth is not None:
@@ -684,7 +692,7 @@ def write_encodings_bag(out_dir, name='sample_sr', seed=1, run=None):
             img, depth = render_frame(camera_pose(run.poses[k]), None, tunnel)
             depth = quantise_depth(depth)
             stamp_ns = sample_run.T0_NS + k * sample_run.DT_NS
-            stamp = bagwriting.gtime(stamp_ns)
+            stamp = gtime(stamp_ns)
             stamps.append(stamp_ns)
             for topic, (encoding, _) in ENCODING_STREAMS.items():
                 m = (colour_message(img, stamp_ns, encoding) if encoding in COLOUR_ENCODINGS

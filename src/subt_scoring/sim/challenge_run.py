@@ -32,7 +32,7 @@ way such a bag is made:
 
 Also written: `subt_challenge_reports.csv` (the same reports as `time,type,x,y,z`, CSV)
 and `subt_challenge.truth.json` (every artifact, report and map message as generated).
-Everything is integer arithmetic, IEEE + - * / and sqrt, or `sim.portable`: the same
+Everything is integer arithmetic, IEEE + - * / and sqrt, or `core.portable`: the same
 bytes on any x86-64 machine.
 """
 
@@ -41,10 +41,11 @@ import os
 
 import numpy as np
 
-from .. import darpa_reports
+from ..offline import darpa_reports
 from ..bags import ros1_messages
-from . import bagwriting, portable, tunnel, tunnel_cloud
-from .course import Drift
+from . import bagwriting, tunnel, tunnel_cloud
+from ..core import portable
+from ..core.course import Drift
 
 NAME = 'subt_challenge'
 GENERATOR = 'make_challenge_run'
@@ -304,7 +305,7 @@ class ChallengeRun:
 
     def write(self, out_dir, bag_only=False):
         """The bag and the survey cloud, and unless `bag_only` the text files."""
-        from ..maps.cloud import Cloud
+        from ..core.cloud import Cloud
         from ..maps.cloud_io import write_point_cloud
         paths = bagwriting.write_run(self, out_dir, bag_only=bag_only)
         paths['survey'] = os.path.join(out_dir, NAME + '_survey.pcd')

@@ -53,7 +53,7 @@ def ground_truth_dir():
 
 
 def _write_course_cloud(path):
-    from ..maps.cloud import Cloud
+    from ..core.cloud import Cloud
     from ..maps.cloud_io import write_point_cloud
     from . import tunnel, tunnel_cloud
     points = tunnel_cloud.surface_points(tunnel.TUNNELS['sr'](1), tunnel_cloud.DEFAULT_SPACING)
