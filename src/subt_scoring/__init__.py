@@ -18,10 +18,16 @@ above (test/unit/test_layering.py checks it; doc/architecture.md explains it):
 
 
 def __getattr__(name):
-    """`subt_scoring.__version__`: package.xml's <version>, the one place it is written,
+    """`subt_scoring.score(...)`: the Python API (offline.api.score: a recorded run
+    scored as `subt_score score` scores it, the results as a dict).
+
+    `subt_scoring.__version__`: package.xml's <version>, the one place it is written,
     as the C++ core's build read it into the compiled modules (cpp/CMakeLists.txt, in
     the catkin and the pip build alike): what every results file, report and JUnit file
     says made it. Looked up on first use, so `import subt_scoring` loads no module."""
+    if name == 'score':  # the Python API (offline.api), imported when first used
+        from .offline.api import score
+        return score
     if name == '__version__':
         from ._umeyama import __version__ as version
         globals()['__version__'] = version

@@ -471,3 +471,27 @@ def test_a_broken_link_or_anchor_fails():
     assert broken == ['README.md: doc/no_such_page.md (no such file doc/no_such_page.md)',
                       'README.md: doc/maps.md#no-such-heading (no heading with anchor '
                       '#no-such-heading)']
+
+
+def test_the_python_api_example_runs_as_written(tmp_path):
+    """doc/offline.md's "From Python" block, run in a folder where `subt_score sample
+    sample_sr --out samples` wrote the sample: it prints the score and RMSE the CLI's
+    results file of the same run holds."""
+    text = section(read(os.path.join(DOC, 'offline.md')), r'^From Python$')
+    code = re.findall(r'```python\n(.*?)```', text, re.S)
+    assert len(code) == 1, text
+    cli = [sys.executable, os.path.join(ROOT, 'scripts', 'subt_score')]
+    p = progress.run(cli + ['sample', 'sample_sr', '--out', 'samples'], cwd=str(tmp_path),
+                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert p.returncode == 0, p.stderr
+    p = progress.run([sys.executable, '-c', code[0]], cwd=str(tmp_path), stdout=subprocess.PIPE,
+                     stderr=subprocess.PIPE, text=True)
+    assert p.returncode == 0, p.stderr
+    out = p.stdout.splitlines()
+    expected = offline_results(tmp_path, 'cli', '--bag', str(tmp_path / 'samples' / 'sample_sr.bag'),
+                               '--odom-only', '--artifacts',
+                               str(tmp_path / 'samples' / 'sample_sr.bag.artifacts'))
+    assert out[0] == 'score %d/%d, RMSE %.2f m' % (expected['score'], expected['reports'],
+                                                   expected['rmse'])
+    assert out[0] in text  # the page says what it prints
+    assert len(out) == 1 + len(expected['reports_detail'])
