@@ -96,6 +96,11 @@ def exempt(module, target):
                for m, allowed in ROS_EXEMPT.items())
 
 
+#: Upward imports by name: the package's own __init__ hands out the Python API
+#: (`subt_scoring.score`, loaded on first use by its module __getattr__), nothing else.
+API_EXPORTS = {'subt_scoring': ('subt_scoring.offline.api',)}
+
+
 def offences(module, source, is_package=False):
     """What is wrong with the imports of `module`, one line each."""
     found = []
@@ -108,7 +113,7 @@ def offences(module, source, is_package=False):
         there = layer_of(target)
         if there is None or there not in LAYERS or here not in LAYERS:
             continue
-        if LAYERS.index(there) > LAYERS.index(here):
+        if LAYERS.index(there) > LAYERS.index(here) and target not in API_EXPORTS.get(module, ()):
             found.append('%s:%d imports %s (%s is above %s)' % (module, line, target, there, here))
         if target.startswith('scripts'):
             found.append('%s:%d imports %s (a script)' % (module, line, target))
