@@ -24,6 +24,8 @@ import importlib.util
 import json
 import os
 import re
+import shlex
+import shutil
 import subprocess
 import sys
 import xml.etree.ElementTree as ET
@@ -495,3 +497,44 @@ def test_the_python_api_example_runs_as_written(tmp_path):
                                                    expected['rmse'])
     assert out[0] in text  # the page says what it prints
     assert len(out) == 1 + len(expected['reports_detail'])
+
+
+def shell_commands(text):
+    """The commands of a page's unlabelled code blocks, a command a line (a trailing
+    backslash continues it), `#` comments dropped."""
+    out = []
+    for block in re.findall(r'^ *```\n(.*?)^ *```', text, re.S | re.M):
+        for line in block.replace('\\\n', ' ').splitlines():
+            line = line.split('#', 1)[0].strip()
+            if line:
+                out.append(line)
+    return out
+
+
+def test_the_ros2_page_runs_as_written(tmp_path):
+    """doc/ros2.md's commands, as written, in an empty folder, but the `ros2` ones (no ROS 2
+    here): `slam_run` there is what `ros2 bag record` would give, the map sample (the
+    sample run's TF with the recording's map -> odom, and partial maps on /slam/map)
+    converted to rosbag2; sr_course_cloud.pcd is make bags' copy."""
+    commands = shell_commands(read(os.path.join(DOC, 'ros2.md')))
+    assert sum(c.startswith('ros2 ') for c in commands) == 2, commands
+    convert = os.path.join(os.path.dirname(sys.executable), 'rosbags-convert')
+    if not os.path.exists(convert):
+        pytest.skip('rosbags-convert is not installed (pip install rosbags, requirements.txt)')
+    p = progress.run([convert, '--src', bag('sample_sr_map.bag'), '--dst', str(tmp_path / 'slam_run')],
+                     stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    assert p.returncode == 0, p.stdout
+    shutil.copyfile(bag('sr_course_cloud.pcd'), str(tmp_path / 'sr_course_cloud.pcd'))
+    tools = {'subt_score': [sys.executable, os.path.join(ROOT, 'scripts', 'subt_score')],
+             'rosbags-convert': [convert]}
+    for command in commands:
+        argv = shlex.split(command)
+        if argv[0] == 'ros2':
+            continue
+        p = progress.run(tools[argv[0]] + argv[1:], cwd=str(tmp_path), stdout=subprocess.PIPE,
+                         stderr=subprocess.STDOUT, text=True)
+        assert p.returncode == 0, '%s:\n%s' % (command, p.stdout[-3000:])
+    odometry = json.loads((tmp_path / 'odometry.json').read_text())
+    slam = json.loads((tmp_path / 'slam.json').read_text())
+    assert odometry['reports'] == slam['reports'] == 7
+    assert json.loads((tmp_path / 'map.json').read_text())['map']['coverage'] is not None
