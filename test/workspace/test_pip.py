@@ -105,6 +105,9 @@ def wheel(tmp_path_factory):
                  'ground_truth/gt_sr_B.txt'):
         assert need in names, need
     assert not any(n.startswith(('test/', 'artifacts/', '.ws/', 'launch/')) for n in names)
+    # (kept beside the cache for the missing-package cases)
+    os.makedirs(os.path.join(CACHE, 'sdist'), exist_ok=True)
+    shutil.copyfile(sdist, os.path.join(CACHE, 'sdist', os.path.basename(sdist)))
     cached = os.path.join(CACHE, 'wheels', sdist_key(sdist))
     if not os.path.isdir(cached) or not os.listdir(cached):
         os.makedirs(CACHE, exist_ok=True)
@@ -250,3 +253,26 @@ def test_pip_agrees_with_catkin_number_for_number(venv, inputs, tmp_path):
     assert md5(tmp_path / 'pip.tum') == md5(tmp_path / 'catkin.tum')
     table = ['table'] + ['%s=%s' % (r, r.stem) for r in results] + ['--format', 'csv']
     assert pip_cli(venv, *table) == catkin_cli(*table)
+
+
+@pytest.mark.parametrize('define, env, install', [
+    ('CMAKE_DISABLE_FIND_PACKAGE_Eigen3=TRUE', {}, 'libeigen3-dev'),
+    ('CMAKE_DISABLE_FIND_PACKAGE_BZip2=TRUE', {}, 'libbz2-dev'),
+    ('SUBT_SCORING_LZ4_INCLUDE_DIR=/nonexistent', {}, 'liblz4-dev'),
+    (None, {'CXX': '/nonexistent/g++'}, 'g++'),
+])
+def test_pip_says_in_one_line_what_to_install(wheel, tmp_path, define, env, install):
+    """A build of the sdist without Eigen, libbz2, liblz4 or a C++ compiler (each hidden
+    from CMake) stops with one line, in pip's output, naming the package to install."""
+    sdist = os.path.join(CACHE, 'sdist', 'subt_scoring-%s.tar.gz' % VERSION)
+    env = dict(pip_env(str(tmp_path)), **env)
+    argv = [os.path.join(CACHE, 'tools', 'bin', 'pip'), 'wheel', '--no-deps', '--wheel-dir',
+            str(tmp_path / 'out'), sdist]
+    if define:
+        argv.insert(3, '--config-settings=cmake.define.' + define)
+    p = progress.run(argv, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    assert p.returncode != 0, p.stdout[-3000:]
+    said = [line.strip() for line in p.stdout.splitlines() if 'subt_scoring: ' in line
+            and 'install' in line]
+    assert len(said) == 1 and re.search(r'install %s(?![\w-])' % re.escape(install), said[0]), \
+        p.stdout[-3000:]
