@@ -138,10 +138,8 @@ def venv(request, wheel, tmp_path_factory):
 
 
 def pip_cli(venv, *args):
-    """`subt_score` of the pip install. (Until the CLI is the module subt_scoring.cli,
-    issue 28, the wheel has no console script: the checkout's scripts/subt_score runs on
-    the venv's Python and the installed package.)"""
-    return run([os.path.join(venv['bin'], 'python'), CLI] + [str(a) for a in args],
+    """The pip install's console script `subt_score`."""
+    return run([os.path.join(venv['bin'], 'subt_score')] + [str(a) for a in args],
                env=venv['env'])
 
 
@@ -204,7 +202,6 @@ def test_no_ros_in_the_venv(venv):
     assert run([os.path.join(venv['bin'], 'python'), '-c', probe], env=venv['env']).strip() == ''
 
 
-@pytest.mark.skip(reason='the console script and python -m need subt_scoring.cli (issue 28)')
 def test_version_and_module_entry(venv):
     assert pip_cli(venv, '--version').strip() == 'subt_score %s' % VERSION
     out = run([os.path.join(venv['bin'], 'python'), '-m', 'subt_scoring', '--help'],

@@ -18,9 +18,7 @@ import os
 from dataclasses import dataclass, field
 from typing import Dict, List
 
-from ..atomic import write_text_atomic
 from ..errors import SubtScoringError
-from . import bagwriting
 
 SAMPLES = ('sample_sr', 'sr_B_loop', 'sr_lidar')
 GROUND_TRUTH = ('gt_sr_B.txt', 'fiducials_sr.txt')
@@ -67,6 +65,8 @@ def _quote(path):
 
 def write_sample(name, out_dir, workers=2):
     """Write the sample run `name` into `out_dir` (made if need be); see the module."""
+    from ..atomic import write_text_atomic
+    from . import bagwriting  # (here: the CLI's --help imports this module for SAMPLES)
     if name not in SAMPLES:
         raise SubtScoringError('%s: no such sample (expected one of %s)'
                                % (name, ', '.join(SAMPLES)))
