@@ -29,13 +29,9 @@ ROS_SUFFIXES = ('_msgs', '_srvs')  # geometry_msgs, sensor_msgs, std_srvs ...
 
 #: Modules outside ros/ that may still import ROS, each until the issue that ends it.
 ROS_EXEMPT = {
-    # the generators write ROS 1 bags with rosbag, genpy and message classes until the
-    # pip issue (27) gives sim/ a ROS-free bag writer
-    'subt_scoring.sim': ('rosbag', 'genpy', 'tf2_msgs', 'geometry_msgs', 'sensor_msgs',
-                         'std_msgs', 'nav_msgs', 'rospy'),
-    # rosbag's Python API reads a ROS 1 bag's nav_msgs/Path, PointCloud2s and message
-    # counts (the C++ reader reads its TF) until a ROS-free reader replaces it
-    'subt_scoring.bags.ros1': ('rosbag',),
+    # the camera bag's images are genpy sensor_msgs (the catkin build's generator only;
+    # the sample runs' messages are bags.ros1_messages', with no ROS)
+    'subt_scoring.sim.camera': ('genpy', 'sensor_msgs'),
 }
 
 
@@ -100,6 +96,11 @@ def exempt(module, target):
                for m, allowed in ROS_EXEMPT.items())
 
 
+#: Upward imports by name: the package's own __init__ hands out the Python API
+#: (`subt_scoring.score`, loaded on first use by its module __getattr__), nothing else.
+API_EXPORTS = {'subt_scoring': ('subt_scoring.offline.api',)}
+
+
 def offences(module, source, is_package=False):
     """What is wrong with the imports of `module`, one line each."""
     found = []
@@ -112,7 +113,7 @@ def offences(module, source, is_package=False):
         there = layer_of(target)
         if there is None or there not in LAYERS or here not in LAYERS:
             continue
-        if LAYERS.index(there) > LAYERS.index(here):
+        if LAYERS.index(there) > LAYERS.index(here) and target not in API_EXPORTS.get(module, ()):
             found.append('%s:%d imports %s (%s is above %s)' % (module, line, target, there, here))
         if target.startswith('scripts'):
             found.append('%s:%d imports %s (a script)' % (module, line, target))
@@ -158,7 +159,7 @@ def test_the_check_sees_an_upward_or_ros_import(module, source, expected):
 @pytest.mark.parametrize('module, source', [
     ('subt_scoring.ros.ros_conversions', 'import rospy\nfrom ..core import geometry'),
     ('subt_scoring.maps.evaluation', 'from ..offline import offline\nfrom ..core import cloud'),
-    ('subt_scoring.sim.bagwriting', 'import rosbag'),
+    ('subt_scoring.sim.camera', 'import genpy'),
     ('subt_scoring.cli.score', 'from ..sim import run\nimport numpy'),
 ])
 def test_the_check_lets_a_downward_import_pass(module, source):

@@ -51,6 +51,11 @@
       one self-contained HTML page (no script, plots as inline SVG): Table I, every
       report, the error over time, the path, the map; several files side by side
 
+  subt_score sample NAME --out DIR
+      write a sample run (sample_sr, sr_B_loop, sr_lidar): DIR/NAME.bag, its coded
+      artifacts, the surveyed artifacts and fiducials (and sr_lidar's survey cloud), the
+      same bytes as make bags writes, with no ROS; prints the command that scores it
+
 Bad input ends with one line, `subt_score: <file>: <problem>`, and exit code 1.
 """
 
@@ -63,7 +68,8 @@ from ..errors import SubtScoringError
 
 #: The subcommands, in the order --help lists them: each is the module of its name
 #: (export-tum: export_tum) with NAME, HELP, DESCRIPTION, EXAMPLE, add_arguments(p), run(args).
-COMMANDS = ('table', 'score', 'map', 'export-tum', 'plot', 'sweep', 'check', 'report')
+COMMANDS = ('table', 'score', 'map', 'export-tum', 'plot', 'sweep', 'check', 'report',
+            'sample')
 
 
 def one_line(text):
@@ -87,6 +93,19 @@ class OneLineParser(argparse.ArgumentParser):
                                                 self.prog)))
 
 
+class _Version(argparse.Action):
+    """--version: `subt_score X.Y.Z`, the version read (only when asked) from the built
+    C++ modules, which carry package.xml's."""
+
+    def __init__(self, option_strings, dest, **kwargs):
+        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS, **kwargs)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        from .. import __version__
+        print('subt_score %s' % __version__)
+        parser.exit()
+
+
 def build_parser():
     """The whole command line; each subcommand's --help opens with what it does and ends
     with an example."""
@@ -97,6 +116,8 @@ def build_parser():
                            'artifacts/sample_sr.bag.artifacts',
                            formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('-v', '--verbose', action='store_true', help='log every decision')
+    parser.add_argument('--version', action=_Version,
+                        help="print the version (package.xml's) and exit")
     sub = parser.add_subparsers(dest='command', required=True)
     for name in COMMANDS:
         command = importlib.import_module('.' + name.replace('-', '_'), __package__)

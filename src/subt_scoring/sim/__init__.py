@@ -1,5 +1,6 @@
-"""Simulated runs for tests and the demo; imports every layer but cli (rosbag and message
-classes until issue 27's ROS-free writer).
+"""Simulated runs for tests and the demo; imports every layer but cli; the bags are written
+with the package's own ROS 1 bag writer (bags.ros1_writer), no ROS but for the camera
+bag's genpy images.
 
 Every run writes its bag and text files through `subt_scoring.sim.bagwriting`.
 
