@@ -29,7 +29,28 @@ def __getattr__(name):
         from .offline.api import score
         return score
     if name == '__version__':
-        from ._umeyama import __version__ as version
+        version = _source_tree_version()
+        if version is None:
+            from ._umeyama import __version__ as version
         globals()['__version__'] = version
         return version
     raise AttributeError('module %r has no attribute %r' % (__name__, name))
+
+
+def _source_tree_version():
+    """package.xml's <version> when this module runs from the source tree (the catkin
+    devel space, a checkout on sys.path): read without loading a compiled module, so the
+    JSON-only commands (check, report) stay free of them; None elsewhere (an install,
+    the wheel: the compiled modules carry it)."""
+    import os
+    import re
+    path = os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', '..', 'package.xml')
+    try:
+        with open(path, encoding='utf-8') as f:
+            text = f.read()
+    except OSError:
+        return None
+    if '<name>subt_scoring</name>' not in text:
+        return None
+    m = re.search(r'<version>\s*([^<\s]+)\s*</version>', text)
+    return m.group(1) if m else None
