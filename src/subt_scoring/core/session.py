@@ -11,10 +11,10 @@ report whose inputs are complete and leaves the rest waiting:
   never arrive is given up once ROS time is `tf_timeout` past its stamp AND
   `wall_timeout` wall seconds have passed since it fell due, or five times the longest
   quiet stretch seen between two advances of the chain of a report past `tf_timeout`
-  when that is longer (`core.patience.Patience`; so the verdict does not depend on the playback rate or
-  on machine load), or when the run has ended. "ROS
-  time" is the older of the clock and the TF the node has received (`tf_now_ns`): TF
-  that lags the clock (playback faster than the graph carries it) is waited for; and
+  when that is longer (`core.patience.Patience`; so the verdict does not depend on the
+  playback rate or on machine load), or when the run has ended. "ROS time" is the
+  older of the clock and the TF the node has received (`tf_now_ns`): TF that lags the
+  clock (playback faster than the graph carries it) is waited for; and
   while the report's own chain still gets newer TF (`chain_time`: a SLAM that lags
   the bag), the wall seconds count from its last progress;
 - a report given up is tried once more with the edge rule (`edge_lookup`: a stamp at

@@ -239,8 +239,8 @@ class Lockstep:
         self._first_move: Optional[Tuple[int, float]] = None
         self._last_move: Optional[Tuple[int, float]] = None
         self._last_clock: Optional[Tuple[int, float]] = None
-        self._last_sample_wall: Optional[float] = None
-        self._last_slam_wall: Optional[float] = None
+        # the wall time of the latest arrival (TF, the SLAM's count or output) is
+        # _patience.last
         self._patience = Patience(self.give_up_s, GIVE_UP_FACTOR)
 
     @property
@@ -253,7 +253,6 @@ class Lockstep:
             if count != self._processed:
                 self._processed = int(count)
                 self._arrived(wall_now)
-                self._last_slam_wall = wall_now
 
     @property
     def processed_count(self):
@@ -274,11 +273,9 @@ class Lockstep:
         if count > self._processed:
             self._processed = count
             self._arrived(wall_now)
-            self._last_slam_wall = wall_now
 
     def _arrived(self, wall_now):
         self._patience.arrived(wall_now)
-        self._last_sample_wall = wall_now
 
     @property
     def silence_s(self):
@@ -360,7 +357,7 @@ class Lockstep:
             if self._held_since is None:
                 self._held_since = wall_now
                 return False
-            quiet_since = max(self._held_since, self._last_sample_wall or self._held_since)
+            quiet_since = max(self._held_since, self._patience.last or self._held_since)
             if not self._patience.exhausted(quiet_since, wall_now):
                 return False
             # nothing at all for silence_s while held: what it waits for will not come
