@@ -190,23 +190,18 @@ class LidarRun(runs.CourseRun):
                 yield item
 
     def write_bag(self, path, workers=2):
-        map_tq = base.tq_from_matrix(base.recording_map_odom())
         scans = self.scans(workers)
         with bagwriting.writing_bag(path) as bag:
             bagwriting.write_tf_static(bag, self.first_ns, [
                 (base.BASE_FRAME, base.CAMERA_FRAME, base.tq_from_matrix(base.camera_transform())),
                 (base.BASE_FRAME, lidar_mod.FRAME, base.tq_from_matrix(lidar_mod.mount_transform()))])
-            for k in range(self.n):
-                stamp = self._stamp(k)
-                bag.write('/tf', bagwriting.tf_message(stamp, base.ODOM_FRAME, base.BASE_FRAME,
-                                                       self.odom_tq[k]), stamp)
-                if k % base.MAP_EVERY == 0:
-                    bag.write('/tf', bagwriting.tf_message(stamp, base.MAP_FRAME, base.ODOM_FRAME,
-                                                           map_tq), stamp)
+
+            def scan(k, stamp):
                 if k % CLOUD_EVERY == 0:
                     kk, pts, rings = next(scans)
                     assert kk == k
                     bag.write(lidar_mod.TOPIC, lidar_mod.point_cloud2(pts, rings, stamp), stamp)
+            base.write_odometry_tf(bag, self.n, self._stamp, self.odom_tq, scan)
 
     def write(self, out_dir, bag_only=False, workers=2):
         """Write the bag (and unless bag_only the text files); returns the paths written."""

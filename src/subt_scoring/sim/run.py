@@ -424,6 +424,21 @@ def _find_sighting(poses, states, p_darpa, rng_m, first_k, waypoint_min=0, waypo
     raise RuntimeError('no sighting of %s within %.1f m after sample %d' % (p_darpa, rng_m, first_k))
 
 
+def write_odometry_tf(bag, n, stamp, odom_tq, each=None):
+    """The /tf of a one-robot sample run, step by step: odom -> base at each of the `n`
+    odometry stamps `stamp(k)` (ns), the recording team's fixed map -> odom
+    (recording_map_odom) every MAP_EVERY steps, then `each(k, stamp_ns)` for whatever
+    else step k writes (a SLAM estimate, a scan)."""
+    map_tq = tq_from_matrix(recording_map_odom())
+    for k in range(n):
+        s = stamp(k)
+        bag.write('/tf', bagwriting.tf_message(s, ODOM_FRAME, BASE_FRAME, odom_tq[k]), s)
+        if k % MAP_EVERY == 0:
+            bag.write('/tf', bagwriting.tf_message(s, MAP_FRAME, ODOM_FRAME, map_tq), s)
+        if each is not None:
+            each(k, s)
+
+
 def _stamp(k):
     return T0_NS + k * DT_NS
 
@@ -600,16 +615,10 @@ class SampleRun:
         }
 
     def write_bag(self, path):
-        map_tq = tq_from_matrix(recording_map_odom())
         with bagwriting.writing_bag(path) as bag:
             bagwriting.write_tf_static(bag, self.first_ns, [
                 (BASE_FRAME, CAMERA_FRAME, tq_from_matrix(camera_transform()))])
-            for k in range(self.n):
-                stamp = _stamp(k)
-                bag.write('/tf', bagwriting.tf_message(stamp, ODOM_FRAME, BASE_FRAME,
-                                                       self.odom_tq[k]), stamp)
-                if k % MAP_EVERY == 0:
-                    bag.write('/tf', bagwriting.tf_message(stamp, MAP_FRAME, ODOM_FRAME, map_tq), stamp)
+            write_odometry_tf(bag, self.n, _stamp, self.odom_tq)
 
     def text_files(self):
         """(key, file name, text) of the coded artifacts, the faults variant and the truth."""

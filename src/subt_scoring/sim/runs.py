@@ -520,20 +520,15 @@ class CourseRun:
         }
 
     def write_bag(self, path):
-        map_tq = base.tq_from_matrix(base.recording_map_odom())
         with bagwriting.writing_bag(path) as bag:
             bagwriting.write_tf_static(bag, self.first_ns, [
                 (base.BASE_FRAME, base.CAMERA_FRAME, base.tq_from_matrix(base.camera_transform()))])
-            for k in range(self.n):
-                stamp = self._stamp(k)
-                bag.write('/tf', bagwriting.tf_message(stamp, base.ODOM_FRAME, base.BASE_FRAME,
-                                                       self.odom_tq[k]), stamp)
-                if k % base.MAP_EVERY == 0:
-                    bag.write('/tf', bagwriting.tf_message(stamp, base.MAP_FRAME, base.ODOM_FRAME,
-                                                           map_tq), stamp)
+
+            def slam_estimate(k, stamp):
                 if k % SLAM_EVERY == 0:
                     bag.write(SLAM_TOPIC, bagwriting.tstamped(stamp, base.MAP_FRAME,
                                                               base.ODOM_FRAME, self.slam_tq[k]), stamp)
+            base.write_odometry_tf(bag, self.n, self._stamp, self.odom_tq, slam_estimate)
             bag.write(PATH_TOPIC, ros1_messages.path(
                 self.last_ns, base.MAP_FRAME, [(self._stamp(k), tq) for k, tq in self.path]),
                 self.last_ns)
