@@ -1,5 +1,7 @@
 """`subt_score check`: a CI verdict on a run's numbers (exit 0, 1 or 2)."""
 
+from . import options
+
 NAME = 'check'
 HELP = 'a verdict on a run: exit 1 when a requirement fails (CI)'
 DESCRIPTION = ("Check a run's numbers against requirements: exit 0 when all hold, 1 when one "
@@ -11,11 +13,7 @@ EXAMPLE = ('subt_score check results/sr_B_loop.json --require "rmse <= 1.5" --re
 def add_arguments(p):
     p.add_argument('results', metavar='RESULTS.json|SWEEP_DIR', help='a results file (a team\'s '
                    'too) or a sweep\'s output folder')
-    p.add_argument('--require', action='append', required=True, metavar='EXPR',
-                   help='KEY OP LIMIT, e.g. "rmse <= 1.5", "map.coverage >= 25", "rmse <= '
-                   'baseline * 1.1" (repeatable; the keys: doc/ci.md)')
-    p.add_argument('--baseline', metavar='OLD.json', help='an earlier run\'s results (or sweep '
-                   'folder): the value of `baseline` in a requirement')
+    options.add_requirements(p, required=True)
     p.add_argument('--junit', metavar='FILE', help='write the verdict as JUnit XML, a test case '
                    'per requirement')
     p.add_argument('--markdown', metavar='FILE', help='write the verdict and Table I as Markdown '

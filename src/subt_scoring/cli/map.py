@@ -18,7 +18,7 @@ EXAMPLE = ('subt_score map --scans-bag artifacts/sr_lidar.bag --scan-topic '
 def add_arguments(p):
     options.add_tf_arguments(p, fiducials_required=False)
     options.add_map_arguments(p, required=True)
-    p.add_argument('--ground-truth', metavar='G', help='surveyed artifacts, drawn on --plot')
+    options.add_ground_truth(p, use='drawn on --plot')
     p.add_argument('--json', metavar='OUT', help='write {"map": {...}} here')
 
 

@@ -13,6 +13,23 @@ def add_format(p):
                    help='Table I format')
 
 
+def add_ground_truth(p, required=False, use='scored against'):
+    """--ground-truth: the surveyed artifacts file (darpa frame), `use` saying what the
+    subcommand does with it (score, plot: required; map, report: only drawn)."""
+    p.add_argument('--ground-truth', required=required, metavar='G',
+                   help='surveyed artifacts (darpa frame), %s' % use)
+
+
+def add_requirements(p, required=False, use=''):
+    """--require and --baseline, as check defines them (check, report)."""
+    p.add_argument('--require', action='append', required=required,
+                   default=None if required else [], metavar='EXPR',
+                   help='KEY OP LIMIT, e.g. "rmse <= 1.5", "map.coverage >= 25", "rmse <= '
+                   'baseline * 1.1" (repeatable; the keys: doc/ci.md)' + use)
+    p.add_argument('--baseline', metavar='OLD.json', help='an earlier run\'s results (or sweep '
+                   'folder): the value of `baseline` in a requirement')
+
+
 def add_tf_arguments(p, slam=True, fiducials_required=True):
     p.add_argument('--bag', action='append', default=[], metavar='BAG',
                    help='recorded run (repeatable): a ROS 1 .bag, a rosbag2 directory, an .mcap '

@@ -1,5 +1,6 @@
 """`subt_score plot`: a results file drawn (darpa-frame map, errors over time)."""
 
+from . import options
 from ..errors import SubtScoringError
 
 NAME = 'plot'
@@ -13,7 +14,7 @@ EXAMPLE = ('subt_score plot results/sample_sr.json --ground-truth ground_truth/g
 def add_arguments(p):
     p.add_argument('results', metavar='RESULT.json', help='a results file (score.launch, '
                    'subt_score score)')
-    p.add_argument('--ground-truth', required=True, metavar='G', help='surveyed artifacts file')
+    options.add_ground_truth(p, required=True, use='drawn on the map')
     p.add_argument('--fiducials', metavar='F', help='surveyed fiducials file')
     p.add_argument('--trajectory', metavar='T.tum',
                    help='darpa-frame trajectory to draw (e.g. from export-tum; default: the '

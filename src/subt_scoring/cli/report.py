@@ -1,5 +1,6 @@
 """`subt_score report`: one self-contained HTML page of one or more runs."""
 
+from . import options
 from ..errors import SubtScoringError
 
 NAME = 'report'
@@ -15,11 +16,8 @@ def add_arguments(p):
                    help='results files, each with its label after = (default: its algorithm), '
                    'side by side; or a sweep\'s output folder (its matrix)')
     p.add_argument('-o', '--output', required=True, metavar='report.html', help='the page written')
-    p.add_argument('--ground-truth', metavar='G', help='surveyed artifacts, drawn on the path')
-    p.add_argument('--require', action='append', default=[], metavar='EXPR',
-                   help='requirements as subt_score check takes them: their verdict on the last '
-                   'results goes at the top')
-    p.add_argument('--baseline', metavar='OLD.json', help='the baseline of --require')
+    options.add_ground_truth(p, use='drawn on the path')
+    options.add_requirements(p, use=': their verdict on the last results goes at the top')
     p.add_argument('--title', help='the page\'s title')
 
 

@@ -29,7 +29,7 @@ def add_arguments(p):
                    help='their topic (default /subt/artifact_reports)')
     p.add_argument('--reports-file', metavar='FILE', help='reports already in darpa as '
                    'text: type x y z or time type x y z lines (spaces, tabs or commas)')
-    p.add_argument('--ground-truth', required=True, help='surveyed artifacts (darpa frame)')
+    options.add_ground_truth(p, required=True, use='the reports are scored against')
     p.add_argument('--report-frame', help='frame whose travelled distance is the length '
                    '(default the --base-frame)')
     p.add_argument('--mode', help='paper (every report counts) or unique (each surveyed '
