@@ -149,7 +149,7 @@ def test_a_ros2_copy_gives_the_same_numbers(accumulated, tmp_path):
         assert block[key] == ros1[key], key
 
 
-def test_a_darpa_cloud_file_needs_no_tf_and_is_exact(truth, tmp_path):
+def test_a_darpa_cloud_file_needs_no_tf_and_is_exact(truth, expected, tmp_path):
     """A cloud already in darpa, written by open3d: no alignment, so the numbers are the
     reference's to the last digit kept."""
     o3d = pytest.importorskip('open3d', reason='Debian python3-open3d (make setup installs it)')
@@ -160,7 +160,12 @@ def test_a_darpa_cloud_file_needs_no_tf_and_is_exact(truth, tmp_path):
     path = str(tmp_path / 'map_darpa.ply')
     assert o3d.io.write_point_cloud(path, pc, write_ascii=False)
     stored = np.asarray(o3d.io.read_point_cloud(path).points)
-    coverage, deviation, points, gt_points = map_expectations(stored, read_gt())
+    # the PLY keeps the doubles, so the reference is `expected`'s (the same points):
+    # computed once for the module, not again here
+    if np.array_equal(stored, m):
+        coverage, deviation, points, gt_points = expected
+    else:
+        coverage, deviation, points, gt_points = map_expectations(stored, read_gt())
     out = tmp_path / 'file.json'
     block = map_json(cli('map', '--cloud-file', path, '--cloud-frame', 'darpa',
                          '--ground-truth-cloud', GT_CLOUD, '--json', out), out)
