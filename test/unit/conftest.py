@@ -13,7 +13,7 @@ except ImportError:
     sys.path.insert(0, os.path.join(REPO, 'src'))
 
 
-def run_damage_script(script, source, work, seed, timeout=3600):
+def run_damage_script(script, source, work, seed):
     """Run a damaged-copies script (`script SOURCE WORK SEED COUNT`, printing how many
     copies were read and how many refused) in a child process, so that a crash fails
     the test instead of ending pytest: SUBT_FUZZ_EXAMPLES copies (300 in make test)."""

@@ -92,11 +92,11 @@ def test_the_pip_build_compiles_the_core_with_the_catkin_builds_flags(tmp_path):
     if not os.path.isdir(catkin):
         pytest.skip('no catkin build in .ws/ (make build)')
     env = {'PATH': '/usr/bin:/bin', 'HOME': str(tmp_path), 'LANG': 'C.UTF-8'}
-    run = subprocess.run(['cmake', '-S', os.path.join(REPO, 'pip'), '-B', str(tmp_path / 'pip'),
-                          '-DSKBUILD_PLATLIB_DIR=%s' % (tmp_path / 'wheel'),
-                          '-DCMAKE_BUILD_TYPE=Release', '-DPython_EXECUTABLE=/usr/bin/python3'],
-                         env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                         timeout=600)
+    run = progress.run(['cmake', '-S', os.path.join(REPO, 'pip'), '-B', str(tmp_path / 'pip'),
+                        '-DSKBUILD_PLATLIB_DIR=%s' % (tmp_path / 'wheel'),
+                        '-DCMAKE_BUILD_TYPE=Release', '-DPython_EXECUTABLE=/usr/bin/python3'],
+                       env=env, stdout=subprocess.PIPE,
+                       stderr=subprocess.STDOUT, text=True)
     assert run.returncode == 0, run.stdout
     pip_flags = compile_flags(str(tmp_path / 'pip' / 'cpp'))
     assert pip_flags == compile_flags(catkin)

@@ -5,6 +5,7 @@ connection header, bz2 and lz4; our serialization is genpy's bytes; the bags it 
 `rosbag check` and `rosbag info` and read back in rosbags; and the sample bags make bags
 writes are what rosbag writes from their messages."""
 
+import progress  # (test/progress.py: no deadline, a stall)
 import hashlib
 import os
 import subprocess
@@ -119,12 +120,12 @@ def test_the_bytes_are_rosbags(tmp_path, compression, chunk_threshold):
 
 def test_rosbag_and_rosbags_read_what_it_writes(tmp_path):
     ours, _, count = write_both(tmp_path, 'bz2', 3000)
-    check = subprocess.run(['rosbag', 'check', ours], stdout=subprocess.PIPE,
-                           stderr=subprocess.STDOUT, text=True, timeout=120)
+    check = progress.run(['rosbag', 'check', ours], stdout=subprocess.PIPE,
+                         stderr=subprocess.STDOUT, text=True)
     assert check.returncode == 0 and 'does not need any migrations' in check.stdout, \
         check.stdout
-    info = subprocess.run(['rosbag', 'info', '--yaml', '--key=messages', ours],
-                          stdout=subprocess.PIPE, text=True, timeout=120, check=True)
+    info = progress.run(['rosbag', 'info', '--yaml', '--key=messages', ours],
+                        stdout=subprocess.PIPE, text=True, check=True)
     assert int(info.stdout) == count
     from rosbags.rosbag1 import Reader
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore

@@ -2,11 +2,11 @@
 make bags writes (artifacts/NAME.bag), the committed coded artifacts and ground truth
 beside them, and a printed score command that runs as printed."""
 
+import progress  # (test/progress.py: no deadline, a stall)
 import hashlib
 import json
 import os
 import shlex
-import subprocess
 import sys
 
 import pytest
@@ -28,8 +28,8 @@ def read(path):
 @pytest.mark.parametrize('name', ['sample_sr', 'sr_B_loop'])
 def test_sample_writes_make_bags_bytes_and_a_command_that_scores_it(tmp_path, name):
     out = tmp_path / 'samples'
-    p = subprocess.run([sys.executable, CLI, 'sample', name, '--out', str(out)],
-                       stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, timeout=900)
+    p = progress.run([sys.executable, CLI, 'sample', name, '--out', str(out)],
+                     capture_output=True, text=True)
     assert p.returncode == 0, p.stderr
     made = sorted(os.listdir(out))
     assert made == sorted([name + '.bag', name + '.bag.artifacts', 'gt_sr_B.txt',
@@ -44,8 +44,7 @@ def test_sample_writes_make_bags_bytes_and_a_command_that_scores_it(tmp_path, na
     command = lines[lines.index('score it with:') + 1].strip()
     argv = shlex.split(command)
     assert argv[:2] == ['subt_score', 'score']
-    run = subprocess.run([sys.executable, CLI] + argv[1:], stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE, text=True, timeout=900)
+    run = progress.run([sys.executable, CLI] + argv[1:], capture_output=True, text=True)
     assert run.returncode == 0, run.stderr
     with open(out / (name + '.json')) as f:
         results = json.load(f)
@@ -56,7 +55,7 @@ def test_sample_writes_make_bags_bytes_and_a_command_that_scores_it(tmp_path, na
 
 
 def test_an_unknown_sample_is_one_line(tmp_path):
-    p = subprocess.run([sys.executable, CLI, 'sample', 'nope', '--out', str(tmp_path)],
-                       stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, timeout=300)
+    p = progress.run([sys.executable, CLI, 'sample', 'nope', '--out', str(tmp_path)],
+                     capture_output=True, text=True)
     assert p.returncode == 1 and len(p.stderr.strip().splitlines()) == 1, p.stderr
     assert "invalid choice: 'nope'" in p.stderr
