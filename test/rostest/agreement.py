@@ -10,70 +10,28 @@ cells vs score.launch run alone (`sweep`).
 import json
 import math
 import os
-import subprocess
 import sys
 import time
 
 import rospkg
 
+# test/progress.py: waiting on progress, not on a deadline
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.realpath(__file__))))
+import progress  # noqa: E402
+
 COUNTS = ('score', 'reports', 'score_2d')
 FIGURES = ('rmse', 'min_error', 'max_error', 'rmse_2d', 'min_error_2d', 'max_error_2d')
 
 
-#: wall seconds a `subt_score` run may go without progress (no output, no file written
-#: under its --out) before it is stopped: no deadline on how long it takes in all
-STALL_S = 120.0
-
-
-def tree_size(path):
-    """Bytes of the files under `path` (0 when it does not exist)."""
-    total = 0
-    for root, _, files in os.walk(path):
-        for name in files:
-            try:
-                total += os.path.getsize(os.path.join(root, name))
-            except OSError:
-                pass
-    return total
-
-
-def subt_score(args, timeout=None, watch=None, stall_s=STALL_S):
-    """(CompletedProcess, wall seconds) of `subt_score ARGS...`, as a user runs it. It
-    runs as long as it makes progress (what it prints, and the files under `watch`, e.g.
-    a sweep's --out, growing) and is stopped after `stall_s` wall seconds with none, the
-    stderr then ending with the line that says so. (`timeout` is not a deadline and is
-    ignored: kept for the callers' signature.)"""
-    import threading
+def subt_score(args, watch=None, stall_s=progress.STALL_S):
+    """(CompletedProcess, wall seconds) of `subt_score ARGS...`, as a user runs it: for as
+    long as it makes progress (CPU time, output, files growing under `watch`, e.g. a
+    sweep's --out), as test/progress.py's run waits (AssertionError after `stall_s` wall
+    seconds with none)."""
     script = os.path.join(rospkg.RosPack().get_path('subt_scoring'), 'scripts', 'subt_score')
     started = time.time()
-    proc = subprocess.Popen([sys.executable, script] + list(args), stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
-    out, err = [], []
-
-    def drain(stream, into):
-        for line in stream:
-            into.append(line)
-    readers = [threading.Thread(target=drain, args=(proc.stdout, out), daemon=True),
-               threading.Thread(target=drain, args=(proc.stderr, err), daemon=True)]
-    for r in readers:
-        r.start()
-    state, moved = None, time.time()
-    stalled = None
-    while proc.poll() is None:
-        time.sleep(0.5)
-        now = (len(out), len(err), tree_size(watch) if watch else 0)
-        if now != state:
-            state, moved = now, time.time()
-        elif time.time() - moved > stall_s:
-            stalled = ('subt_score %s: stopped after %.0f s without progress (nothing printed, '
-                       'nothing written under %s)' % (' '.join(args), stall_s, watch or '-'))
-            proc.kill()
-            break
-    proc.wait()
-    for r in readers:
-        r.join()
-    stderr = ''.join(err) + ('\n' + stalled + '\n' if stalled else '')
-    run = subprocess.CompletedProcess(proc.args, proc.returncode, ''.join(out), stderr)
+    run = progress.run([sys.executable, script] + list(args), stall_s=stall_s,
+                       watch=watch or (), capture_output=True, text=True)
     return run, time.time() - started
 
 
