@@ -253,10 +253,26 @@ def estimator_parameter_names():
     return sorted({p for cls in ESTIMATORS.values() for p in cls.PARAMETERS})
 
 
-# how each script builds the parameter names it reads with get_param('~' + name)
+def literal_pairs_names(source, name):
+    """The first items of the module-level tuple `name = (('a', default), ...)`."""
+    for node in ast.parse(source).body:
+        if isinstance(node, ast.Assign) and any(getattr(t, 'id', None) == name
+                                                for t in node.targets):
+            return [pair.elts[0].value for pair in node.value.elts]
+    raise AssertionError('no %s = (...) in the module' % name)
+
+
+def package_source(relative):
+    return read(os.path.join(ROOT, 'src', 'subt_scoring', relative))
+
+
+# how each script builds the parameter names it reads with get_param('~' + name) (the
+# node's core lists them: maps.live_run.PARAMETERS)
 DYNAMIC_READERS = {
     'scoring_node': lambda source: scoring_config_names(),
     'coding_node': lambda source: literal_dict_keys(source, 'DEFAULTS'),
+    'map_scoring': lambda source: literal_pairs_names(package_source('maps/live_run.py'),
+                                                      'PARAMETERS'),
     'lidar_odometry.py': lambda source: estimator_parameter_names(),
 }
 
@@ -336,7 +352,7 @@ ONLINE_ONLY = {
     # a LiDAR SLAM's input and what it took (scoring_node, with slam:=)
     'src/subt_scoring/online/slam_input.py': ['topic', 'scans', 'processed', 'dropped'],
     # map_scoring's ~finish: the results' "map" block of a live run
-    'scripts/map_scoring': ['comparisons', 'skipped_states', 'thinned', 'export'],
+    'src/subt_scoring/maps/live_run.py': ['comparisons', 'skipped_states', 'thinned', 'export'],
 }
 
 
