@@ -267,10 +267,11 @@ def package_source(relative):
 
 
 # how each script builds the parameter names it reads with get_param('~' + name) (the
-# node's core lists them: maps.live_run.PARAMETERS)
+# node's core lists them: coding.run.DEFAULTS, maps.live_run.PARAMETERS)
 DYNAMIC_READERS = {
     'scoring_node': lambda source: scoring_config_names(),
-    'coding_node': lambda source: literal_dict_keys(source, 'DEFAULTS'),
+    'coding_node': lambda source: literal_dict_keys(package_source('coding/run.py'),
+                                                    'DEFAULTS'),
     'map_scoring': lambda source: literal_pairs_names(package_source('maps/live_run.py'),
                                                       'PARAMETERS'),
     'lidar_odometry.py': lambda source: estimator_parameter_names(),
