@@ -166,6 +166,47 @@ def test_the_sample_runs_map_scores_as_the_truth_says(last):
     assert float(np.max(nearest_distances(inliers, g))) < 1.0 + 0.2 * 3 ** 0.5
 
 
+CHALLENGE_BAG = os.path.join(ART, 'subt_challenge.bag')
+CHALLENGE_TRUTH = os.path.join(ART, 'subt_challenge.truth.json')
+CHALLENGE_CLOUD = os.path.join(ART, 'subt_challenge_survey.pcd')
+
+
+@pytest.mark.skipif(not os.path.exists(CHALLENGE_BAG), reason='made by make bags')
+def test_subt_challenge_clouds_in_darpa_need_no_aligner():
+    """subt_challenge.test's map: ~alignment_topic '' (no aligner), the bag's /cloud
+    messages in darpa taken as they are; one in another frame is left out, said why."""
+    import rosbag
+    with open(CHALLENGE_TRUTH) as f:
+        truth = json.load(f)
+    with rosbag.Bag(CHALLENGE_BAG) as bag:
+        messages = [MapMessage(m.header.frame_id, m.header.stamp.to_nsec(),
+                               decoded(m.data, m.point_step))
+                    for _, m, _ in bag.read_messages(topics=['/cloud'])]
+    assert {m.frame for m in messages} == {'darpa'}
+    stray = MapMessage('map', messages[-1].stamp_ns, messages[0].decode)
+    given = dict(ground_truth_cloud=CHALLENGE_CLOUD, map_topic='/cloud', alignment_topic='')
+    clock = Clock()
+    run = MapRun(map_params(lambda n, d: given.get(n, d)), Tf(), clock.ros, clock.wall)
+    result, actions = run_all(run, messages + [stray], clock)
+    assert result.ok, result.message
+    block = json.loads(result.results_json)
+    try:
+        import open3d as o3d
+        gt = np.asarray(o3d.io.read_point_cloud(CHALLENGE_CLOUD).points, dtype=float)
+    except ImportError:
+        from subt_scoring.maps.cloud_io import read_point_cloud
+        gt = read_point_cloud(CHALLENGE_CLOUD).points
+    coverage, deviation, points, gt_points = map_expectations(
+        np.vstack([m.decode() for m in messages]), gt)
+    assert block['alignment_given'] and block['messages_used'] == truth['map']['messages']
+    assert block['points'] == points and block['ground_truth_points'] == gt_points
+    assert block['coverage'] == pytest.approx(coverage, abs=1e-6)
+    assert block['deviation'] == pytest.approx(deviation, abs=1e-6)
+    (skipped,) = block['messages_skipped']
+    assert skipped.startswith('1 clouds left out: it is in map, not in darpa, and there is '
+                              'no aligner'), skipped
+
+
 def survey_patch(n=400, seed=3):
     rng = np.random.RandomState(seed)
     return np.column_stack([rng.uniform(0, 20, n), rng.uniform(0, 5, n), rng.uniform(0, 2, n)])
