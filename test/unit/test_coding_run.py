@@ -25,6 +25,7 @@ from subt_scoring.formats import read_coded_artifacts
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 ART = os.path.join(REPO, 'artifacts')
 CAMERA_BAG = os.path.join(ART, 'sample_sr_camera.bag')
+ENCODINGS_BAG = os.path.join(ART, 'sample_sr_camera_encodings.bag')
 TRUTH = os.path.join(ART, 'sample_sr.truth.json')
 CLASSES = os.path.join(REPO, 'config', 'object_classes.txt')
 IMAGE = '/chinook/multisense/left/image_rect_color/compressed'
@@ -94,24 +95,27 @@ def picture(m):
                    step=getattr(m, 'step', 0), is_bigendian=bool(getattr(m, 'is_bigendian', 0)))
 
 
-def bag_pairs(start_ns=0, end_ns=10 ** 19):
-    """[(role, Picture, Camera)] of the camera bag between two stamps, in bag order, each
-    image with the camera_info of its stamp (the node's synchronizer's match)."""
+def bag_pairs(start_ns=0, end_ns=10 ** 19, bag_path=CAMERA_BAG,
+              topics=(IMAGE, IMAGE_INFO, DEPTH, DEPTH_INFO)):
+    """[(role, Picture, Camera)] of a camera bag between two stamps, in bag order, each
+    image with the camera_info of its stamp (the node's synchronizer's match); `topics`:
+    colour image, its info, depth image, its info."""
     import rosbag
+    image, image_info, depth, depth_info = topics
     infos, images = {}, []
-    with rosbag.Bag(CAMERA_BAG) as bag:
-        for topic, m, _ in bag.read_messages(topics=[IMAGE, IMAGE_INFO, DEPTH, DEPTH_INFO]):
+    with rosbag.Bag(bag_path) as bag:
+        for topic, m, _ in bag.read_messages(topics=list(set(topics))):
             stamp = m.header.stamp.to_nsec()
             if not start_ns <= stamp <= end_ns:
                 continue
-            if topic in (IMAGE_INFO, DEPTH_INFO):
+            if topic in (image_info, depth_info):
                 infos[(topic, stamp)] = Camera(tuple(m.K), m.width, m.height)
             else:
                 images.append((topic, m))
     out = []
     for topic, m in images:
-        info = IMAGE_INFO if topic == IMAGE else DEPTH_INFO
-        out.append(('colour' if topic == IMAGE else 'depth', picture(m),
+        info = image_info if topic == image else depth_info
+        out.append(('colour' if topic == image else 'depth', picture(m),
                     infos[(info, m.header.stamp.to_nsec())]))
     return out
 
@@ -191,6 +195,102 @@ def test_clicked_points_are_carried_into_the_report_frame(tmp_path, truth):
     v = cam['cy'] + cam['fy'] * p_cam[1] / p_cam[2]
     assert np.hypot(r.u - u, r.v - v) < 1e-2
     assert any(level == 'warn' and '/clicked_point not coded' in t for level, t in said)
+
+
+E = '/encodings'
+#: coding_browser.test's pages on the encodings bag: colour, its info, depth, its info,
+#: and the depth encoding (test/reference.py's DEPTH_BOUNDS)
+PAGES = {
+    'raw': ((E + '/colour/image', E + '/colour/camera_info', E + '/depth_m/image',
+             E + '/depth_m/camera_info'), '32FC1'),
+    'jpeg_cd32': ((E + '/colour/image/compressed', E + '/colour/camera_info',
+                   E + '/depth_m/image/compressedDepth', E + '/depth_m/camera_info'),
+                  'compressedDepth 32FC1'),
+    'png_cd16': ((E + '/colour_png/image/compressed', E + '/colour_png/camera_info',
+                  E + '/depth_mm/image/compressedDepth', E + '/depth_mm/camera_info'),
+                 'compressedDepth 16UC1'),
+    'png_mm16': ((E + '/colour_png/image/compressed', E + '/colour_png/camera_info',
+                  E + '/depth_mm/image', E + '/depth_mm/camera_info'), '16UC1'),
+}
+#: the pages on streams to refuse: their topics, and (topic, what the reason names)
+REFUSING = {
+    'bad_format': ((E + '/bad_format/image/compressed', E + '/colour/camera_info',
+                    E + '/bad_png/image/compressedDepth', E + '/depth_m/camera_info'),
+                   [(E + '/bad_format/image/compressed', 'unknown compressed image format'),
+                    (E + '/bad_png/image/compressedDepth', 'PNG does not decode')]),
+    'bad_size': ((E + '/colour_png/image/compressed', E + '/colour_png/camera_info',
+                  E + '/bad_size/image', E + '/depth_m/camera_info'),
+                 [(E + '/bad_size/image', 'but its camera_info says 1024x544')]),
+}
+FORMAT_ROUNDING = 2e-6   # m: the file's %.6f on both lines compared
+
+
+def page_run(tmp_path, name, topics, truth, log):
+    cam = truth['camera']
+    run = CodingRun(params(tmp_path / name, image_topic=topics[0], camera_info_topic=topics[1],
+                           depth_topic=topics[2], depth_info_topic=topics[3]),
+                    StaticMount(cam['T_base_camera'], truth['frames']['camera']), FakeClock(),
+                    lambda paused: None, log)
+    feed(run, bag_pairs(bag_path=ENCODINGS_BAG, topics=topics))
+    run.session.select('cell_phone')
+    return run
+
+
+@pytest.mark.skipif(not os.path.exists(ENCODINGS_BAG), reason='made by make bags')
+def test_every_encoding_codes_the_raw_point_within_its_quantisation(tmp_path, truth):
+    """coding_browser.test's encoding pages: the click on the cell phone's pixel codes on
+    each encoding the raw-image page's point within its depth quantisation carried along
+    the pixel's ray, the raw page the true point; nothing is said about a good stream."""
+    from reference import DEPTH_BOUNDS, point_bound
+    cam = truth['camera']
+    report = [e for e in truth['reports']['sample_sr.bag.artifacts']
+              if e['label'] == 'cell_phone'][0]
+    coded = {}
+    for name, (topics, _) in PAGES.items():
+        said, log = logs()
+        run = page_run(tmp_path, name, topics, truth, log)
+        (frame,) = [f for f in run.frames.held() if f.stamp_ns == report['stamp_ns']]
+        run.click(frame, report['u'], report['v'])
+        (coded[name],) = read_coded_artifacts(run.p.output)
+        assert not [t for level, t in said if 'cannot use the' in t], (name, said)
+    ref = coded['raw']
+    assert np.linalg.norm(np.subtract(ref.point_report, report['point_report'])) < 0.2
+    for name, (_, depth) in PAGES.items():
+        a = coded[name]
+        assert (a.label, a.stamp_ns, a.u, a.v, a.image_frame, a.report_frame) == (
+            ref.label, ref.stamp_ns, ref.u, ref.v, ref.image_frame, ref.report_frame), name
+        bound = point_bound(DEPTH_BOUNDS[depth](ref.point_image[2]), a.u, a.v, cam['fx'],
+                            cam['fy'], cam['cx'], cam['cy']) + FORMAT_ROUNDING
+        for got, want in ((a.point_report, ref.point_report), (a.point_image, ref.point_image)):
+            assert np.linalg.norm(np.subtract(got, want)) <= bound, (name, got, want, bound)
+
+
+@pytest.mark.skipif(not os.path.exists(ENCODINGS_BAG), reason='made by make bags')
+def test_undecodable_streams_are_said_once_and_shown_and_nothing_is_written(tmp_path, truth):
+    """coding_browser.test's refusing pages: one error line per stream (not one per
+    frame) naming it and the reason, the page's state showing both, a click refused
+    (depth of the wrong size: 'has no depth image', naming the stream), no file."""
+    report = [e for e in truth['reports']['sample_sr.bag.artifacts']
+              if e['label'] == 'cell_phone'][0]
+    for name, (topics, streams) in REFUSING.items():
+        said, log = logs()
+        run = page_run(tmp_path, name, topics, truth, log)
+        errors = [t for level, t in said if level == 'err']
+        for topic, reason in streams:
+            lines = [t for t in errors if topic in t]
+            assert len(lines) == 1 and reason in lines[0], (name, topic, said)
+        assert len(errors) == len(streams), (name, errors)
+        shown = [s for s in run.status()['streams'] if s.get('error')]
+        for topic, reason in streams:
+            assert any(topic in json.dumps(s) and reason in json.dumps(s) for s in shown), shown
+        frame = run.frames.get()
+        if name == 'bad_size':
+            with pytest.raises(CodingError) as e:
+                run.click(frame, report['u'], report['v'])
+            assert 'has no depth image' in str(e.value) and E + '/bad_size/image' in str(e.value)
+        else:
+            assert frame is None        # no colour frame decodes: nothing to click on
+        assert not os.path.exists(run.p.output), name   # (while the run goes on)
 
 
 def test_an_undecodable_stream_is_said_once_and_a_click_on_it_is_refused(tmp_path):
