@@ -1,24 +1,23 @@
 #!/usr/bin/env python3
 """rostest checker: code an artifact of the sample run in the coding page, in Chromium,
-on every camera encoding the coding node reads.
+and see the pages on camera streams the coding node must refuse.
 
 coding_browser.test plays the sample run with its camera bag (JPEG colour, raw 32FC1
 depth: the main page) and its encodings bag (one window in every encoding) to several
 coding nodes, each serving its page on a free port with a token in its URL (latched on
-/<node>/url). This checker starts headless Chromium (fresh profile, no network) and
-drives it over the DevTools protocol on a pipe (--remote-debugging-pipe; no WebDriver
-needed): it opens every page through its token URL, selects the class of a coded
-report of the generator on each, presses Play on the main page, pauses once it shows a
-frame past the report's stamp, steps every page back to the frame at that stamp, and
-clicks the report's pixel (the generator's u v are where the artifact is in that frame).
+/<node>/url); every encoding against the raw-image page within its quantisation is
+test/unit/test_coding_run.py's, which drives the node's run on the same bag. This
+checker starts headless Chromium (fresh profile, no network) and drives it over the
+DevTools protocol on a pipe (--remote-debugging-pipe; no WebDriver needed): it opens
+every page through its token URL, selects the class of a coded report of the generator
+on each, presses Play on the main page, pauses once it shows a frame past the report's
+stamp, steps every page back to the frame at that stamp, and clicks the report's pixel
+(the generator's u v are where the artifact is in that frame).
 
 Then it checks:
 - the main file: fiducial lines first with the tags the camera windows show (found
   through JPEG), the artifact's report-frame point within ~tolerance of the true point
   (the truth file's point_report at that stamp), formats.read_coded_artifacts reads it;
-- every encoding's file: the same line as the raw-image page's within the encoding's
-  depth quantisation carried along the pixel's ray (test/reference.py's DEPTH_BOUNDS and
-  point_bound);
 - the pages on streams that cannot be decoded: one error line per stream in /rosout
   (not one per frame), the page naming the stream and the reason, the click refused and
   no file written;
@@ -49,10 +48,7 @@ from std_msgs.msg import String
 from subt_scoring.formats import parse_stamp_ns, read_coded_artifacts
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.realpath(__file__))))
-from reference import DEPTH_BOUNDS, point_bound  # noqa: E402  (the tests' own computations)
 from cdp_browser import Browser, Page  # noqa: E402  (headless Chromium over DevTools)
-
-FORMAT_ROUNDING = 2e-6   # m: the file's %.6f on both lines compared
 
 
 class CodingPage(Page):
@@ -331,37 +327,6 @@ class CodingBrowserCheck(unittest.TestCase):
             u, v = cam['cx'] + cam['fx'] * x / z, cam['cy'] + cam['fy'] * y / z
             self.assertLess(np.hypot(u - r.u, v - r.v), 2.0, '%s: (%.1f, %.1f) vs (%.1f, %.1f)'
                             % (r.label, u, v, r.u, r.v))
-
-    # -- every encoding against the raw-image page -------------------------------------
-    def test_every_encoding_codes_the_raw_point_within_its_quantisation(self):
-        cam = self.truth['camera']
-        raw = self.artifact_lines('raw')
-        self.assertEqual(len(raw), 1)
-        ref = raw[0]
-        self.assertLess(np.linalg.norm(np.subtract(ref.point_report, self.report['point_report'])),
-                        self.tol)
-        for name, page in sorted(self.pages.items()):
-            lines = self.artifact_lines(name)
-            a = lines[0]
-            self.assertEqual((a.label, a.stamp_ns, a.u, a.v, a.image_frame, a.report_frame),
-                             (ref.label, ref.stamp_ns, ref.u, ref.v, ref.image_frame,
-                              ref.report_frame), name)
-            bound = point_bound(DEPTH_BOUNDS[page['depth']](ref.point_image[2]), a.u, a.v,
-                                cam['fx'], cam['fy'], cam['cx'], cam['cy']) + FORMAT_ROUNDING
-            for got, want in ((a.point_report, ref.point_report), (a.point_image, ref.point_image)):
-                off = float(np.linalg.norm(np.subtract(got, want)))
-                self.assertLessEqual(off, bound, '%s (%s colour, %s depth): %.6f m off the raw '
-                                     'page, bound %.6f m' % (name, page['colour'], page['depth'],
-                                                             off, bound))
-            print('coding_browser: %-9s %-4s colour, %-21s depth: %.6f m off the raw page '
-                  '(bound %.6f m)' % (name, page['colour'], page['depth'],
-                                      np.linalg.norm(np.subtract(a.point_report,
-                                                                 ref.point_report)), bound))
-
-    def test_only_the_main_node_read_the_clicked_points(self):
-        for name in self.pages:
-            if name != 'main':
-                self.assertEqual(len(self.artifact_lines(name)), 1, name)
 
     # -- streams that cannot be decoded --------------------------------------------------
     def test_undecodable_streams_are_said_once_and_shown_and_nothing_is_written(self):
