@@ -1,10 +1,10 @@
 """How long a node waits in silence before it takes what it waits for as never coming.
 
 A held player's TF (online.lockstep), a report's or a fiducial's chain (core.session,
-frame_aligner in C++), a map message's TF (map_scoring), a tag sighting's (coding_node):
-each gives up on TF that has not come only after a silence, and a fixed wall-clock
-silence is a verdict on the machine's speed: a SLAM starved for longer than it on a
-loaded machine loses a report it would have made. `Patience` waits a floor, or
+frame_aligner in C++), a map message's TF (map_scoring), a tag sighting's and a click's
+(coding_node): each gives up on TF that has not come only after a silence, and a fixed
+wall-clock silence is a verdict on the machine's speed: a SLAM starved for longer than
+it on a loaded machine loses a report it would have made. `Patience` waits a floor, or
 `factor` times the longest quiet stretch the run has had between two arrivals that did
 come, whichever is longer: the run measures how quiet a working run can be here.
 
