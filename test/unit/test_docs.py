@@ -332,7 +332,7 @@ ONLINE_ONLY = {
     'src/subt_scoring/online/tf_delivery.py': ['rate', 'bag_samples', 'received', 'missing',
                                         'backlog_s', 'hint', 'of', 'first_missing',
                                         'last_received', 'last_in_bag'],
-    'scripts/scoring_node': ['tf_delivery', 'path_darpa', 'slam_input'],
+    'src/subt_scoring/online/scoring_run.py': ['tf_delivery', 'path_darpa', 'slam_input'],
     # a LiDAR SLAM's input and what it took (scoring_node, with slam:=)
     'src/subt_scoring/online/slam_input.py': ['topic', 'scans', 'processed', 'dropped'],
     # map_scoring's ~finish: the results' "map" block of a live run
