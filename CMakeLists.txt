@@ -224,7 +224,6 @@ if(CATKIN_ENABLE_TESTING)
     test/rostest/cpu_hog.py test/rostest/slow_slam.py)
 
   add_rostest(test/rostest/sample_run_odom_only.test DEPENDENCIES frame_aligner sample_run)
-  add_rostest(test/rostest/sample_run_faults.test DEPENDENCIES frame_aligner sample_run)
   add_rostest(test/rostest/sample_run_no_map.test DEPENDENCIES frame_aligner sample_run)
   add_rostest(test/rostest/sample_run_rviz.test DEPENDENCIES frame_aligner sample_run)
   add_rostest(test/rostest/sample_run_kill.test DEPENDENCIES frame_aligner sample_run)

@@ -13,13 +13,14 @@ checkers compute them, within 1e-6 m; the decisions and statuses are the rostest
 """
 
 import json
+import math
 import os
 import time
 
 import numpy as np
 import pytest
 
-from reference import expected_reports, kabsch, odom_point, read_points
+from reference import expected_reports, kabsch, odom_point, read_points, stats
 from subt_scoring.core.config import ScoringConfig
 from subt_scoring.core.tf_gaps import TfGaps
 from subt_scoring.formats import read_coded_artifacts
@@ -309,6 +310,81 @@ def assert_truth(detail, exp):
             assert d['error_2d'] == pytest.approx(err2, abs=TOL)
 
 
+def brute_force_relative_rmse(placed, gt):
+    """min over label-consistent assignments and rigid motions of the RMSE, by
+    enumeration (check_sample_run's)."""
+    import itertools
+    candidates = [[q for label, q in gt if label == l] for l, _ in placed]
+    P = np.array([p for _, p in placed])
+    best = None
+    for choice in itertools.product(*candidates):
+        R, t = kabsch(P, np.array(choice))
+        sse = float(np.sum((P.dot(R.T) + t - np.array(choice)) ** 2))
+        best = sse if best is None else min(best, sse)
+    return math.sqrt(best / len(placed))
+
+
+def check_sample_run(tmp_path, truth, name):
+    """Every check of test/rostest/check_sample_run.py (map = odom) on the run's results
+    file and time series, from the truth's lines of the artifacts file `name`."""
+    res = results(tmp_path)
+    lines = truth['reports'][name]
+    gt, surveyed = read_points(GT), dict(read_points(FIDUCIALS))
+    exp = expected(truth, name)
+    assert_truth(res['reports_detail'], exp)
+    for d, e in zip(res['reports_detail'], exp):
+        assert d['scored'] == (e[2] == 'scored') and (d['status'] == 'scored' or d['reason'])
+    # the summary
+    matched = [e for e in exp if e[4] is not None]
+    assert res['reports'] == len(exp)
+    assert res['score'] == sum(1 for e in exp if e[2] == 'scored')
+    assert res['score_2d'] == sum(1 for e in matched if e[5] <= 5.0)
+    for keys, column in ((('rmse', 'min_error', 'max_error'), 4),
+                         (('rmse_2d', 'min_error_2d', 'max_error_2d'), 5)):
+        for key, value in zip(keys, stats([e[column] for e in matched])):
+            assert res[key] == pytest.approx(value, abs=TOL), key
+    assert (res['mode'], res['threshold']) == ('paper', 5.0)
+    assert res['run'] == name.replace('.bag.artifacts', '')
+    # the run's length and duration
+    assert res['duration_s'] == pytest.approx(truth['bag']['duration_s'], abs=1e-9)
+    assert res['length_m'] == pytest.approx(truth['odom_path_length_m'], rel=0.02)
+    # the alignment block: the Kabsch of every fiducial's latest sighting
+    latest = {}
+    for e in sorted(lines, key=lambda e: (e['stamp_ns'], e['line'])):
+        if e['label'].startswith('fiducial_') and e['T_odom_base'] is not None:
+            latest[e['label']] = e
+    labels = sorted(latest)
+    src = [odom_point(latest[l]) for l in labels]
+    dst = [surveyed[l] for l in labels]
+    R, t = kabsch(src, dst)
+    a = res['alignment']
+    assert sorted(a['fiducials']) == labels
+    T = np.array(a['T_darpa_map'])
+    assert np.allclose(T[:3, :3], R, atol=1e-9) and np.allclose(T[:3, 3], t, atol=1e-8)
+    resid = np.linalg.norm(np.array(src).dot(R.T) + t - np.array(dst), axis=1)
+    assert a['rms_residual'] == pytest.approx(math.sqrt(np.mean(resid ** 2)), abs=1e-6)
+    # the time series: a row per matched report, the running RMSE
+    rows = [l.split() for l in open(str(tmp_path / 'run.rmse.txt'))
+            if l.strip() and not l.startswith('#')]
+    assert len(rows) == len(matched)
+    for i, (row, e) in enumerate(zip(rows, matched)):
+        assert len(row) == 12 and int(row[2]) == i + 1
+        assert float(row[1]) == pytest.approx(e[4], abs=TOL)
+        assert float(row[3]) == pytest.approx(stats([m[4] for m in matched[:i + 1]])[0], abs=TOL)
+    # the relative metric
+    labels_gt = {label for label, _ in gt}
+    placed = [(e['label'], odom_point(e)) for e in sorted(lines, key=lambda e: (e['stamp_ns'],
+                                                                                e['line']))
+              if not e['label'].startswith('fiducial_') and e['label'] in labels_gt
+              and e['T_odom_base'] is not None]
+    assert res['relative_rmse'] == pytest.approx(brute_force_relative_rmse(placed, gt), abs=1e-6)
+    # every TF sample of the bag (after the strip rule) taken
+    assert res['tf_dropped'] is False
+    assert res['tf_delivery']['received'] == res['tf_delivery']['bag_samples'] == \
+        truth['bag']['samples']
+    return res
+
+
 def expected(truth, name):
     return expected_reports(truth['reports'][name], read_points(GT),
                             dict(read_points(FIDUCIALS)), odom_point, 5.0)
@@ -321,12 +397,7 @@ def test_sample_run_scores_the_truth(tmp_path, bag_tf, truth):
     generator put it, the player started once everything listens, ~done at the end."""
     run, world = make_run(tmp_path, bag_tf)
     run.spin()
-    res = results(tmp_path)
-    assert_truth(res['reports_detail'], expected(truth, 'sample_sr.bag.artifacts'))
-    assert res['duration_s'] == pytest.approx(truth['bag']['duration_s'], abs=1e-9)
-    assert res['tf_dropped'] is False
-    assert res['tf_delivery']['received'] == res['tf_delivery']['bag_samples'] == \
-        truth['bag']['samples']
+    res = check_sample_run(tmp_path, truth, 'sample_sr.bag.artifacts')
     assert world.done == 1 and world.statuses[-1]['phase'] == 'done'
     assert world.statuses[-1]['reports_decided'] == world.statuses[-1]['reports_total']
     assert any('Table I (sample_sr)' in p for p in world.printed)
@@ -336,12 +407,12 @@ def test_sample_run_scores_the_truth(tmp_path, bag_tf, truth):
 
 
 def test_faults_get_their_statuses(tmp_path, bag_tf, truth):
-    """sample_run_faults: a report before the third fiducial, an unknown label and a
-    report after the bag's end, each with its status and reason."""
+    """sample_run_faults (this test is its checks now): a report before the third
+    fiducial, an unknown label and a report after the bag's end, each with its status
+    and reason, and every check of check_sample_run on the rest."""
     run, world = make_run(tmp_path, bag_tf, FAULTS)
     run.spin()
-    detail = results(tmp_path)['reports_detail']
-    assert_truth(detail, expected(truth, 'sample_sr_faults.bag.artifacts'))
+    detail = check_sample_run(tmp_path, truth, 'sample_sr_faults.bag.artifacts')['reports_detail']
     statuses = [d['status'] for d in detail]
     assert statuses[0] == 'unaligned' and statuses[-1] == 'no_transform'
     assert statuses.count('unknown_label') == 1
@@ -544,7 +615,7 @@ ROBOTS = ['chinook', 'husky']
 def test_team_run_scores_each_robot_and_the_team(tmp_path):
     """team_run: two robots on their own frames and aligners at 10x; each robot's row
     and the team's (the shared artifact counted once) as the truth says."""
-    from reference import stats, team_expected
+    from reference import team_expected
     with open(os.path.join(ARTIFACTS, 'sr_team.truth.json')) as f:
         truth = json.load(f)
     source = read_bags([TEAM_BAG], strip=['map'] + [r + '/map' for r in ROBOTS])
