@@ -255,7 +255,9 @@ def estimator_parameter_names():
 
 # how each script builds the parameter names it reads with get_param('~' + name)
 DYNAMIC_READERS = {
-    'scoring_node': lambda source: scoring_config_names(),
+    'scoring_node': lambda source: scoring_config_names() + literal_dict_keys(
+        read(os.path.join(ROOT, 'src', 'subt_scoring', 'online', 'scoring_run.py')),
+        'RUN_DEFAULTS'),
     'coding_node': lambda source: literal_dict_keys(source, 'DEFAULTS'),
     'lidar_odometry.py': lambda source: estimator_parameter_names(),
 }

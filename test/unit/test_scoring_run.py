@@ -282,7 +282,7 @@ def config(tmp_path, artifacts=MAIN, **kw):
 
 def make_run(tmp_path, bag_tf, artifacts=MAIN, rate=20.0, cfg_kw=None, **given):
     cfg = config(tmp_path, artifacts, **(cfg_kw or {}))
-    params = dict(player_node='/player', unpause_player=True, bags=[BAG], odom_only=True,
+    params = dict(player_node='/player', unpause_player=True, bag=[BAG], odom_only=True,
                   settle_time=0.0, rate=rate)
     params.update(given)
     extra = run_params(cfg, params)
@@ -624,7 +624,7 @@ def test_team_run_scores_each_robot_and_the_team(tmp_path):
     cfg = ScoringConfig(ground_truth=GT, fiducials=FIDUCIALS, robots=ROBOTS,
                         artifacts_pattern=os.path.join(ARTIFACTS, 'sr_team.{robot}.artifacts'),
                         results=str(tmp_path / 'run.json'), team_mode='unique')
-    extra = run_params(cfg, dict(player_node='/player', unpause_player=True, bags=[TEAM_BAG],
+    extra = run_params(cfg, dict(player_node='/player', unpause_player=True, bag=[TEAM_BAG],
                                  odom_only=True, settle_time=0.0, rate=10.0))
     world = World(source, [(r + '/map', read_coded_artifacts(
         os.path.join(ARTIFACTS, 'sr_team.%s.artifacts' % r))) for r in ROBOTS], rate=10.0)
@@ -686,7 +686,7 @@ def test_reports_given_in_darpa_are_decided_as_they_come(tmp_path):
     cfg = ScoringConfig(ground_truth=csv, reports_topic=topic, mode='unique',
                         results=str(tmp_path / 'run.json'))
     extra = run_params(cfg, dict(player_node='/player', unpause_player=True,
-                                 bags=[CHALLENGE_BAG], settle_time=0.0, rate=5.0))
+                                 bag=[CHALLENGE_BAG], settle_time=0.0, rate=5.0))
     world = World(NoTf(bag), [], rate=5.0)
     run = ScoringRun(cfg, extra, world)
     world.run = run
@@ -730,7 +730,7 @@ def test_a_slow_slam_holds_playback_and_gets_every_scan(tmp_path):
     source = read_bags([LIDAR_BAG], strip=('map', 'chinook/map'), identity=('map', 'chinook/odom'))
     artifacts = os.path.join(ARTIFACTS, 'sr_lidar.bag.artifacts')
     cfg = config(tmp_path, artifacts)
-    extra = run_params(cfg, dict(player_node='/player', unpause_player=True, bags=[LIDAR_BAG],
+    extra = run_params(cfg, dict(player_node='/player', unpause_player=True, bag=[LIDAR_BAG],
                                  odom_only=False, settle_time=0.0, rate=5.0, lockstep=True,
                                  play_args='-u 30', slam_scans_topic=SCANS, slam_output='tf',
                                  slam_input_wait=20.0))

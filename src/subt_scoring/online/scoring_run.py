@@ -43,8 +43,8 @@ from .recording import Recording
 from .slam_input import bag_scan_times, bag_scans, dropped_text, slam_input_block
 from .tf_delivery import TfDelivery, expected_samples, recording_line
 
-#: The parameters of the run besides `ScoringConfig`'s, with their defaults
-#: (`live_wait` None: the config's tf_wall_timeout). scoring_node reads each as ~NAME.
+#: The parameters of the run besides `ScoringConfig`'s, with their defaults: scoring_node
+#: reads each as ~NAME (doc/nodes.md says what each does).
 RUN_DEFAULTS = {
     'alignment_topic': 'frame_aligner/alignment_history',
     'player_node': '',
@@ -54,25 +54,48 @@ RUN_DEFAULTS = {
     'settle_time': 1.0,
     'course': '',
     'path_period': 1.0,
+    # live reports (~report_artifact, ~reports): the Tunnel Circuit rules by default;
+    # live_wait None: the config's tf_wall_timeout
     'live_mode': 'unique',
     'live_report_limit': 40,
     'live_threshold': 5.0,
     'live_wait': None,
+    # several robots (~robots): each robot's aligner history topic
     'alignment_topic_pattern': '/{robot}/frame_aligner/alignment_history',
+    # record:= (score.launch): the recording this node writes of what it scored
+    # (online.recording), closed once all is decided; and the topics it subscribes to
+    # only to write them there (a SLAM's own Path)
     'record': '',
     'record_topics': [],
-    'bags': [],
+    # the bag(s) being played (their TF tells what should reach this node; the run's
+    # `bags`), the playback rate, and the longest wait for TF still arriving after the
+    # player ends
+    'bag': [],
+    # the player's extra arguments (score.launch play_args): -s/-u play a part of the
+    # bags, and only that part's TF is waited for and expected
     'play_args': '',
     'rate': 0.0,
     'backlog_wait': 60.0,
+    # playback in lockstep with this node (score.launch: rosbag play --rate-control-topic
+    # ~progress --rate-control-max-delay ~lockstep_lead): it publishes ~progress so that
+    # the player never runs ahead of the TF it has taken
     'lockstep': False,
     'lockstep_lead': 10.0,
+    # map_scoring's ~finish service (score.launch map_topic:=): its final numbers are the
+    # results' "map" block; '' for none. How long to wait for it (s).
     'map_service': '',
     'map_wait': 300.0,
+    # a LiDAR SLAM's input topic and its adapter's ~processed count (score.launch sets
+    # both for the LiDAR adapters): the results' "slam_input"; '' for none. How long to
+    # wait at the end for the SLAM to take the last scans (s, wall, without progress).
     'slam_scans_topic': '',
     'slam_processed_topic': '',
+    # a SLAM without a count (a user's) says what it processed by what it publishes for
+    # each scan, stamped as the scan: 'tf' (its TF, e.g. map -> odom) or a topic of
+    # messages starting with a Header (nav_msgs/Odometry, a pose)
     'slam_output': '',
     'slam_input_wait': 20.0,
+    # what supplies map -> odom_frame, checked for contradictions (the launch's arguments)
     'bag_map': False,
     'odom_only': False,
     'slam': 'none',
@@ -80,11 +103,12 @@ RUN_DEFAULTS = {
 
 
 def run_params(cfg: ScoringConfig, given: dict) -> dict:
-    """The run's parameters (`RUN_DEFAULTS`' names) from `given` (what the node read),
-    typed and checked together with `cfg` (validated too); SubtScoringError names the
-    first contradiction."""
+    """The run's parameters from `given` (`RUN_DEFAULTS`' names: what the node read; the
+    defaults for those missing), typed and checked together with `cfg` (validated too);
+    SubtScoringError names the first contradiction. ~bag is the run's `bags`."""
     extra = dict(RUN_DEFAULTS)
     extra.update(given)
+    extra['bags'] = extra.pop('bag')
     for name in ('settle_time', 'path_period', 'live_threshold', 'backlog_wait',
                  'lockstep_lead', 'map_wait', 'slam_input_wait'):
         extra[name] = float(extra[name])
