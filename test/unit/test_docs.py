@@ -267,9 +267,11 @@ def package_source(relative):
 
 
 # how each script builds the parameter names it reads with get_param('~' + name) (the
-# node's core lists them: coding.run.DEFAULTS, maps.live_run.PARAMETERS)
+# node's core lists them: online.scoring_run.RUN_DEFAULTS, coding.run.DEFAULTS,
+# maps.live_run.PARAMETERS)
 DYNAMIC_READERS = {
-    'scoring_node': lambda source: scoring_config_names(),
+    'scoring_node': lambda source: scoring_config_names() + literal_dict_keys(
+        package_source('online/scoring_run.py'), 'RUN_DEFAULTS'),
     'coding_node': lambda source: literal_dict_keys(package_source('coding/run.py'),
                                                     'DEFAULTS'),
     'map_scoring': lambda source: literal_pairs_names(package_source('maps/live_run.py'),
@@ -349,7 +351,7 @@ ONLINE_ONLY = {
     'src/subt_scoring/online/tf_delivery.py': ['rate', 'bag_samples', 'received', 'missing',
                                         'backlog_s', 'hint', 'of', 'first_missing',
                                         'last_received', 'last_in_bag'],
-    'scripts/scoring_node': ['tf_delivery', 'path_darpa', 'slam_input'],
+    'src/subt_scoring/online/scoring_run.py': ['tf_delivery', 'path_darpa', 'slam_input'],
     # a LiDAR SLAM's input and what it took (scoring_node, with slam:=)
     'src/subt_scoring/online/slam_input.py': ['topic', 'scans', 'processed', 'dropped'],
     # map_scoring's ~finish: the results' "map" block of a live run
