@@ -132,6 +132,33 @@ def test_the_clock_gives_the_time_of_a_put_without_one(tmp_path):
     assert [t for _, _, t in made[0].items] == [7000, 9000]
 
 
+def test_a_slow_disk_is_waited_for_past_the_stall_bound(tmp_path):
+    """close(stall_s) bounds a stretch with nothing written, not the whole wait: a queue
+    that takes several times stall_s to write, a message at a time, is written whole."""
+    path = str(tmp_path / 'rec.bag')
+    open_writer, made = opener(delay_s=0.03)
+    rec = Recording(path, open_writer)
+    for k in range(120):   # about 3.6 s of writing, the bound 1 s
+        rec.put('/tf', k, 1 + k)
+    assert rec.close(stall_s=1.0) is True and rec.error is None
+    assert [m for _, m, _ in made[0].items] == list(range(120))
+    assert os.path.exists(path) and not os.path.exists(path + ACTIVE_SUFFIX)
+
+
+def test_a_disk_that_hangs_is_given_up_after_the_stall_bound(tmp_path):
+    path = str(tmp_path / 'rec.bag')
+    release = threading.Event()
+    open_writer, made = opener()
+    rec = Recording(path, open_writer)
+    made[0].write = lambda *a: release.wait()   # no write ever returns
+    for k in range(3):
+        rec.put('/tf', k, 1 + k)
+    assert rec.close(stall_s=1.0) is False
+    assert 'still queued, none written for 1 s' in rec.error
+    assert os.path.exists(path + ACTIVE_SUFFIX) and not os.path.exists(path)
+    release.set()
+
+
 def test_a_failing_disk_stops_the_recording_not_the_run(tmp_path):
     path = str(tmp_path / 'rec.bag')
     open_writer, made = opener(fail_after=10)

@@ -32,6 +32,7 @@ import logging
 import os
 import queue
 import threading
+import time
 from collections import Counter
 from typing import Callable, Optional
 
@@ -131,21 +132,30 @@ class Recording:
             return
         self.written[topic] += 1
 
-    def close(self, timeout=None):
+    def close(self, stall_s=None):
         """Write what is queued, close the file and rename it to `path` (kept as
-        PATH.active if the writer failed). Idempotent; returns `renamed`. `timeout`
-        (s, None: no limit) bounds the wait for the queue to be written: past it the
-        file stays PATH.active and `error` says why."""
+        PATH.active if the writer failed). Idempotent; returns `renamed`. The queue is
+        waited for as long as the writer writes: `stall_s` (wall s, None: no limit)
+        bounds only a stretch in which it writes nothing (a disk that hangs); past it
+        the file stays PATH.active and `error` says why. A slow disk on a busy machine
+        is waited for, however long the queue."""
         with self._close_lock:
             if self.closed:
                 return self.renamed
             self.closed = True
             self._queue.put(_STOP)
-            self._thread.join(timeout)
-            if self._thread.is_alive():
-                self.error = self.error or ('%d messages still queued after %.0f s'
-                                            % (self._queue.qsize(), timeout))
-                return False
+            done, moved = self._done_count(), time.monotonic()
+            while True:
+                self._thread.join(1.0 if stall_s is None else min(1.0, stall_s))
+                if not self._thread.is_alive():
+                    break
+                now = self._done_count()
+                if now != done:
+                    done, moved = now, time.monotonic()
+                elif stall_s is not None and time.monotonic() - moved >= stall_s:
+                    self.error = self.error or ('%d messages still queued, none written for '
+                                                '%.0f s' % (self._queue.qsize(), stall_s))
+                    return False
             try:
                 self._writer.close()
             except Exception as e:  # noqa: BLE001
@@ -154,6 +164,10 @@ class Recording:
                 os.replace(self.active_path, self.path)
                 self.renamed = True
             return self.renamed
+
+    def _done_count(self):
+        """Messages the writer thread has dealt with (written, or lost after a failure)."""
+        return sum(self.written.values()) + self.lost
 
     def summary(self):
         """One line on what the recording holds (after `close()`)."""

@@ -1005,7 +1005,7 @@ class ScoringRun:
                            'results file is whole, the recording will not be'
                            % (self.recording.active_path, self.recording.error))
 
-    def close_recording(self, interrupted=False, timeout=120.0):
+    def close_recording(self, interrupted=False, stall_s=120.0):
         """Write what is still queued, close the recording and rename it from .active,
         so it is whole when `done` says so; then read it back (`check_recording`).
         `interrupted`: at a shutdown before the end, said as such (it holds the run up
@@ -1015,7 +1015,7 @@ class ScoringRun:
             return
         pending = recording.pending()
         started = ports.wall()
-        recording.close(timeout)
+        recording.close(stall_s)
         if recording.error is not None:
             ports.log('error', 'the recording is incomplete: %s' % recording.summary())
             return
