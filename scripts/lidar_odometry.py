@@ -20,8 +20,9 @@ The estimators and the frame algebra are the ROS-free `subt_scoring.core.lidar_o
   scoring_node compares with the bag's count (the results' "slam_input").
 
 Parameters: ~cloud_topic, ~robot (chinook), ~map_frame (map), ~odom_frame
-(<robot>/odom), ~base_frame (<robot>/base), ~path_every (10), ~tf_timeout (10 s, wall
-time: how long a cloud waits for its TF), and the estimator's own (`subt_scoring.core.lidar_odometry.<System>.PARAMETERS`,
+(<robot>/odom), ~base_frame (<robot>/base), ~path_every (10), ~tf_timeout (10 s of wall
+time in which a cloud's TF chain gets nothing newer, or five times the chain's longest such
+quiet stretch, before the cloud is skipped), and the estimator's own (`subt_scoring.core.lidar_odometry.<System>.PARAMETERS`,
 e.g. ~voxel_size, ~max_range).
 """
 
@@ -36,6 +37,7 @@ from nav_msgs.msg import Path
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import UInt32
 
+from subt_scoring.core.patience import Patience, wait_while_advancing
 from subt_scoring.errors import SubtScoringError
 from subt_scoring.core.lidar_odometry import (ESTIMATORS, OdometryTrack, make_estimator,
                                               xyz_from_cloud)
@@ -51,7 +53,7 @@ class LidarOdometryNode:
         self.odom_frame = rospy.get_param('~odom_frame', robot + '/odom')
         self.base_frame = rospy.get_param('~base_frame', robot + '/base')
         self.path_every = max(1, int(rospy.get_param('~path_every', 10)))
-        self.tf_timeout = float(rospy.get_param('~tf_timeout', 10.0))
+        self.patience = Patience(float(rospy.get_param('~tf_timeout', 10.0)))
         parameters = {p: rospy.get_param('~' + p) for p in ESTIMATORS[estimator_name].PARAMETERS
                       if rospy.has_param('~' + p)}
         self.estimator = make_estimator(estimator_name, parameters)
@@ -84,20 +86,33 @@ class LidarOdometryNode:
         return len(self.track.stamps_ns) if self.track else 0
 
     def lookup(self, parent, child, stamp):
-        """T_parent_child at `stamp`, waiting up to ~tf_timeout of WALL time for it: TF
-        relayed by tf_filter can arrive after the cloud on a loaded machine, and tf2's own
-        timeout sleeps in ROS time, which stops with the bag's /clock when the player ends
-        while this node is still behind (it then waited for ever, and the last scans were
-        never processed)."""
-        deadline = time.time() + self.tf_timeout
-        while True:
+        """T_parent_child at `stamp`, waited for in WALL time while the chain parent <-
+        child still gets newer TF and has not reached the stamp, until it has been quiet
+        for ~tf_timeout or five times its longest quiet stretch so far (core.patience):
+        TF relayed by tf_filter can arrive after the cloud on a loaded machine, and tf2's
+        own timeout sleeps in ROS time, which stops with the bag's /clock when the player
+        ends while this node is still behind (it then waited for ever, and the last scans
+        were never processed)."""
+        def attempt():
             try:
                 return transform_to_matrix(
                     self.buffer.lookup_transform(parent, child, stamp).transform)
             except tf2_ros.TransformException:
-                if time.time() >= deadline or rospy.is_shutdown():
-                    raise
-                time.sleep(0.005)
+                return None
+        T = wait_while_advancing(attempt, lambda: self.latest(parent, child), stamp,
+                                 self.patience, time.time, time.sleep, rospy.is_shutdown,
+                                 period=0.005)
+        if T is None:   # tf2's own words on why
+            return transform_to_matrix(
+                self.buffer.lookup_transform(parent, child, stamp).transform)
+        return T
+
+    def latest(self, parent, child):
+        """The latest stamp the chain parent <- child has, or None."""
+        try:
+            return self.buffer.get_latest_common_time(parent, child)
+        except tf2_ros.TransformException:
+            return None
 
     def work(self):
         while not rospy.is_shutdown():

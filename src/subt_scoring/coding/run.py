@@ -31,7 +31,7 @@ from typing import Callable, Optional, Sequence
 
 import numpy as np
 
-from ..core.patience import Patience
+from ..core.patience import Patience, wait_while_advancing
 from ..errors import ConfigError, FormatError, SubtScoringError
 from ..formats import CodedReport, read_object_classes
 from . import image_codecs
@@ -343,22 +343,17 @@ class CodingRun:
         if T is not None:
             return T
         if patience is not None:
-            now = self.clock.wall()
-            patience.restart(now)
-            quiet_since, chain = now, self.tf.latest(target, source)
-            while not self.clock.shutdown():
-                self.clock.sleep(0.02)
-                latest = self.tf.latest(target, source)   # (before the lookup: no race)
-                T, why = self.tf(target, source, stamp)
-                if T is not None:
-                    return T
-                now = self.clock.wall()
-                if latest != chain:
-                    chain, quiet_since = latest, now
-                    patience.arrived(now)
-                if (chain is not None and chain >= stamp) or \
-                        patience.exhausted(quiet_since, now):
-                    break
+            last_why = [why]
+
+            def attempt():
+                T, last_why[0] = self.tf(target, source, stamp)
+                return T
+            T = wait_while_advancing(attempt, lambda: self.tf.latest(target, source), stamp,
+                                     patience, self.clock.wall, self.clock.sleep,
+                                     self.clock.shutdown)
+            if T is not None:
+                return T
+            why = last_why[0]
         raise CodingError('no TF %s <- %s at %.6f: %s' % (target, source, stamp / 1e9, why))
 
     # -- fiducials ---------------------------------------------------------------------

@@ -44,3 +44,29 @@ class Patience:
     def exhausted(self, quiet_since, wall_now):
         """True once `quiet_since` (wall s) is `silence_s` or more ago."""
         return wall_now - quiet_since >= self.silence_s
+
+
+def wait_while_advancing(attempt, latest, stamp, patience: Patience, wall, sleep,
+                         shutdown=lambda: False, period=0.02):
+    """`attempt()` (a value, or None while what it needs has not come) retried while the
+    chain it needs advances: `latest()` is the newest stamp the chain has (or None), and
+    the wait ends with None once that is at or past `stamp` (it will not come now) or the
+    chain has been quiet for `patience.silence_s` wall seconds. Each advance is an arrival
+    for `patience`. `wall`, `sleep` and `shutdown` are the caller's clock (a fake one in
+    tests). Used where a node blocks on TF at a stamp (a click, a LiDAR scan)."""
+    now = wall()
+    patience.restart(now)
+    quiet_since, chain = now, latest()
+    while not shutdown():
+        seen = latest()   # (before the attempt: TF that comes in between is not missed)
+        value = attempt()
+        if value is not None:
+            return value
+        now = wall()
+        if seen != chain:
+            chain, quiet_since = seen, now
+            patience.arrived(now)
+        if (chain is not None and chain >= stamp) or patience.exhausted(quiet_since, now):
+            return None
+        sleep(period)
+    return None
