@@ -607,6 +607,43 @@ def test_live_reports_as_the_service_answers_them(tmp_path, bag_tf, truth):
     assert list(res)[-2:] == ['live_reports', 'live_summary'] and len(res['live_reports']) == 7
 
 
+def test_a_live_reports_lagging_tf_is_waited_for_while_it_advances(tmp_path, bag_tf, truth):
+    """A live report stamped 40 s of bag ahead of the TF that has come (4 s of wall time
+    at 10x, twice ~live_wait) is placed once its TF comes, where the truth says; past the
+    bag's end, where the chain no longer moves, one is given up after ~live_wait."""
+    run, world = make_run(tmp_path, bag_tf, rate=10.0, live_wait=2.0)
+    lines = sorted(truth['reports']['sample_sr.bag.artifacts'], key=lambda e: e['stamp_ns'])
+    gt, surveyed = read_points(GT), dict(read_points(FIDUCIALS))
+    fids = [(e['stamp_ns'], e['label'], odom_point(e)) for e in lines
+            if e['label'].startswith('fiducial_')]
+    late = [e for e in lines if not e['label'].startswith('fiducial_')][-1]
+    asked = {}
+    original = world.sleep
+
+    def sleep(seconds):
+        original(seconds)
+        if 'late' not in asked and world.clock_ns >= late['stamp_ns'] - 40 * 10 ** 9:
+            asked['late'] = None
+            asked['wall'] = world.wall_s
+            asked['late'] = run.live_report(late['label'], late['stamp_ns'], 'chinook/base',
+                                            late['point_report'], 'chinook')
+            asked['waited'] = world.wall_s - asked['wall']
+    world.sleep = sleep
+    run.spin()
+    assert asked['waited'] > 3.0      # > live_wait: the wait followed the TF
+    seen = {label: p for st, label, p in fids if st <= late['stamp_ns']}
+    R, t = kabsch([seen[l] for l in sorted(seen)], [surveyed[l] for l in sorted(seen)])
+    expected = R.dot(odom_point(late)) + t
+    answer = run.live.answer(asked['late'])
+    assert answer['status'] in ('scored', 'missed'), answer['reason']
+    assert np.linalg.norm(np.array(answer['position_darpa']) - expected) < TOL
+    before = world.wall_s
+    beyond = run.live.answer(run.live_report(late['label'], world.end_ns + 60 * 10 ** 9,
+                                             'chinook/base', late['point_report'], 'chinook'))
+    assert beyond['status'] == 'no_transform', beyond
+    assert 2.0 <= world.wall_s - before <= 2.1
+
+
 TEAM_BAG = os.path.join(ARTIFACTS, 'sr_team.bag')
 ROBOTS = ['chinook', 'husky']
 

@@ -24,6 +24,7 @@ from ..atomic import write_text_atomic
 from ..bags import RawMessage
 from ..core.config import ScoringConfig, strip_frames
 from ..core.geometry import apply_transform
+from ..core.patience import Patience
 from ..core.markers import course_outline, scoring_markers
 from ..core.results import (TimeseriesWriter, format_table, path_rows, run_name, table_rows,
                             with_map_columns, write_json_atomic)
@@ -567,8 +568,12 @@ class ScoringRun:
 
     def live_report(self, label, stamp_ns, frame, point, robot=''):
         """Decide one live report (service or topic; `stamp_ns` 0: now; `point` (x, y, z)
-        in `frame`): place it in darpa, waiting up to `live_wait` wall seconds for its TF
-        and its alignment step, then score it. Returns its `live.LiveEntry`."""
+        in `frame`): place it in darpa, then score it. Its TF and its alignment step are
+        waited for while they advance (the chain map <- frame gets newer TF, the aligner
+        publishes steps), until they have been quiet for `live_wait` wall seconds, or
+        five times the longest quiet stretch seen meanwhile (core.patience): a loaded
+        machine's lagging TF is waited for, a chain that has stopped is not. Returns its
+        `live.LiveEntry`."""
         ports = self.ports
         label = canonical_label(label.strip().replace(' ', '_'))
         stamp_ns = stamp_ns or ports.now_ns()
@@ -585,9 +590,19 @@ class ScoringRun:
         else:
             # a darpa point is placed as it is, whoever sent it
             c = self.channel_for(robot, frame) or self.channels[0]
-            deadline = ports.wall() + self.extra['live_wait']
+            patience = Patience(self.extra['live_wait'])
+            quiet_since = ports.wall()
+            patience.restart(quiet_since)
+            moved = None
             while True:
-                expired = ports.wall() >= deadline or ports.is_shutdown()
+                now = ports.wall()
+                seen = (c.lookup_map.latest(frame), len(c.session.steps))
+                if seen != moved:
+                    if moved is not None:
+                        quiet_since = now
+                        patience.arrived(now)
+                    moved = seen
+                expired = patience.exhausted(quiet_since, now) or ports.is_shutdown()
                 placement = place_point(frame, point, stamp_ns, c.session, c.lookup_map,
                                         c.core.cfg.map_frame, self.cfg.darpa_frame, expired)
                 if placement.status != WAIT:
