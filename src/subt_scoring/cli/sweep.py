@@ -1,4 +1,5 @@
-"""`subt_score sweep`: Table I of a manifest's runs x systems, a playback per cell."""
+"""`subt_score sweep`: Table I of a manifest's runs x systems, a playback per cell, or a
+recorded SLAM output scored offline per cell (no ROS)."""
 
 import os
 
@@ -6,9 +7,10 @@ from ..errors import SubtScoringError
 
 NAME = 'sweep'
 HELP = ("Table I of a manifest's runs x systems, each cell a real-time playback in its own ROS "
-        'master')
+        'master, or a recorded SLAM output scored offline')
 DESCRIPTION = ("Run a manifest's runs x systems, each cell one score.launch in its own ROS "
-               'master, and write Table I.')
+               'master, or one subt_score score of a system\'s recorded output (system: '
+               'recorded; no ROS), and write Table I.')
 EXAMPLE = ('subt_score sweep examples/sweep.yaml --jobs 2 --out results/sweep')
 
 

@@ -1,6 +1,6 @@
 """`subt_score sweep`: the paper's Table I as one command, runs x systems.
 
-Each cell (a run played with a system) is one `roslaunch` of `score.launch ... record:=`
+A played cell (a run played with a system) is one `roslaunch` of `score.launch ... record:=`
 in its own ROS master: its own roscore on a free port, its own ROS_HOME and logs, so
 cells never see each other's graph. `run_cell` does one cell from a plain, picklable
 `CellSpec` and returns its files, so the same function runs in a local pool of threads
@@ -12,6 +12,11 @@ Output in DIR: table.md, table.csv, table.tex (Table I), overview.png (every sys
 every run), and per cell `cells/<run>/<system>/`: results.json, results.rmse.txt,
 recording.bag (what the scoring depended on: rescore it offline with `subt_score score
 --bag RUN --slam-bag recording.bag`), plot.png, cell.launch and launch.log.
+
+A cell of a system already run (`system: recorded`: its SLAM bag or TUM file; with
+`playback: false` the Odometry row too) is one `subt_score score` process instead, the
+command a user would type (its cell.sh), writing results.json, results.rmse.txt,
+plot.png and score.log: no ROS, no roscore, and the numbers of that command.
 """
 
 import csv
@@ -38,13 +43,15 @@ from ..errors import ConfigError, SubtScoringError
 from ..formats import read_coded_artifacts
 from ..core.results import (format_table, read_results, results_problem, table_rows,
                             with_map_columns)
-from .sweep_manifest import ESTIMATORS, Manifest, Run, System
+from .sweep_manifest import ESTIMATORS, OFFLINE_ARGS, Manifest, Run, System, is_bag
 
 log = logging.getLogger(__name__)
 
 RESULTS = 'results.json'
 RECORDING = 'recording.bag'
 LAUNCH_LOG = 'launch.log'
+SCORE_LOG = 'score.log'
+SCORE_COMMAND = 'cell.sh'
 ATTEMPTS = 2  # a failed cell is tried once more
 
 
@@ -57,6 +64,13 @@ class CellSpec:
     launch_xml: str           # the cell's launch file, with {WORK} for its directory
     reports: int              # coded reports the results must hold when the cell is done
     timeout_s: float
+    # an offline cell: `subt_score score`'s arguments, {WORK} for its directory (its
+    # launch_xml is then '' and it has no timeout: it runs to its end)
+    score_args: List[str] = field(default_factory=list)
+
+    @property
+    def log_name(self):
+        return SCORE_LOG if self.score_args else LAUNCH_LOG
 
 
 @dataclass
@@ -109,10 +123,39 @@ def cell_launch(run: Run, system: System) -> str:
     return ''.join(out)
 
 
+def score_arguments(run: Run, system: System) -> List[str]:
+    """`subt_score score`'s arguments for an offline cell: the run's bag with the
+    system's SLAM bag (--slam-bag), its TUM file alone (--trajectory), or the bag with
+    --odom-only; the run's and the system's `args:` as their options."""
+    if system.system == 'odom_only':
+        tf = ['--bag', run.bag, '--odom-only']
+    elif is_bag(system.outputs[run.name]):
+        tf = ['--bag', run.bag, '--slam-bag', system.outputs[run.name]]
+    else:
+        tf = ['--trajectory', system.outputs[run.name]]
+    out = ['score'] + tf + ['--ground-truth', run.ground_truth, '--fiducials', run.fiducials,
+                            '--artifacts', run.artifacts, '--run', run.name,
+                            '--algorithm', system.name]
+    args = dict(run.args)
+    args.update(system.args)
+    for name, value in args.items():
+        option, flag = OFFLINE_ARGS[name]
+        if not flag:
+            out += [option] + value.split() if name == 'thresholds' else [option, value]
+        elif value == 'true':
+            out.append(option)
+    return out + ['--json', '{WORK}/' + RESULTS]
+
+
 def plan(manifest: Manifest) -> List[CellSpec]:
     specs = []
     for run, system in manifest.cells():
         reports = sum(1 for r in read_coded_artifacts(run.artifacts) if not r.is_fiducial)
+        if not manifest.played(system):
+            specs.append(CellSpec(run.name, system.name,
+                                  os.path.join('cells', run.name, system.slug), '', reports,
+                                  0.0, score_arguments(run, system)))
+            continue
         specs.append(CellSpec(
             run.name, system.name, os.path.join('cells', run.name, system.slug),
             cell_launch(run, system), reports,
@@ -221,7 +264,7 @@ def cell_problem(work, spec: CellSpec) -> str:
     if len(data['reports_detail']) != spec.reports:
         return '%s holds %d of the %d reports (the scoring node did not finish)' % (
             RESULTS, len(data['reports_detail']), spec.reports)
-    if not os.path.isfile(os.path.join(work, RECORDING)):
+    if not spec.score_args and not os.path.isfile(os.path.join(work, RECORDING)):
         return 'the recording %s was not closed' % RECORDING
     return ''
 
@@ -254,6 +297,35 @@ def _attempt(spec: CellSpec, work):
     return problem
 
 
+def score_command(spec: CellSpec, work):
+    """The offline cell's command: this Python's `-m subt_scoring score ...`."""
+    return [sys.executable, '-m', 'subt_scoring'] + [a.replace('{WORK}', work)
+                                                     for a in spec.score_args]
+
+
+def _attempt_offline(spec: CellSpec, work):
+    """An offline cell: `subt_score score` into `work` ('' or what failed)."""
+    import shlex
+    os.makedirs(work, exist_ok=True)
+    argv = score_command(spec, work)
+    with open(os.path.join(work, SCORE_COMMAND), 'w') as f:
+        f.write('#!/bin/sh\n# sweep cell: run %s, system %s (rerun it alone: sh %s)\n'
+                'subt_score %s\n' % (spec.run, spec.system, SCORE_COMMAND, ' '.join(
+                    '"$(dirname "$0")"/' + shlex.quote(a[len('{WORK}/'):])
+                    if a.startswith('{WORK}/') else shlex.quote(a) for a in spec.score_args)))
+    with open(os.path.join(work, SCORE_LOG), 'w') as log_file:
+        try:
+            code = subprocess.call(argv, stdin=subprocess.DEVNULL, stdout=log_file,
+                                   stderr=subprocess.STDOUT, cwd=work)
+        except OSError as e:
+            return str(e)
+    if code != 0:
+        with open(os.path.join(work, SCORE_LOG)) as f:
+            last = (f.read().strip().splitlines() or [''])[-1]
+        return 'subt_score score exited with %d: %s' % (code, last)
+    return cell_problem(work, spec)
+
+
 def _collect(work):
     """The cell's files (ROS logs included), relative path -> bytes."""
     files = {}
@@ -273,17 +345,18 @@ def run_cell(spec) -> CellOutcome:
     spec = spec if isinstance(spec, CellSpec) else CellSpec(**spec)
     started = time.time()
     problem = ''
-    for attempt in range(1, ATTEMPTS + 1):
+    attempts = 1 if spec.score_args else ATTEMPTS  # (an offline cell fails the same again)
+    for attempt in range(1, attempts + 1):
         work = tempfile.mkdtemp(prefix='subt_sweep_')
         try:
-            problem = _attempt(spec, work)
+            problem = (_attempt_offline if spec.score_args else _attempt)(spec, work)
             files = _collect(work)
         finally:
             shutil.rmtree(work, ignore_errors=True)
         if not problem:
             return CellOutcome(spec, True, attempt, time.time() - started, files)
         log.warning('cell %s x %s, try %d: %s', spec.run, spec.system, attempt, problem)
-    return CellOutcome(spec, False, ATTEMPTS, time.time() - started, files, problem)
+    return CellOutcome(spec, False, attempts, time.time() - started, files, problem)
 
 
 # ---------------------------------------------------------------------- back ends
@@ -436,10 +509,18 @@ class SweepCell:
 
 
 def _cell_algorithm(directory):
+    """Table I's Algorithm of a cell: its cell.launch's `algorithm`, or its cell.sh's
+    `--algorithm` (an offline cell)."""
     try:
         root = ElementTree.parse(os.path.join(directory, 'cell.launch')).getroot()
     except (OSError, ElementTree.ParseError):
-        return None
+        import shlex
+        try:
+            with open(os.path.join(directory, SCORE_COMMAND)) as f:
+                words = shlex.split(f.read(), comments=True)
+        except (OSError, ValueError):
+            return None
+        return next((b for a, b in zip(words, words[1:]) if a == '--algorithm'), None)
     return next((a.get('value') for a in root.iter('arg') if a.get('name') == 'algorithm'), None)
 
 
@@ -459,7 +540,9 @@ def read_output(out_dir) -> List[SweepCell]:
             try:
                 results = read_results(os.path.join(directory, RESULTS))
             except SubtScoringError as e:
-                problem = '%s (see %s)' % (e, os.path.join('cells', run, name, LAUNCH_LOG))
+                log_name = SCORE_LOG if os.path.isfile(os.path.join(directory, SCORE_LOG)) \
+                    else LAUNCH_LOG
+                problem = '%s (see %s)' % (e, os.path.join('cells', run, name, log_name))
             found.append(SweepCell(run, _cell_algorithm(directory) or name, name, results,
                                    problem))
     order = {}
@@ -478,11 +561,13 @@ def read_output(out_dir) -> List[SweepCell]:
 
 
 def plot_cell(directory, run: Run):
-    """The cell's top-down plot, with the robot's path from its recording."""
+    """The cell's top-down plot, with the robot's path from its recording (an offline
+    cell has none: its reports only)."""
     from ..formats import read_fiducials, read_ground_truth
     from .plots import plot_results, recorded_path
     results = read_results(os.path.join(directory, RESULTS))
-    path = recorded_path(os.path.join(directory, RECORDING))
+    recording = os.path.join(directory, RECORDING)
+    path = recorded_path(recording) if os.path.isfile(recording) else None
     plot_results(results, read_ground_truth(run.ground_truth), os.path.join(directory, 'plot.png'),
                  read_fiducials(run.fiducials), path, course=run.course)
 
@@ -550,7 +635,7 @@ def sweep(manifest: Manifest, out_dir, jobs=None, ray_address=None, resume=False
                     log.warning('%s: no plot: %s', directory, e)
                 summary = _summary(results[key])
             else:
-                logs = os.path.relpath(os.path.join(directory, LAUNCH_LOG), out_dir)
+                logs = os.path.relpath(os.path.join(directory, outcome.spec.log_name), out_dir)
                 failed[key] = '%s (%s)' % (logs, outcome.error)
                 summary = 'FAILED: %s, see %s' % (outcome.error, logs)
             progress.finished(outcome, summary)

@@ -1,6 +1,8 @@
 """The manifest of a sweep (`subt_score sweep MANIFEST.yaml`): runs x systems.
 
 ```
+playback: true                   # false: no cell is played (odom_only is scored offline
+                                 # from the run's bag); default true
 runs:                            # every run: a bag played in real time (at `rate`)
   - bag: ../artifacts/sr_lidar.bag   # paths relative to the manifest's directory
     name: sr_lidar               # default: the bag's name
@@ -32,12 +34,23 @@ systems:                         # every system: a row of Table I on every run i
       tolerance: 1.0             # m (default 1.0)
       voxel: 0.05                # m (default 0.05)
       crop: [x0, y0, z0, x1, y1, z1]  # darpa box (default none)
+  - name: Cartographer           # a system already run: its recorded outputs, scored
+    system: recorded             # offline (`subt_score score`), no playback, no ROS
+    outputs:                     # run name -> what the system recorded on it
+      sr_lidar: cart/sr_lidar.bag    # a SLAM bag (ROS 1 or 2): --bag RUN --slam-bag FILE
+      sample_sr: cart/sample_sr.tum  # a TUM file of the report frame in map: --trajectory
+    args: {yaw_only: true}       # offline options, by score.launch's names (OFFLINE_ARGS)
 ```
+
+A cell of a `recorded` system, and with `playback: false` an `odom_only` cell, is one
+`subt_score score` (the command is the cell's cell.sh); every other cell is a
+score.launch playback. A manifest with no played cell needs no ROS at all: not
+rospkg (the ground truth is the installed package's), not score.launch, not roscore.
 
 Everything is checked before anything runs: an unknown key, a missing file, a system
 without a launch file, a system on a run whose bag lacks what it listens to (replay:
-/sim_slam/map_odom; a LiDAR odometry: /<robot>/ouster/points) is refused with the
-manifest's line.
+/sim_slam/map_odom; a LiDAR odometry: /<robot>/ouster/points), an argument an offline
+cell has no option for, is refused with the manifest's line.
 """
 
 import os
@@ -48,18 +61,29 @@ from typing import Dict, List, Optional, Tuple
 
 from ..errors import FormatError, SubtScoringError
 from ..core.lidar_odometry import ESTIMATORS
+from ..package_data import ground_truth_dir
 
 BUILTIN_SYSTEMS = ('odom_only', 'replay') + tuple(sorted(ESTIMATORS))
-SYSTEMS = BUILTIN_SYSTEMS + ('launch',)
+SYSTEMS = BUILTIN_SYSTEMS + ('launch', 'recorded')
 RUN_KEYS = ('name', 'bag', 'course', 'config', 'artifacts', 'ground_truth', 'fiducials',
             'rate', 'args', 'map')
 SYSTEM_KEYS = ('name', 'system', 'params', 'runs', 'args', 'launch', 'launch_args',
-               'wait_for', 'record_topics', 'map')
+               'wait_for', 'record_topics', 'map', 'outputs')
 MAP_KEYS = ('topic', 'last', 'ground_truth_cloud', 'tolerance', 'voxel', 'crop')
 #: score.launch arguments the sweep sets itself, from the run's and system's keys
 SET_BY_SWEEP = ('bag', 'rate', 'course', 'config', 'artifacts', 'ground_truth', 'fiducials',
                 'results', 'rmse_file', 'record', 'record_topics', 'wait_for', 'slam', 'odom_only',
                 'algorithm', 'exit_when_done', 'scoring_required', 'rviz')
+#: score.launch arguments an offline cell takes (`args:` of its run and system), and the
+#: `subt_score score` option each one is: (option, is a flag)
+OFFLINE_ARGS = {'robot': ('--robot', False), 'map_frame': ('--map-frame', False),
+                'odom_frame': ('--odom-frame', False), 'base_frame': ('--base-frame', False),
+                'report_frame': ('--report-frame', False), 'mode': ('--mode', False),
+                'threshold': ('--threshold', False), 'thresholds': ('--thresholds', False),
+                'report_limit': ('--report-limit', False), 'max_tf_gap': ('--max-tf-gap', False),
+                'initialize_flat': ('--initialize-flat', True), 'yaw_only': ('--yaw-only', True),
+                'reject_outliers': ('--reject-outliers', False),
+                'use_optical_frame_report': ('--use-optical-frame-report', True)}
 COURSES = {'sr': ('A', 'B'), 'ex': ('A', 'B'), 'alpha': ('1', '2'), 'beta': ('1', '2')}
 
 
@@ -91,6 +115,7 @@ class System:
     launch_args: Dict[str, str] = field(default_factory=dict)
     wait_for: List[str] = field(default_factory=list)
     record_topics: List[str] = field(default_factory=list)
+    outputs: Dict[str, str] = field(default_factory=dict)  # recorded: run name -> file
 
     @property
     def slug(self):
@@ -103,11 +128,21 @@ class Manifest:
     path: str
     runs: List[Run]
     systems: List[System]
+    playback: bool = True
 
     def cells(self) -> List[Tuple[Run, System]]:
         """(run, system) of every cell, run by run (Table I's order)."""
         return [(r, s) for r in self.runs for s in self.systems
                 if s.runs is None or r.name in s.runs]
+
+    def played(self, system: System) -> bool:
+        """Whether the system's cells are playbacks (else `subt_score score`s)."""
+        return played(system.system, self.playback)
+
+
+def played(kind, playback=True):
+    """Whether a cell of a system of `kind` is a playback (score.launch)."""
+    return kind != 'recorded' and (playback or kind != 'odom_only')
 
 
 # ---------------------------------------------------------------------- YAML with lines
@@ -192,7 +227,8 @@ class _Node:
 # ---------------------------------------------------------------------- reading
 
 def package_path():
-    """The subt_scoring package directory (ground truth, launch files)."""
+    """The subt_scoring package directory (ground truth, launch files): a playback
+    sweep's (rospkg, imported here only)."""
     import rospkg
     try:
         return rospkg.RosPack().get_path('subt_scoring')
@@ -239,16 +275,27 @@ def read_manifest(path) -> Manifest:
                           detail=getattr(e, 'problem', None) or str(e)) from None
     if root is None:
         raise FormatError(path, 0, 'a manifest with runs and systems', detail='it is empty')
-    top = _Node(path, root).mapping('manifest', ('runs', 'systems'))
+    top = _Node(path, root).mapping('manifest', ('playback', 'runs', 'systems'))
     for key in ('runs', 'systems'):
         if key not in top:
             raise _Node(path, root).error('a manifest with runs and systems',
                                           'it has no %s' % key)
+    playback = True
+    if 'playback' in top:
+        playback = top['playback'].value()
+        if not isinstance(playback, bool):
+            raise top['playback'].error('playback: true or false', 'got %r' % (playback,))
     base = os.path.dirname(os.path.abspath(path))
-    package = package_path()
-    score_args = launch_arguments(os.path.join(package, 'launch', 'score.launch'))
-    runs = [_read_run(n, base, package, score_args) for n in top['runs'].sequence('runs')]
-    systems = [_read_system(n, base, score_args) for n in top['systems'].sequence('systems')]
+    system_nodes = top['systems'].sequence('systems')
+    any_played = any(played(_kind(n), playback) for n in system_nodes)
+    if any_played:
+        package = package_path()
+        ground_truth = os.path.join(package, 'ground_truth')
+        score_args = launch_arguments(os.path.join(package, 'launch', 'score.launch'))
+    else:  # nothing played: no ROS, the installed package's ground truth
+        ground_truth, score_args = ground_truth_dir(), set(OFFLINE_ARGS)
+    runs = [_read_run(n, base, ground_truth, score_args) for n in top['runs'].sequence('runs')]
+    systems = [_read_system(n, base, score_args, playback) for n in system_nodes]
     if not runs or not systems:
         raise _Node(path, root).error('at least one run and one system')
     _unique(path, [(r.name, r.line) for r in runs], 'run')
@@ -258,17 +305,28 @@ def read_manifest(path) -> Manifest:
     for s in systems:
         for name in s.runs or ():
             if name not in names:
-                raise FormatError(path, s.line, 'runs: names of the manifest\'s runs (%s)'
-                                  % ', '.join(names), detail='system %s names %r' % (s.name, name))
+                raise FormatError(path, s.line, '%s: names of the manifest\'s runs (%s)'
+                                  % ('outputs' if s.outputs else 'runs', ', '.join(names)),
+                                  detail='system %s names %r' % (s.name, name))
+    played_runs = {r.name for r in runs for s in systems
+                   if played(s.system, playback) and (s.runs is None or r.name in s.runs)}
     for r in runs:
         info = open_bag(r.bag, need_tf=True)
-        if not isinstance(info, Ros1Bag):  # a ROS 2 bag scores offline, not in a cell
+        if r.name in played_runs and not isinstance(info, Ros1Bag):
+            # (a ROS 2 bag scores offline, not in a played cell)
             raise FormatError(r.bag, 0, 'a ROS 1 bag (each cell plays it with rosbag play)',
                               detail='its container is %s' % info.container)
         r.duration_s = max(0.0, (info.end_ns - info.start_ns) / 1e9)
         r.topics = tuple(info.topics)
-    manifest = Manifest(path, runs, systems)
+    manifest = Manifest(path, runs, systems, playback)
     for r, s in manifest.cells():
+        if not manifest.played(s):
+            offline = sorted(set(r.args) - set(OFFLINE_ARGS))
+            if offline:
+                raise FormatError(path, r.line, 'args of run %s that an offline cell takes (%s)'
+                                  % (r.name, ', '.join(sorted(OFFLINE_ARGS))),
+                                  detail='system %s scores it offline; it has no %s'
+                                  % (s.name, ', '.join(offline)))
         need = needed_topic(r, s)
         if need and need not in r.topics:
             raise FormatError(path, s.line, 'system %s (%s) on runs whose bag has %s'
@@ -276,6 +334,27 @@ def read_manifest(path) -> Manifest:
                               detail='%s (%s) has none: restrict the system with runs:'
                               % (r.name, r.bag))
     return manifest
+
+
+def _kind(node: _Node):
+    """The `system:` of a system's node, before it is read ('' if it has none)."""
+    yaml = _yaml()
+    if isinstance(node.node, yaml.MappingNode):
+        for k, v in node.node.value:
+            if _Node(node.path, k).value() == 'system':
+                return str(_Node(node.path, v).value())
+    return ''
+
+
+def is_bag(path):
+    """Whether a recorded output is a bag (a rosbag2 directory or a file with a bag's
+    magic bytes), else a TUM file."""
+    from ..bags import MCAP_MAGIC, ROS1_MAGIC, SQLITE_MAGIC
+    if os.path.isdir(path):
+        return True
+    with open(path, 'rb') as f:
+        head = f.read(16)
+    return head.startswith((ROS1_MAGIC, MCAP_MAGIC, SQLITE_MAGIC))
 
 
 def needed_topic(run: Run, system: System):
@@ -306,7 +385,7 @@ def _check_args(node: _Node, args, score_args, what):
                 sorted(score_args - set(SET_BY_SWEEP)))), detail='got %r' % name)
 
 
-def _read_run(node: _Node, base, package, score_args) -> Run:
+def _read_run(node: _Node, base, ground_truth, score_args) -> Run:
     keys = node.mapping('run', RUN_KEYS)
     if 'bag' not in keys:
         raise node.error('a run with a bag')
@@ -328,8 +407,8 @@ def _read_run(node: _Node, base, package, score_args) -> Run:
         if not os.path.isfile(artifacts):
             raise node.error('artifacts: the coded artifacts of the run',
                              detail='none given and no %s' % artifacts)
-    gt = os.path.join(package, 'ground_truth', 'gt_%s_%s.txt' % (course, config))
-    fiducials = os.path.join(package, 'ground_truth', 'fiducials_%s.txt' % course)
+    gt = os.path.join(ground_truth, 'gt_%s_%s.txt' % (course, config))
+    fiducials = os.path.join(ground_truth, 'fiducials_%s.txt' % course)
     if 'ground_truth' in keys:
         gt = _file(keys['ground_truth'], base, 'ground_truth')
     if 'fiducials' in keys:
@@ -345,7 +424,7 @@ def _read_run(node: _Node, base, package, score_args) -> Run:
     return Run(name, bag, course, config, artifacts, gt, fiducials, rate, args, node.line)
 
 
-def _read_system(node: _Node, base, score_args) -> System:
+def _read_system(node: _Node, base, score_args, playback=True) -> System:
     keys = node.mapping('system', SYSTEM_KEYS)
     for key in ('name', 'system'):
         if key not in keys:
@@ -355,6 +434,34 @@ def _read_system(node: _Node, base, score_args) -> System:
         raise keys['system'].error('system: one of %s' % ', '.join(SYSTEMS),
                                    detail='got %r' % kind)
     s = System(keys['name'].text('name'), kind, node.line)
+    if not played(kind, playback):
+        score_args = set(OFFLINE_ARGS)  # (its cells are `subt_score score`s)
+    elif not playback:
+        raise keys['system'].error('with playback: false, systems odom_only or recorded',
+                                   detail='system %s is %s, which plays the bag' % (s.name, kind))
+    if kind == 'recorded':
+        if 'outputs' not in keys:
+            raise node.error('outputs: RUN: FILE, the recorded SLAM outputs of system %s'
+                             % s.name)
+        for key in ('runs', 'map', 'record_topics'):
+            if key in keys:
+                raise keys[key].error('%s not with system: recorded' % key,
+                                      detail='its runs are its outputs\' keys; it is scored '
+                                      'offline from them')
+        outputs = keys['outputs']
+        yaml = _yaml()
+        if not isinstance(outputs.node, yaml.MappingNode) or not outputs.node.value:
+            raise outputs.error('outputs: RUN: FILE (a SLAM bag or a TUM file), one a run')
+        for k, v in outputs.node.value:
+            run_name = _Node(node.path, k).text('a run name')
+            if run_name in s.outputs:
+                raise _Node(node.path, k).error('each run in outputs once',
+                                                '%r is given twice' % run_name)
+            s.outputs[run_name] = _output(_Node(node.path, v), base)
+        s.runs = list(s.outputs)
+    elif 'outputs' in keys:
+        raise keys['outputs'].error('outputs only with system: recorded',
+                                    detail='system %s is %s' % (s.name, kind))
     if kind == 'launch':
         if 'launch' not in keys:
             raise node.error('launch: PATH, the launch file that starts system %s' % s.name)
@@ -396,6 +503,15 @@ def _read_system(node: _Node, base, score_args) -> System:
     if 'map' in keys:
         s.args.update(_map_args(keys['map'], base))
     return s
+
+
+def _output(node: _Node, base):
+    """A recorded output: a bag file, a rosbag2 directory or a TUM file."""
+    path = os.path.normpath(os.path.join(base, os.path.expanduser(node.text('an output'))))
+    if not os.path.exists(path):
+        raise node.error('an output that exists (a SLAM bag or a TUM file)',
+                         'no such file %s' % path)
+    return path
 
 
 def _map_args(node: _Node, base):

@@ -19,35 +19,17 @@ from dataclasses import dataclass, field
 from typing import Dict, List
 
 from ..errors import SubtScoringError
+from ..package_data import GROUND_TRUTH, ground_truth_dir
 
 SAMPLES = ('sample_sr', 'sr_B_loop', 'sr_lidar')
-GROUND_TRUTH = ('gt_sr_B.txt', 'fiducials_sr.txt')
 COURSE_CLOUD = 'sr_course_cloud.pcd'
 LIDAR_TOPIC = '/chinook/ouster/points'
-
-_HERE = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-#: where the surveyed files are: the pip install's package data, a checkout (and the
-#: catkin devel space, which runs the checkout's sources), a catkin install's share
-GROUND_TRUTH_DIRS = (os.path.join(_HERE, 'data', 'ground_truth'),
-                     os.path.join(_HERE, '..', '..', 'ground_truth'),
-                     os.path.join(_HERE, '..', '..', '..', '..', 'share', 'subt_scoring',
-                                  'ground_truth'))
-
 
 @dataclass
 class Sample:
     name: str
     paths: Dict[str, str] = field(default_factory=dict)
     commands: List[str] = field(default_factory=list)
-
-
-def ground_truth_dir():
-    """The folder holding the surveyed artifacts and fiducials of the installed package."""
-    for d in GROUND_TRUTH_DIRS:
-        if all(os.path.isfile(os.path.join(d, f)) for f in GROUND_TRUTH):
-            return os.path.normpath(d)
-    raise SubtScoringError('%s: the package\'s ground truth (%s) is not installed'
-                           % (GROUND_TRUTH_DIRS[0], ', '.join(GROUND_TRUTH)))
 
 
 def _write_course_cloud(path):
