@@ -768,4 +768,84 @@ void BagFile::forEachMessage(const std::set<std::string>& topics, const Visitor&
   }
 }
 
+// ---------------------------------------------------------------- writing lz4 chunks
+
+namespace
+{
+LZ4F_preferences_t roslz4Preferences()
+{
+  LZ4F_preferences_t p;
+  std::memset(&p, 0, sizeof p);
+  p.frameInfo.blockSizeID = LZ4F_max1MB;
+  p.frameInfo.blockMode = LZ4F_blockIndependent;
+  p.frameInfo.contentChecksumFlag = LZ4F_contentChecksumEnabled;
+  p.frameInfo.frameType = LZ4F_frame;
+  p.frameInfo.blockChecksumFlag = LZ4F_noBlockChecksum;
+  p.compressionLevel = 0;  // LZ4_compress_default's
+  p.autoFlush = 0;         // whole blocks only
+  return p;
+}
+
+void lz4Check(std::size_t rc, const char* what)
+{
+  if (LZ4F_isError(rc))
+    throw std::runtime_error(std::string("lz4 cannot ") + what + ": " + LZ4F_getErrorName(rc));
+}
+}  // namespace
+
+Lz4FrameWriter::Lz4FrameWriter() : context_(nullptr)
+{
+  LZ4F_cctx* c = nullptr;
+  lz4Check(LZ4F_createCompressionContext(&c, LZ4F_VERSION), "start compressing");
+  context_ = c;
+}
+
+Lz4FrameWriter::~Lz4FrameWriter()
+{
+  LZ4F_freeCompressionContext(static_cast<LZ4F_cctx*>(context_));
+}
+
+std::string Lz4FrameWriter::begin()
+{
+  const LZ4F_preferences_t p = roslz4Preferences();
+  std::string out(LZ4F_HEADER_SIZE_MAX, '\0');
+  const std::size_t n = LZ4F_compressBegin(static_cast<LZ4F_cctx*>(context_), &out[0], out.size(), &p);
+  lz4Check(n, "write a frame header");
+  out.resize(n);
+  started_ = true;
+  return out;
+}
+
+std::string Lz4FrameWriter::compress(const std::uint8_t* data, std::size_t size)
+{
+  if (finished_)
+    throw std::runtime_error("lz4: the frame is finished");
+  std::string out = started_ ? std::string() : begin();
+  if (size == 0)
+    return out;
+  const LZ4F_preferences_t p = roslz4Preferences();
+  const std::size_t head = out.size();
+  out.resize(head + LZ4F_compressBound(size, &p));
+  const std::size_t n =
+      LZ4F_compressUpdate(static_cast<LZ4F_cctx*>(context_), &out[head], out.size() - head, data, size, nullptr);
+  lz4Check(n, "compress");
+  out.resize(head + n);
+  return out;
+}
+
+std::string Lz4FrameWriter::finish()
+{
+  if (finished_)
+    return std::string();
+  std::string out = started_ ? std::string() : begin();
+  const LZ4F_preferences_t p = roslz4Preferences();
+  const std::size_t head = out.size();
+  out.resize(head + LZ4F_compressBound(0, &p));
+  const std::size_t n = LZ4F_compressEnd(static_cast<LZ4F_cctx*>(context_), &out[head], out.size() - head, nullptr);
+  lz4Check(n, "end a frame");
+  out.resize(head + n);
+  finished_ = true;
+  return out;
+}
+
 }  // namespace subt_scoring

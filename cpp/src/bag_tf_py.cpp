@@ -566,6 +566,27 @@ PYBIND11_MODULE(_bag_tf, m)
            "Decode [(topic or connection, record_ns, CDR bytes)] of tf2_msgs/msg/TFMessage.")
       .def_property_readonly("messages", &TfLoad::messages)
       .def("stats", &TfLoad::stats);
+  py::class_<subt_scoring::Lz4FrameWriter>(m, "Lz4FrameWriter",
+                                           "One LZ4 frame as roslz4 writes a bag's lz4 chunk (1 MiB "
+                                           "independent blocks, a content checksum).")
+      .def(py::init<>())
+      .def(
+          "compress",
+          [](subt_scoring::Lz4FrameWriter& w, py::bytes data) {
+            char* p = nullptr;
+            Py_ssize_t n = 0;
+            PyBytes_AsStringAndSize(data.ptr(), &p, &n);
+            std::string out;
+            {
+              py::gil_scoped_release unlocked;
+              out = w.compress(reinterpret_cast<const std::uint8_t*>(p), static_cast<std::size_t>(n));
+            }
+            return py::bytes(out);
+          },
+          py::arg("data"), "The frame's next bytes for `data` (whole blocks only; may be empty).")
+      .def(
+          "flush", [](subt_scoring::Lz4FrameWriter& w) { return py::bytes(w.finish()); },
+          "The rest of the frame: the last block, the end mark and the checksum.");
   py::class_<BagTf>(m, "BagTf")
       .def(py::init<double>(), py::arg("cache_time_s"))
       .def("add", &BagTf::add, py::arg("load"), py::arg("authority"), py::arg("keep_earlier") = false,

@@ -22,17 +22,15 @@ PACKAGE = os.path.join(SRC, 'subt_scoring')
 LAYERS = ('base', 'core', 'bags', 'offline', 'maps', 'online', 'coding', 'ros', 'sim', 'cli')
 
 #: Imports that make a module ROS-bound: allowed in `ros/` only.
-ROS_PACKAGES = ('rospy', 'tf2_ros', 'tf2_py', 'rosbag', 'genpy', 'roslib', 'rostest', 'tf',
+ROS_PACKAGES = ('rospy', 'tf2_ros', 'tf2_py', 'rosbag', 'genpy', 'roslib', 'roslz4', 'rostest', 'tf',
                 'rosgraph', 'rosservice', 'rostopic', 'message_filters', 'actionlib',
                 'subt_scoring.msg', 'subt_scoring.srv')
 ROS_SUFFIXES = ('_msgs', '_srvs')  # geometry_msgs, sensor_msgs, std_srvs ...
 
-#: Modules outside ros/ that may still import ROS, each until the issue that ends it.
-ROS_EXEMPT = {
-    # the camera bag's images are genpy sensor_msgs (the catkin build's generator only;
-    # the sample runs' messages are bags.ros1_messages', with no ROS)
-    'subt_scoring.sim.camera': ('genpy', 'sensor_msgs'),
-}
+#: Modules outside ros/ that may still import ROS, each until the issue that ends it
+#: (none now: the camera generator's messages are bags.ros1_messages', its lz4 chunks
+#: the C++ core's liblz4).
+ROS_EXEMPT = {}
 
 
 def modules():
@@ -149,6 +147,8 @@ def test_every_folder_is_a_layer_whose_docstring_says_what_it_may_import():
     ('subt_scoring.bags.typed', 'from ..maps import metrics', 'maps is above bags'),
     ('subt_scoring.offline.check', 'from subt_scoring.online import live', 'online is above'),
     ('subt_scoring.bags.ros1', 'import rospy', 'ROS outside ros/'),
+    ('subt_scoring.sim.camera', 'import genpy', 'ROS outside ros/'),
+    ('subt_scoring.bags.ros1_writer', 'def f():\n    import roslz4', 'ROS outside ros/'),
 ])
 def test_the_check_sees_an_upward_or_ros_import(module, source, expected):
     """The checker itself: a forbidden import in a made-up module is reported."""
@@ -159,7 +159,7 @@ def test_the_check_sees_an_upward_or_ros_import(module, source, expected):
 @pytest.mark.parametrize('module, source', [
     ('subt_scoring.ros.ros_conversions', 'import rospy\nfrom ..core import geometry'),
     ('subt_scoring.maps.evaluation', 'from ..offline import offline\nfrom ..core import cloud'),
-    ('subt_scoring.sim.camera', 'import genpy'),
+    ('subt_scoring.sim.camera', 'from ..bags import ros1_messages'),
     ('subt_scoring.cli.score', 'from ..sim import run\nimport numpy'),
 ])
 def test_the_check_lets_a_downward_import_pass(module, source):

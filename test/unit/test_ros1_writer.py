@@ -78,10 +78,44 @@ def genpy_messages():
     }
 
 
-@pytest.mark.parametrize('name', ['TFMessage', 'TransformStamped', 'Path', 'PointCloud2'])
+def camera_messages():
+    """{name: (ours, genpy's)} of the camera generator's messages (sim.camera)."""
+    from sensor_msgs.msg import CameraInfo, CompressedImage, Image
+    from subt_scoring.sim import camera as cam
+    stamp = 1566248111460123456
+    when = genpy.Time(stamp // 10 ** 9, stamp % 10 ** 9)
+    fields = cam.camera_info_fields()
+    info = CameraInfo()
+    info.header.stamp, info.header.frame_id = when, cam.CAMERA_FRAME
+    info.width, info.height, info.distortion_model = cam.WIDTH, cam.HEIGHT, 'plumb_bob'
+    info.D, info.K, info.R, info.P = fields['D'], fields['K'], fields['R'], fields['P']
+    img = np.arange(4 * 6 * 3, dtype=np.uint8).reshape(4, 6, 3)
+    raw = Image()
+    raw.header.stamp, raw.header.frame_id = when, cam.CAMERA_FRAME
+    raw.height, raw.width, raw.encoding, raw.is_bigendian, raw.step = 4, 6, 'bgr8', 0, 18
+    raw.data = img.tobytes()
+    depth = np.full((4, 6), 2.5, np.float32)
+    depth[0, 0] = np.nan
+    d32 = Image()
+    d32.header.stamp, d32.header.frame_id = when, cam.CAMERA_FRAME
+    d32.height, d32.width, d32.encoding, d32.is_bigendian, d32.step = 4, 6, '32FC1', 0, 24
+    d32.data = depth.astype('<f4').tobytes()
+    jpeg = CompressedImage()
+    jpeg.header.stamp, jpeg.header.frame_id = when, cam.CAMERA_FRAME
+    jpeg.format = 'bgr8; jpeg compressed bgr8'
+    import cv2
+    jpeg.data = cv2.imencode('.jpg', img, [cv2.IMWRITE_JPEG_QUALITY, cam.JPEG_QUALITY])[1].tobytes()
+    return {'CameraInfo': (cam.camera_info(stamp), info),
+            'Image': (cam.colour_message(img, stamp, 'raw'), raw),
+            'Image32FC1': (cam.depth_message(depth, stamp, '32FC1'), d32),
+            'CompressedImage': (cam.colour_message(img, stamp, 'jpeg'), jpeg)}
+
+
+@pytest.mark.parametrize('name', ['TFMessage', 'TransformStamped', 'Path', 'PointCloud2',
+                                  'CameraInfo', 'Image', 'Image32FC1', 'CompressedImage'])
 def test_our_serialization_is_genpys(name):
     import io
-    ours, theirs = genpy_messages()[name]
+    ours, theirs = dict(genpy_messages(), **camera_messages())[name]
     buffer = io.BytesIO()
     theirs.serialize(buffer)
     assert ours.data == buffer.getvalue()
@@ -117,6 +151,29 @@ def test_the_bytes_are_rosbags(tmp_path, compression, chunk_threshold):
     assert md5(ours) == md5(theirs)
 
 
+def test_lz4_chunks_of_several_blocks_are_roslz4s(tmp_path):
+    """lz4 chunks past liblz4's 1 MiB block, of data that compresses and data that does
+    not (stored raw), cut into records of every size: rosbag's bytes (roslz4's frames)."""
+    rng = np.random.default_rng(3)
+    sizes = [5, 70000, 1 << 20, 3 * (1 << 20) + 17, 400000, 1]
+    payloads = [bytes(rng.integers(0, 256, n, dtype=np.uint8)) if k % 2 else
+                (b'tunnel %d ' % k) * (n // 9 + 1) for k, n in enumerate(sizes)]
+    f32 = ros1_messages.FLOAT32
+    ours, theirs = str(tmp_path / 'ours.bag'), str(tmp_path / 'rosbag.bag')
+    messages = [ros1_messages.point_cloud2(k, 'os', 1, len(p) // 4, [('x', 0, f32, 1)], 4,
+                                           len(p) // 4 * 4, p[:len(p) // 4 * 4])
+                for k, p in enumerate(payloads)]
+    with Ros1BagWriter(ours, compression='lz4') as bag:
+        for k, m in enumerate(messages):
+            bag.write('/cloud', m, 10 + k)
+    raw = type('T', (), {'_md5sum': messages[0].md5sum, '_full_text': messages[0].definition})
+    with rosbag.Bag(theirs, 'w', compression='lz4') as bag:
+        for k, m in enumerate(messages):
+            bag.write('/cloud', (m.msgtype, m.data, m.md5sum, raw), genpy.Time(0, 10 + k),
+                      raw=True)
+    assert md5(ours) == md5(theirs)
+
+
 def test_rosbag_and_rosbags_read_what_it_writes(tmp_path):
     ours, _, count = write_both(tmp_path, 'bz2', 3000)
     check = subprocess.run(['rosbag', 'check', ours], stdout=subprocess.PIPE,
@@ -148,15 +205,21 @@ def test_rosbag_and_rosbags_read_what_it_writes(tmp_path):
         ('map', 'chinook/odom', -2.25)
 
 
-@pytest.mark.parametrize('name', ['sample_sr', 'sr_B_loop', 'sr_lidar'])
+@pytest.mark.parametrize('name', ['sample_sr', 'sr_B_loop', 'sr_lidar', 'sample_sr_camera',
+                                  'sample_sr_camera_encodings'])
 def test_the_sample_bags_are_what_rosbag_writes(tmp_path, name):
     """make bags' sample bags (our writer) against rosbag writing the same records, as
-    read back in the order they are stored, with their connection headers."""
+    read back in the order they are stored, with their connection headers, and the
+    compression the bag has (the camera bag bz2, the encodings bag lz4: roslz4's)."""
     bag = os.path.join(REPO, 'artifacts', name + '.bag')
     if not os.path.exists(bag):
         pytest.skip('%s is made by make bags' % bag)
     again = str(tmp_path / 'again.bag')
-    with rosbag.Bag(bag) as src, rosbag.Bag(again, 'w') as dst:
+    with rosbag.Bag(bag) as src:
+        compression = src.get_compression_info().compression
+    assert compression == {'sample_sr_camera': 'bz2',
+                           'sample_sr_camera_encodings': 'lz4'}.get(name, 'none')
+    with rosbag.Bag(bag) as src, rosbag.Bag(again, 'w', compression=compression) as dst:
         types = {}
         for topic, raw, t, header in src.read_messages(raw=True, return_connection_header=True):
             msgtype, data, md5sum, _, _ = raw

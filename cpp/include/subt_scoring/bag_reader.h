@@ -118,6 +118,31 @@ private:
   mutable std::atomic<std::uint64_t> bytes_read_{0}, reads_{0};
 };
 
+// The writing side of a bag's lz4 chunks: one LZ4 frame, fed piece by piece. The frame
+// is roslz4's (rosbag's writer): blocks of at most 1 MiB (block size id 6), independent,
+// no block checksums, a content checksum, no content size; each block is filled whole
+// before it is compressed, so the bytes do not depend on how the input is cut.
+// liblz4's frame API with those preferences writes those bytes (test_ros1_writer checks
+// them against rosbag's lz4 bags).
+class Lz4FrameWriter
+{
+public:
+  Lz4FrameWriter();
+  ~Lz4FrameWriter();
+  Lz4FrameWriter(const Lz4FrameWriter&) = delete;
+  Lz4FrameWriter& operator=(const Lz4FrameWriter&) = delete;
+  // the frame's next bytes for `data` (the header with the first call); may be empty
+  std::string compress(const std::uint8_t* data, std::size_t size);
+  // the rest of the frame: the last block, the end mark and the checksum
+  std::string finish();
+
+private:
+  void* context_;
+  bool started_ = false;
+  bool finished_ = false;
+  std::string begin();
+};
+
 }  // namespace subt_scoring
 
 #endif  // SUBT_SCORING_BAG_READER_H

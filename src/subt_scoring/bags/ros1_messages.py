@@ -76,3 +76,31 @@ def point_cloud2(stamp_ns, frame_id, height, width, fields, point_step, row_step
         b''.join(_string(n) + struct.pack('<IBI', o, d, c) for n, o, d, c in fields),
         struct.pack('<B2I', bool(is_bigendian), point_step, row_step),
         struct.pack('<I', len(data)), bytes(data), struct.pack('<B', bool(is_dense))]))
+
+
+def _bytes(b):
+    return struct.pack('<I', len(b)) + bytes(b)
+
+
+def camera_info(stamp_ns, frame_id, height, width, distortion_model, D, K, R, P,
+                binning_x=0, binning_y=0, roi=(0, 0, 0, 0, False)):
+    """sensor_msgs/CameraInfo; roi = (x_offset, y_offset, height, width, do_rectify)."""
+    return message('sensor_msgs/CameraInfo', b''.join([
+        _header(stamp_ns, frame_id), struct.pack('<2I', height, width), _string(distortion_model),
+        struct.pack('<I%dd' % len(D), len(D), *(float(v) for v in D)),
+        struct.pack('<9d', *(float(v) for v in K)), struct.pack('<9d', *(float(v) for v in R)),
+        struct.pack('<12d', *(float(v) for v in P)), struct.pack('<2I', binning_x, binning_y),
+        struct.pack('<4IB', *(int(v) for v in roi[:4]), bool(roi[4]))]))
+
+
+def image(stamp_ns, frame_id, height, width, encoding, step, data, is_bigendian=False):
+    """sensor_msgs/Image: `data` the pixels' bytes, `step` a row's length in bytes."""
+    return message('sensor_msgs/Image', b''.join([
+        _header(stamp_ns, frame_id), struct.pack('<2I', height, width), _string(encoding),
+        struct.pack('<BI', bool(is_bigendian), step), _bytes(data)]))
+
+
+def compressed_image(stamp_ns, frame_id, format, data):
+    """sensor_msgs/CompressedImage: `format` as image_transport writes it."""
+    return message('sensor_msgs/CompressedImage', _header(stamp_ns, frame_id) + _string(format)
+                   + _bytes(data))

@@ -18,9 +18,10 @@ bytes from the catkin install and from pip:
 A message is a `Ros1Message` (bags.ros1_messages: the type's name, md5sum, definition
 and serialized bytes) or any object with genpy's message interface (`_type`, `_md5sum`,
 `_full_text`, `serialize(buffer)`), used as it is, with no import of genpy. A stamp is
-integer nanoseconds or a time with `secs` and `nsecs`. Compression: 'none' or 'bz2'
-(Python's bz2, rosbag's compressor), or 'lz4' through ROS's roslz4 (the only part that
-needs ROS: no pip sample is lz4-compressed).
+integer nanoseconds or a time with `secs` and `nsecs`. Compression: 'none', 'bz2'
+(Python's bz2, rosbag's compressor) or 'lz4': an LZ4 frame as roslz4 writes it, by the
+C++ core's liblz4 (`_bag_tf.Lz4FrameWriter`, the library that reads lz4 chunks too), so
+no ROS is needed for any of them.
 """
 
 import bisect
@@ -88,7 +89,7 @@ def message_parts(message):
     if hasattr(message, 'data') and hasattr(message, 'msgtype'):
         return message.msgtype, message.md5sum, message.definition, message.data
     buffer = io.BytesIO()
-    message.serialize(buffer)  # a genpy message (the catkin-only generators' images)
+    message.serialize(buffer)  # a genpy message (a ROS user's own)
     return message._type, message._md5sum, message._full_text, buffer.getvalue()
 
 
@@ -101,17 +102,13 @@ class _Compressor:
             import bz2
             self.compressor = bz2.BZ2Compressor()
         elif compression == 'lz4':
-            try:
-                import roslz4
-            except ImportError:
-                raise SubtScoringError('writing an lz4-compressed ROS 1 bag needs ROS\'s roslz4 '
-                                       '(python3-roslz4); write it uncompressed or bz2') from None
-            self.compressor = roslz4.LZ4Compressor()
+            from .._bag_tf import Lz4FrameWriter
+            self.compressor = Lz4FrameWriter()
         else:
             self.compressor = None
 
     def write(self, data):
-        self.out.write(self.compressor.compress(data) if self.compressor else data)
+        self.out.write(self.compressor.compress(bytes(data)) if self.compressor else data)
         self.bytes_in += len(data)
 
     def finish(self):

@@ -1,6 +1,6 @@
 """Simulated runs for tests and the demo; imports every layer but cli; the bags are written
-with the package's own ROS 1 bag writer (bags.ros1_writer), no ROS but for the camera
-bag's genpy images.
+with the package's own ROS 1 bag writer (bags.ros1_writer) and messages
+(bags.ros1_messages): no ROS, the camera bags' images and lz4 chunks included.
 
 Every run writes its bag and text files through `subt_scoring.sim.bagwriting`.
 

@@ -62,6 +62,7 @@ import os
 
 import numpy as np
 
+from ..bags import ros1_messages
 from ..coding import image_codecs
 from ..errors import SubtScoringError
 from . import bagwriting
@@ -531,22 +532,11 @@ def quantise_depth(depth):
     return (np.round(np.asarray(depth, dtype=np.float64) / DEPTH_STEP) * DEPTH_STEP).astype(np.float32)
 
 
-def gtime(stamp_ns):
-    """Integer nanoseconds -> genpy.Time, exactly (the camera bag's messages are genpy's:
-    this generator is the catkin build's only; the bag writer takes them as they are)."""
-    import genpy
-    return genpy.Time(stamp_ns // 1000000000, stamp_ns % 1000000000)
-
-
 def camera_info(stamp_ns, width=WIDTH, height=HEIGHT):
     """sensor_msgs/CameraInfo of the left camera at `stamp_ns`."""
-    from sensor_msgs.msg import CameraInfo
-    fields = camera_info_fields()
-    m = CameraInfo()
-    m.header.stamp, m.header.frame_id = gtime(stamp_ns), CAMERA_FRAME
-    m.width, m.height, m.distortion_model = width, height, fields['distortion_model']
-    m.D, m.K, m.R, m.P = fields['D'], fields['K'], fields['R'], fields['P']
-    return m
+    f = camera_info_fields()
+    return ros1_messages.camera_info(stamp_ns, CAMERA_FRAME, height, width,
+                                     f['distortion_model'], f['D'], f['K'], f['R'], f['P'])
 
 
 #: Colour encodings: 'raw' (sensor_msgs/Image bgr8) and image_transport `compressed`.
@@ -555,28 +545,27 @@ COLOUR_ENCODINGS = ('raw', 'jpeg', 'png')
 DEPTH_ENCODINGS = ('32FC1', '16UC1', 'compressedDepth 32FC1', 'compressedDepth 16UC1')
 
 
+def encode_colour(img, encoding):
+    """A compressed colour frame's (format, bytes) as image_transport's `compressed`
+    plugin writes them ('jpeg' quality JPEG_QUALITY, 'png'; 'bgr8; jpeg compressed bgr8')."""
+    import cv2
+    if encoding not in ('jpeg', 'png'):
+        raise ValueError('colour encoding %r is not one of %s' % (encoding, COLOUR_ENCODINGS))
+    params = [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY] if encoding == 'jpeg' else []
+    ok, buf = cv2.imencode('.jpg' if encoding == 'jpeg' else '.png', img, params)
+    if not ok:
+        raise ValueError('cannot encode the frame as %s' % encoding)
+    return 'bgr8; %s compressed bgr8' % encoding, buf.tobytes()
+
+
 def colour_message(img, stamp_ns, encoding='jpeg'):
     """The BGR image as a sensor_msgs/Image ('raw', bgr8) or an image_transport
-    `compressed` CompressedImage ('jpeg' quality JPEG_QUALITY, 'png'), as the plugin
-    formats it ('bgr8; jpeg compressed bgr8')."""
-    import cv2
-    from sensor_msgs.msg import CompressedImage, Image
+    `compressed` CompressedImage ('jpeg', 'png': `encode_colour`)."""
     if encoding == 'raw':
-        m = Image()
-        m.height, m.width = img.shape[:2]
-        m.encoding, m.is_bigendian, m.step = 'bgr8', 0, img.shape[1] * 3
-        m.data = np.ascontiguousarray(img, dtype=np.uint8).tobytes()
-    elif encoding in ('jpeg', 'png'):
-        params = [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY] if encoding == 'jpeg' else []
-        ok, buf = cv2.imencode('.jpg' if encoding == 'jpeg' else '.png', img, params)
-        if not ok:
-            raise ValueError('cannot encode the frame as %s' % encoding)
-        m = CompressedImage()
-        m.format, m.data = 'bgr8; %s compressed bgr8' % encoding, buf.tobytes()
-    else:
-        raise ValueError('colour encoding %r is not one of %s' % (encoding, COLOUR_ENCODINGS))
-    m.header.stamp, m.header.frame_id = gtime(stamp_ns), CAMERA_FRAME
-    return m
+        height, width = img.shape[:2]
+        return ros1_messages.image(stamp_ns, CAMERA_FRAME, height, width, 'bgr8', width * 3,
+                                   np.ascontiguousarray(img, dtype=np.uint8).tobytes())
+    return ros1_messages.compressed_image(stamp_ns, CAMERA_FRAME, *encode_colour(img, encoding))
 
 
 def depth_millimetres(depth):
@@ -588,25 +577,22 @@ def depth_millimetres(depth):
     return mm
 
 
-def depth_message(depth, stamp_ns, encoding='32FC1'):
+def depth_message(depth, stamp_ns, encoding='32FC1', cut=None):
     """Depth (float32 metres, NaN: none; quantised with quantise_depth) as a raw Image
     ('32FC1' metres, '16UC1' millimetres) or as image_transport `compressedDepth` writes
-    it ('compressedDepth 32FC1' / '... 16UC1', the plugin's default parameters)."""
-    from sensor_msgs.msg import CompressedImage, Image
+    it ('compressedDepth 32FC1' / '... 16UC1', the plugin's default parameters).
+    `cut`: keep only the first `cut` bytes of a compressedDepth's data (a damaged one)."""
     kind, _, unit = encoding.rpartition(' ')
     if unit not in ('32FC1', '16UC1') or kind not in ('', 'compressedDepth'):
         raise ValueError('depth encoding %r is not one of %s' % (encoding, DEPTH_ENCODINGS))
     values = np.asarray(depth, np.float32) if unit == '32FC1' else depth_millimetres(depth)
     if kind:
-        m = CompressedImage()
-        m.format, m.data = image_codecs.encode_compressed_depth(values, unit)
-    else:
-        m = Image()
-        m.height, m.width = values.shape
-        m.encoding, m.is_bigendian, m.step = unit, 0, values.shape[1] * values.itemsize
-        m.data = np.ascontiguousarray(values, dtype=values.dtype.newbyteorder('<')).tobytes()
-    m.header.stamp, m.header.frame_id = gtime(stamp_ns), CAMERA_FRAME
-    return m
+        fmt, data = image_codecs.encode_compressed_depth(values, unit)
+        return ros1_messages.compressed_image(stamp_ns, CAMERA_FRAME, fmt, data[:cut])
+    height, width = values.shape
+    return ros1_messages.image(
+        stamp_ns, CAMERA_FRAME, height, width, unit, width * values.itemsize,
+        np.ascontiguousarray(values, dtype=values.dtype.newbyteorder('<')).tobytes())
 
 
 def write_camera_bag(out_dir, name='sample_sr', seed=1):
@@ -618,7 +604,7 @@ def write_camera_bag(out_dir, name='sample_sr', seed=1):
     path = os.path.join(out_dir, name + '_camera.bag')
     with bagwriting.writing_bag(path, compression='bz2') as bag:
         for _, k, stamp_ns, img, depth in render_windows(run):
-            stamp = gtime(stamp_ns)
+            stamp = stamp_ns
             bag.write(IMAGE_TOPIC, colour_message(img, stamp_ns, 'jpeg'), stamp)
             bag.write(IMAGE_INFO_TOPIC, camera_info(stamp_ns), stamp)
             if depth is not None:
@@ -662,14 +648,12 @@ def encodings_window(run):
 def undecodable_message(topic, img, depth, stamp_ns):
     """The message of an UNDECODABLE_STREAMS topic at `stamp_ns`."""
     if topic.endswith('/bad_format/image/compressed'):
-        m = colour_message(img, stamp_ns, 'jpeg')
-        m.format = 'bgr8; h264 compressed bgr8'
-    elif topic.endswith('/bad_png/image/compressedDepth'):
-        m = depth_message(depth, stamp_ns, 'compressedDepth 32FC1')
-        m.data = m.data[:image_codecs.CONFIG_HEADER.size + 64]  # the PNG cut short
-    else:
-        m = depth_message(depth[::2, ::2], stamp_ns, '32FC1')
-    return m
+        return ros1_messages.compressed_image(stamp_ns, CAMERA_FRAME, 'bgr8; h264 compressed bgr8',
+                                              encode_colour(img, 'jpeg')[1])
+    if topic.endswith('/bad_png/image/compressedDepth'):  # the PNG cut short
+        return depth_message(depth, stamp_ns, 'compressedDepth 32FC1',
+                             cut=image_codecs.CONFIG_HEADER.size + 64)
+    return depth_message(depth[::2, ::2], stamp_ns, '32FC1')
 
 
 def write_encodings_bag(out_dir, name='sample_sr', seed=1, run=None):
@@ -692,7 +676,7 @@ def write_encodings_bag(out_dir, name='sample_sr', seed=1, run=None):
             img, depth = render_frame(camera_pose(run.poses[k]), None, tunnel)
             depth = quantise_depth(depth)
             stamp_ns = sample_run.T0_NS + k * sample_run.DT_NS
-            stamp = gtime(stamp_ns)
+            stamp = stamp_ns
             stamps.append(stamp_ns)
             for topic, (encoding, _) in ENCODING_STREAMS.items():
                 m = (colour_message(img, stamp_ns, encoding) if encoding in COLOUR_ENCODINGS
