@@ -1,10 +1,10 @@
 """`subt_score sweep` over recorded SLAM outputs (`system: recorded`, `playback: false`):
 Table I of several systems with no playback and no ROS importable.
 
-The systems' outputs are made here: a SLAM bag (a map -> chinook/odom that turns and
-shifts the odometry over the run, written with the package's ROS-free bag writer) and
-TUM files (the odometry exported by `subt_score export-tum`, one with a shift of its
-own). The expected Table I is computed cell by cell with `subt_score score`, run as a
+The systems' outputs are made by test/recorded_outputs.py: a SLAM bag (a map ->
+chinook/odom that turns and shifts the odometry over the run, written with the
+package's ROS-free bag writer) and TUM files (the odometry exported by `subt_score
+export-tum`, one with a shift of its own). The expected Table I is computed cell by cell with `subt_score score`, run as a
 user runs it; the sweep's table.csv must hold those rows, in the manifest's order, and
 each cell's results.json must be that command's JSON.
 
@@ -16,16 +16,13 @@ test/workspace/test_pip.py runs the same in the pip install, where they do not e
 import csv
 import io
 import json
-import math
 import os
 import subprocess
 import sys
 import textwrap
 
 import pytest
-
-from subt_scoring.bags import open_bag
-from subt_scoring.sim import bagwriting
+import recorded_outputs  # (test/: the outputs' makers, shared with test_pip)
 
 REPO = os.path.abspath(os.path.join(os.path.dirname(__file__), '..', '..'))
 ART = os.path.join(REPO, 'artifacts')
@@ -67,66 +64,14 @@ def cli(*args, env=None):
     return p.stdout
 
 
-def write_slam_bag(path, run_bag):
-    """A SLAM's recorded /tf: map -> chinook/odom every second over the run, a yaw that
-    grows to 0.02 rad and a shift to (0.8, -0.5, 0.1) m."""
-    info = open_bag(run_bag)
-    t0, t1 = info.start_ns, info.end_ns
-    n = int((t1 - t0) // 10 ** 9) + 2
-    with bagwriting.writing_bag(str(path)) as bag:
-        for k in range(n):
-            stamp = t0 + k * 10 ** 9
-            f = k / (n - 1)
-            yaw = 0.02 * f
-            tq = (0.8 * f, -0.5 * f, 0.1 * f, 0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2))
-            bag.write('/tf', bagwriting.tf_message(stamp, 'map', 'chinook/odom', tq), stamp)
-
-
-def shifted_tum(src, dst, dx):
-    with open(src) as f, open(dst, 'w') as g:
-        for line in f:
-            words = line.split()
-            if words and not line.startswith('#'):
-                words[1] = repr(float(words[1]) + dx)
-                line = ' '.join(words) + '\n'
-            g.write(line)
-
-
 @pytest.fixture(scope='module')
 def outputs(tmp_path_factory):
-    """The recorded outputs: {name: path}."""
-    out = tmp_path_factory.mktemp('outputs')
-    made = {'slam_bag': out / 'slam_sample_sr.bag'}
-    write_slam_bag(made['slam_bag'], SAMPLE)
-    for name, bag in (('sample_sr', SAMPLE), ('sr_B_loop', LOOP)):
-        tum = out / ('odom_%s.tum' % name)
+    """The recorded outputs (test/recorded_outputs.py): {name: path}."""
+    def export_tum(bag, tum):
         cli('export-tum', '--bag', bag, '--odom-only', '--fiducials',
             os.path.join(GT, 'fiducials_sr.txt'), '--artifacts', bag + '.artifacts', '-o', tum)
-        made['tum_' + name] = tum
-    made['tum_shifted'] = out / 'shifted_sr_B_loop.tum'
-    shifted_tum(made['tum_sr_B_loop'], made['tum_shifted'], 1.5)
-    return made
-
-
-MANIFEST = '''\
-    playback: false
-    runs:
-      - bag: {sample}
-      - bag: {loop}
-        name: loop
-    systems:
-      - name: Odometry
-        system: odom_only
-      - name: SLAM bag
-        system: recorded
-        outputs: {{sample_sr: {slam_bag}}}
-      - name: TUM
-        system: recorded
-        outputs:
-          loop: {tum_shifted}
-          sample_sr: {tum_sample_sr}
-        args: {{yaw_only: true, threshold: 2.5}}
-    '''
+    return recorded_outputs.make_outputs(tmp_path_factory.mktemp('outputs'), SAMPLE, LOOP,
+                                         export_tum)
 
 
 def expected_cells(o):
@@ -149,7 +94,7 @@ def csv_rows(text):
 
 def test_a_sweep_of_recorded_outputs_is_each_cells_subt_score_score(outputs, tmp_path):
     path = tmp_path / 'recorded.yaml'
-    path.write_text(textwrap.dedent(MANIFEST).format(sample=SAMPLE, loop=LOOP, **outputs))
+    path.write_text(recorded_outputs.MANIFEST.format(sample=SAMPLE, loop=LOOP, **outputs))
     out = tmp_path / 'sweep'
     env = no_ros_env(tmp_path)
     # (the refusal works: a ROS module cannot be imported in that environment)

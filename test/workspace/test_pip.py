@@ -16,7 +16,9 @@ and HOME. In each:
   test_rosbag2), and on sr_B_loop with its SLAM's final path (`--posterior-topic`);
   `subt_score map` on the map bag; `subt_score export-tum`; `subt_score table`: the same
   results JSON, TUM file and table, byte for byte, as this checkout's catkin build's
-  `subt_score` (the private .ws/, the test process's own environment) on the same files.
+  `subt_score` (the private .ws/, the test process's own environment) on the same files;
+- `subt_score sweep` of recorded SLAM outputs (a SLAM bag, TUM files; playback: false):
+  the same table.csv and every cell's results.json as the catkin build's sweep.
 
 Cached under .ws/pip/ (so a second run costs little): pip's download and wheel cache,
 the tool venv that builds the sdist, and the built wheel, kept per content of the sdist
@@ -35,6 +37,7 @@ import tarfile
 
 import progress  # (test/progress.py: no deadline, a stall)
 import pytest
+import recorded_outputs  # (test/recorded_outputs.py: a SLAM bag and TUM files)
 from catkin_pkg.package import parse_package
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), '..', '..'))
@@ -250,6 +253,32 @@ def test_pip_agrees_with_catkin_number_for_number(venv, inputs, tmp_path):
     assert md5(tmp_path / 'pip.tum') == md5(tmp_path / 'catkin.tum')
     table = ['table'] + ['%s=%s' % (r, r.stem) for r in results] + ['--format', 'csv']
     assert pip_cli(venv, *table) == catkin_cli(*table)
+
+
+def test_pip_sweeps_recorded_outputs_as_catkin(venv, tmp_path):
+    """Table I of recorded outputs, no playback: the pip install's sweep (no rospkg,
+    roslaunch or roscore there) and the catkin build's give the same table and JSON."""
+    fid = os.path.join(GT, 'fiducials_sr.txt')
+
+    def export_tum(bag, tum):
+        catkin_cli('export-tum', '--bag', bag, '--odom-only', '--fiducials', fid,
+                   '--artifacts', bag + '.artifacts', '-o', tum)
+    outputs = recorded_outputs.make_outputs(tmp_path, os.path.join(ART, 'sample_sr.bag'),
+                                            os.path.join(ART, 'sr_B_loop.bag'), export_tum)
+    manifest = tmp_path / 'recorded.yaml'
+    manifest.write_text(recorded_outputs.MANIFEST.format(
+        sample=os.path.join(ART, 'sample_sr.bag'), loop=os.path.join(ART, 'sr_B_loop.bag'),
+        **outputs))
+    pip_cli(venv, 'sweep', manifest, '--jobs', '2', '--out', tmp_path / 'pip')
+    catkin_cli('sweep', manifest, '--jobs', '2', '--out', tmp_path / 'catkin')
+    with open(tmp_path / 'pip' / 'table.csv') as f, open(tmp_path / 'catkin' / 'table.csv') as g:
+        pip_table, catkin_table = f.read(), g.read()
+    assert pip_table == catkin_table and pip_table.count('\n') == 11, pip_table
+    cells = sorted(os.path.relpath(os.path.join(d, 'results.json'), tmp_path / 'catkin')
+                   for d, _, files in os.walk(tmp_path / 'catkin') if 'results.json' in files)
+    assert len(cells) == 5, cells
+    for cell in cells:
+        same_json(tmp_path / 'pip' / cell, tmp_path / 'catkin' / cell)
 
 
 @pytest.mark.parametrize('define, env, install', [
