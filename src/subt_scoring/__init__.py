@@ -11,7 +11,7 @@ above (test/unit/test_layering.py checks it; doc/architecture.md explains it):
   online   the live run's decisions, without ROS
   coding   the coding web page's core
   ros      the only modules that import rospy, tf2_ros or ROS messages
-  sim      the simulated runs (still writing ROS bags with ROS messages)
+  sim      the simulated runs (their ROS 1 bags written by bags.ros1_writer, no ROS)
   cli      `subt_score` (python -m subt_scoring)
 """
 

@@ -40,7 +40,9 @@
 
   subt_score sweep MANIFEST.yaml [--jobs N] [--ray ADDRESS|local] [--out DIR] [--resume]
       the paper's Table I: every run of the manifest with every system, each cell one
-      score.launch (recorded) in its own ROS master, on this machine or a Ray cluster
+      score.launch (recorded) in its own ROS master, on this machine or a Ray cluster;
+      a system already run (system: recorded) is its recorded outputs scored offline,
+      with no ROS
 
   subt_score check RESULTS.json|SWEEP_DIR --require "EXPR" ... [--baseline OLD.json]
                    [--junit FILE] [--markdown FILE]
@@ -61,7 +63,6 @@ Bad input ends with one line, `subt_score: <file>: <problem>`, and exit code 1.
 
 import argparse
 import importlib
-import logging
 import sys
 
 from ..errors import SubtScoringError
@@ -135,6 +136,7 @@ def parse_args(argv):
 
 def main(argv=None):
     args = parse_args(argv)
+    import logging  # (here: --help and a usage error end in parse_args, without it)
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format='%(levelname)s: %(message)s')
     try:

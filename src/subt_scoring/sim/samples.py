@@ -15,8 +15,6 @@ It returns a `Sample`: the paths written and the `subt_score` commands that scor
 """
 
 import os
-from dataclasses import dataclass, field
-from typing import Dict, List
 
 from ..errors import SubtScoringError
 from ..package_data import GROUND_TRUTH, ground_truth_dir
@@ -25,11 +23,13 @@ SAMPLES = ('sample_sr', 'sr_B_loop', 'sr_lidar')
 COURSE_CLOUD = 'sr_course_cloud.pcd'
 LIDAR_TOPIC = '/chinook/ouster/points'
 
-@dataclass
 class Sample:
-    name: str
-    paths: Dict[str, str] = field(default_factory=dict)
-    commands: List[str] = field(default_factory=list)
+    """A sample written: its `name`, `paths` {key: path} and the `commands` that score
+    it. (A plain class: the CLI's --help imports this module, and dataclasses and
+    typing would cost it a tenth of its start-up.)"""
+
+    def __init__(self, name):
+        self.name, self.paths, self.commands = name, {}, []
 
 
 def _write_course_cloud(path):
