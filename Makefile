@@ -290,8 +290,24 @@ test-repeat: bags
 	@[ -n "$(TEST)" ] || { echo "usage: make test-repeat TEST=<rostest name, e.g. faults_loop> [N=10] [HOGS=2] [ONE_CORE=1]"; exit 2; }
 	@$(ROSENV) bash test/repeat_rostest.sh $(TEST) $(N) $(HOGS) $(ONE_CORE) $(WS)/test_repeat
 
+# The pip install beside the catkin build, for the benchmarks that compare them
+# (bench_heavy_bag, bench_cli_start): this checkout installed by pip into a venv without
+# system site packages, with nothing but PATH and HOME (README "Without ROS"), made again
+# when a file the wheel is built from changes. A failed install (no package registry) is
+# not a failed bench: the benchmarks then say the pip install was not measured.
+PIP_VENV := $(WS)/pip/venv
+PIP_SOURCES := $(shell git ls-files pyproject.toml package.xml pip cpp src/subt_scoring ground_truth 2>/dev/null)
+.PHONY: pip-venv
+pip-venv: $(PIP_VENV)/.installed
+$(PIP_VENV)/.installed: $(PIP_SOURCES) | system
+	@mkdir -p $(WS)/logs $(WS)/pip; echo "pip-venv: pip install . into $(PIP_VENV) (log: $(WS)/logs/pip-venv.log)"; \
+	if { rm -rf $(PIP_VENV) && /usr/bin/python3 -m venv $(PIP_VENV) && env -i PATH=/usr/bin:/bin HOME=$(WS)/pip \
+	     PIP_CACHE_DIR=$(WS)/pip/cache PIP_DISABLE_PIP_VERSION_CHECK=1 $(PIP_VENV)/bin/pip install $(ROOT); } \
+	     > $(WS)/logs/pip-venv.log 2>&1; then touch $@; \
+	else tail -n 5 $(WS)/logs/pip-venv.log; echo "pip-venv: failed; the benchmarks run without it"; fi
+
 # Benchmarks: every plain script under bench/, run with the workspace sourced; each
 # prints its measurements side by side. Non-zero when one of them fails.
 .PHONY: bench
-bench: bags evo-venv
+bench: bags evo-venv pip-venv
 	@rc=0; for f in bench/*.py; do echo "== $$f"; $(ROSENV) $(PY) $$f || rc=1; done; exit $$rc

@@ -4,7 +4,8 @@
 Target: under 0.15 s wall for the whole process (issue 27). Runs `subt_score --help`
 REPEAT times (default 15) from this checkout's catkin build (the workspace's Python and
 scripts/subt_score) and, with `--pip-venv DIR` (a venv the wheel is installed in, e.g.
-made as README's "Without ROS" says), the pip install's console script, interleaved;
+made as README's "Without ROS" says; default .ws/pip/venv, which `make pip-venv` and
+`make bench` make), the pip install's console script, interleaved;
 prints the median and the best wall time and the median CPU time (user + system, which
 a machine shared with other work skews less). Nothing is timed in a test.
 
@@ -34,7 +35,11 @@ def once(argv, env):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument('--pip-venv', help='a venv with the subt_scoring wheel installed')
+    default = os.path.join(REPO, '.ws', 'pip', 'venv')
+    ap.add_argument('--pip-venv', default=default if os.path.isfile(
+        os.path.join(default, 'bin', 'subt_score')) else None,
+        help='a venv with the subt_scoring wheel installed (default %s, made by make '
+        'pip-venv)' % default)
     ap.add_argument('--repeat', type=int, default=15)
     args = ap.parse_args()
     cases = {'catkin': ([sys.executable, os.path.join(REPO, 'scripts', 'subt_score'), '--help'],

@@ -14,17 +14,22 @@ interleaved:
   and the process's CPU time (what a machine shared with other work skews less);
 - rosbag's own indexed Python read of `/tf` (`rosbag.Bag(path).read_messages(
   topics=['/tf'])`, opening the index included): ours must be faster;
-- the whole `subt_score score` process: wall time and peak RSS (target < 200 MB
-  whatever the bag's size), and what our reader read of the file (bytes, reads);
+- the whole `subt_score score` process, of the catkin build (this checkout's
+  scripts/subt_score in the workspace's Python) and of the pip install (`--pip-venv DIR`,
+  default .ws/pip/venv, which `make bench` makes: README "Without ROS"), one after the
+  other: wall time against the run's duration (target: >= 1000x real time for both),
+  peak RSS (target < 200 MB whatever the bag's size), the same results JSON from both,
+  and what our reader read of the file (bytes, reads);
 - cold cache, where `/proc/sys/vm/drop_caches` can be written (root): both again
   after dropping the page cache (`--no-cold` skips it; it slows the machine's other
   work for a moment).
 
 Run with the workspace sourced: `make bench`, or
-`source .ws/devel/setup.bash && .venv/bin/python3 bench/bench_heavy_bag.py`.
+`source .ws/devel/setup.bash && .venv/bin/python3 bench/bench_heavy_bag.py [--pip-venv DIR]`.
 """
 
 import argparse
+import json
 import math
 import os
 import subprocess
@@ -43,6 +48,7 @@ CLOUD_TOPIC = '/os_cloud_node/points'
 CLOUD_HZ = 10
 RINGS, COLUMNS = 128, 1024
 DROP_CACHES = '/proc/sys/vm/drop_caches'
+PIP_VENV = os.path.join(REPO, '.ws', 'pip', 'venv')
 
 
 def clouds(variants=8, seed=1):
@@ -99,14 +105,21 @@ print(usage.ru_maxrss, os.waitstatus_to_exitcode(status))
 """
 
 
-def cli_process(paths, bag, out):
-    """The whole `subt_score score` process: (wall s, peak RSS MB, exit code)."""
-    cmd = [sys.executable, os.path.join(REPO, 'scripts', 'subt_score'), 'score', '--bag', bag,
-           '--odom-only', '--ground-truth', paths['gt.txt'], '--fiducials', paths['fiducials.txt'],
-           '--artifacts', paths['artifacts'], '--json', os.path.join(out, 'cli.json')]
+def cli_process(paths, bag, out, pip_venv=None):
+    """The whole `subt_score score` process, of the catkin build or (with `pip_venv`)
+    of the pip install with nothing but PATH and HOME: (wall s, peak RSS MB, exit code,
+    results JSON)."""
+    name = 'pip.json' if pip_venv else 'cli.json'
+    cmd = ([os.path.join(pip_venv, 'bin', 'subt_score')] if pip_venv else
+           [sys.executable, os.path.join(REPO, 'scripts', 'subt_score')])
+    cmd += ['score', '--bag', bag,
+            '--odom-only', '--ground-truth', paths['gt.txt'], '--fiducials', paths['fiducials.txt'],
+            '--artifacts', paths['artifacts'], '--json', os.path.join(out, name)]
+    env = ({'PATH': '/usr/bin:/bin', 'HOME': os.environ.get('HOME', '/tmp')} if pip_venv
+           else None)
     t = time.perf_counter()
     proc = subprocess.run([sys.executable, '-c', _PEAK_RSS] + cmd, stdout=subprocess.PIPE,
-                          stderr=subprocess.PIPE, text=True)
+                          stderr=subprocess.PIPE, text=True, env=env)
     wall = time.perf_counter() - t
     try:
         rss_kb, rc = (int(v) for v in proc.stdout.split())
@@ -114,7 +127,9 @@ def cli_process(paths, bag, out):
         rss_kb, rc = 0, proc.returncode or 1
     if rc != 0:
         print(proc.stderr, file=sys.stderr)
-    return wall, rss_kb / 1024.0, rc
+        return wall, rss_kb / 1024.0, rc, None
+    with open(os.path.join(out, name)) as f:
+        return wall, rss_kb / 1024.0, rc, json.load(f)
 
 
 def drop_caches():
@@ -128,7 +143,7 @@ def drop_caches():
         return False
 
 
-def measure(label, paths, bag, duration, directory, repeat, cold):
+def measure(label, paths, bag, duration, directory, repeat, cold, pip_venv=None):
     size_gb = os.path.getsize(bag) / 1e9
     ours, theirs, cpu = [], [], []
     for _ in range(repeat):  # interleaved, so both see the same machine state
@@ -138,7 +153,9 @@ def measure(label, paths, bag, duration, directory, repeat, cold):
         cpu.append(time.process_time() - c)
         ours.append(dt)
     t_ours, t_theirs, t_cpu = min(ours), min(theirs), min(cpu)
-    wall, rss, rc = cli_process(paths, bag, directory)
+    wall, rss, rc, cli_json = cli_process(paths, bag, directory)
+    if pip_venv:
+        pip_wall, pip_rss, pip_rc, pip_json = cli_process(paths, bag, directory, pip_venv)
     r = run.results
     src = run.source
     print('  %s: %.0f s, %.2f GB, %d TF messages; %d/%d scored, rmse %.2g m'
@@ -148,8 +165,20 @@ def measure(label, paths, bag, duration, directory, repeat, cold):
           % (t_ours, duration / t_ours, repeat, t_cpu, duration / t_cpu, run.seconds['tf']))
     print('    rosbag Python read of /tf:          %.3f s = %.0fx real time; ours takes %.2fx '
           'its time (target < 1)' % (t_theirs, duration / t_theirs, t_ours / t_theirs))
-    print('    subt_score score, whole process:    %.3f s, peak RSS %.0f MB (target < 200 MB), '
-          'exit %d' % (wall, rss, rc))
+    print('    subt_score score, whole process:    catkin %.3f s = %.0fx real time, peak RSS %.0f '
+          'MB, exit %d' % (wall, duration / wall, rss, rc))
+    if pip_venv:
+        same = (pip_json is not None and cli_json is not None and
+                json.dumps(pip_json, sort_keys=True) == json.dumps(cli_json, sort_keys=True))
+        print('                                        pip    %.3f s = %.0fx real time, peak RSS %.0f '
+              'MB, exit %d; the same JSON: %s' % (pip_wall, duration / pip_wall, pip_rss, pip_rc,
+                                                 'yes' if same else 'NO'))
+        rc = rc or pip_rc or (0 if same else 1)
+    else:
+        print('                                        pip    not measured (no pip install: '
+              'make pip-venv, or --pip-venv DIR)')
+    print('                                        (targets: >= 1000x real time, peak RSS '
+          '< 200 MB, for both)')
     print('    bytes our reader read of the bag:   %.2f MB of %.0f MB (%.3f%%)'
           % (src.bytes_read / 1e6, size_gb * 1e3, 100.0 * src.bytes_read / (size_gb * 1e9)))
     row = {'ours': t_ours, 'cpu': t_cpu, 'rosbag': t_theirs, 'rss': rss, 'rc': rc}
@@ -173,6 +202,9 @@ def main():
     parser.add_argument('--repeat', type=int, default=3, help='timings per measurement')
     parser.add_argument('--no-cold', action='store_true', help='do not drop the page cache')
     parser.add_argument('--keep', action='store_true', help='keep the temporary directory')
+    parser.add_argument('--pip-venv', default=PIP_VENV if os.path.isfile(
+        os.path.join(PIP_VENV, 'bin', 'subt_score')) else None,
+        help='a venv with the pip install (default %s, made by make pip-venv)' % PIP_VENV)
     args = parser.parse_args()
     durations = sorted(float(d) for d in args.durations.split(','))
     rows, ok = [], True
@@ -189,7 +221,8 @@ def main():
             for c in compressions:
                 bag = paths['bag_' + c]
                 label = '%s chunks' % ('uncompressed' if c == 'none' else c)
-                row = measure(label, paths, bag, duration, directory, args.repeat, not args.no_cold)
+                row = measure(label, paths, bag, duration, directory, args.repeat, not args.no_cold,
+                              args.pip_venv)
                 row.update(compression=c, duration=duration)
                 rows.append(row)
                 ok = ok and row['rc'] == 0
