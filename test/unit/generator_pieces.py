@@ -95,7 +95,7 @@ def camera():
     parts = []
     for k in win['reports'][:2]:
         img, depth = cam.render_frame(cam.camera_pose(r.poses[k]), None, tunnel)
-        parts += [bytes(cam.colour_message(img, 0, 'jpeg').data), img, depth,
+        parts += [cam.encode_colour(img, 'jpeg')[1], img, depth,
                   cam.quantise_depth(depth)]
     return _md5(*parts)
 
