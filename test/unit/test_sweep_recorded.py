@@ -174,3 +174,17 @@ def test_a_bad_recorded_manifest_is_refused_naming_its_line(outputs, tmp_path, s
     with pytest.raises(FormatError) as e:
         read_manifest(str(path))
     assert words in str(e.value) and 'bad.yaml:' in str(e.value), str(e.value)
+
+
+def test_a_played_manifest_with_no_ros_is_one_line_saying_so(tmp_path):
+    """Without ROS, a manifest that plays its cells stops before anything runs, with one
+    line naming what would work."""
+    path = tmp_path / 'played.yaml'
+    path.write_text('runs:\n  - bag: %s\nsystems:\n  - name: Odometry\n    system: odom_only\n'
+                    % SAMPLE)
+    p = subprocess.run([sys.executable, CLI, 'sweep', str(path), '--out', str(tmp_path / 'o')],
+                       env=no_ros_env(tmp_path), stdout=subprocess.PIPE,
+                       stderr=subprocess.STDOUT, text=True)
+    assert p.returncode == 1 and p.stdout.count('\n') == 1, p.stdout
+    assert 'needs ROS' in p.stdout and 'system: recorded' in p.stdout, p.stdout
+    assert not (tmp_path / 'o').exists()

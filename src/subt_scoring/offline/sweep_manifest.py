@@ -229,7 +229,13 @@ class _Node:
 def package_path():
     """The subt_scoring package directory (ground truth, launch files): a playback
     sweep's (rospkg, imported here only)."""
-    import rospkg
+    try:
+        import rospkg
+    except ImportError:
+        raise SubtScoringError('this manifest plays its cells (score.launch), which needs ROS '
+                               '(rospkg, roslaunch: the catkin build, sourced); with no ROS, a '
+                               'sweep scores recorded outputs only (system: recorded, and '
+                               'playback: false for odom_only; doc/sweep.md)') from None
     try:
         return rospkg.RosPack().get_path('subt_scoring')
     except rospkg.ResourceNotFound:
