@@ -34,6 +34,22 @@ def kabsch(src, dst):
     return R, md - R.dot(ms)
 
 
+def brute_force_relative_rmse(placed, gt):
+    """The relative metric by enumeration: the least RMSE over every label-consistent
+    assignment of the `placed` (label, point) to surveyed `gt` (label, point) and every
+    rigid motion (this file's kabsch): the slow, obviously right value that core.relative's
+    branch and bound must equal."""
+    import itertools
+    candidates = [[q for label, q in gt if label == l] for l, _ in placed]
+    P = np.array([p for _, p in placed])
+    best = None
+    for choice in itertools.product(*candidates):
+        R, t = kabsch(P, np.array(choice))
+        sse = float(np.sum((P.dot(R.T) + t - np.array(choice)) ** 2))
+        best = sse if best is None else min(best, sse)
+    return math.sqrt(best / len(placed))
+
+
 def odom_point(e):
     """A truth line's point in the map frame when map = odom (odometry only), or None."""
     if e['T_odom_base'] is None:

@@ -22,7 +22,8 @@ PKG = 'subt_scoring'
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.realpath(__file__))))
 sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
-from reference import expected_reports as _expected, kabsch, odom_point, read_points, stats  # noqa: E402,F401
+from reference import (brute_force_relative_rmse, expected_reports as _expected,  # noqa: E402,F401
+                       kabsch, odom_point, read_points, stats)
 from checking import not_done, wait_for_scoring_done  # noqa: E402
 
 
@@ -42,19 +43,6 @@ def placed_map_points(truth_lines, gt, map_is_odom):
             T = np.array(e['T_odom_base'])
             out.append((e['label'], T[:3, :3].dot(e['point_report']) + T[:3, 3]))
     return out
-
-
-def brute_force_relative_rmse(placed, gt):
-    """min over label-consistent assignments and rigid motions of the RMSE, by enumeration."""
-    import itertools
-    candidates = [[q for label, q in gt if label == l] for l, _ in placed]
-    P = np.array([p for _, p in placed])
-    best = None
-    for choice in itertools.product(*candidates):
-        R, t = kabsch(P, np.array(choice))
-        sse = float(np.sum((P.dot(R.T) + t - np.array(choice)) ** 2))
-        best = sse if best is None else min(best, sse)
-    return math.sqrt(best / len(placed))
 
 
 class SampleRunCheck(unittest.TestCase):

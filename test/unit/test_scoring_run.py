@@ -20,7 +20,8 @@ import time
 import numpy as np
 import pytest
 
-from reference import expected_reports, kabsch, odom_point, read_points, stats
+from reference import (brute_force_relative_rmse, expected_reports, kabsch, odom_point,
+                       read_points, stats)
 from subt_scoring.core.config import ScoringConfig
 from subt_scoring.core.tf_gaps import TfGaps
 from subt_scoring.formats import read_coded_artifacts
@@ -308,20 +309,6 @@ def assert_truth(detail, exp):
             assert np.linalg.norm(np.array(d['position']) - p) < TOL
             assert d['error'] == pytest.approx(err, abs=TOL)
             assert d['error_2d'] == pytest.approx(err2, abs=TOL)
-
-
-def brute_force_relative_rmse(placed, gt):
-    """min over label-consistent assignments and rigid motions of the RMSE, by
-    enumeration (check_sample_run's)."""
-    import itertools
-    candidates = [[q for label, q in gt if label == l] for l, _ in placed]
-    P = np.array([p for _, p in placed])
-    best = None
-    for choice in itertools.product(*candidates):
-        R, t = kabsch(P, np.array(choice))
-        sse = float(np.sum((P.dot(R.T) + t - np.array(choice)) ** 2))
-        best = sse if best is None else min(best, sse)
-    return math.sqrt(best / len(placed))
 
 
 def check_sample_run(tmp_path, truth, name):
