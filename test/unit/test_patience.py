@@ -9,7 +9,8 @@ from subt_scoring.core.patience import Patience, wait_while_advancing
 
 class FakeChain:
     """A TF chain whose newest stamp is `arrivals[t]` at fake wall time t (s), stepped
-    by each sleep; the lookup succeeds once the chain reaches `stamp`... or never."""
+    by each sleep; the lookup succeeds once `covers(newest stamp)` holds (never, by
+    default: a lookup that keeps failing)."""
 
     def __init__(self, arrivals, covers=lambda latest: False):
         self.t = 0.0
